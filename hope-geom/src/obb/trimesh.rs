@@ -1,0 +1,306 @@
+//! trimesh 5.2.4's `mesh.bounding_box_oriented`, step by step — the box behind the official
+//! HOPE-Net FPHA annotations (`np.array(mesh.bounding_box_oriented.vertices) * 1000`).
+//!
+//! Unlike [`super::min_volume`] this reproduces trimesh's search with its approximations, so the
+//! box is the one trimesh returns, not the smallest one:
+//! 1. Hull face normals `(b − a) × (c − b)` (faces with `|·| ≤ 1e-13` dropped), flipped into the
+//!    upper hemisphere, turned into spherical angles `θ = atan2(y, x)`, `φ = acos(z)` (components
+//!    below 1e-8 zeroed) and grouped on a 0.1-rad grid (`round(10·angle − 1e-6)`, ties to even);
+//!    each cell is represented by its lowest-index face; cells are tried by (φ cell, θ cell).
+//! 2. A candidate `n` is scored on the hull's silhouette: faces with `N·n > −1e-10` are in front;
+//!    the silhouette edges `(lo, hi)` (`lo < hi` in input order) separate front faces from the
+//!    rest; the rectangle directions are the projected edges, the measured points only their
+//!    `lo` ends. Score = least rectangle area × height along `n`; strictly smaller wins.
+//! 3. In the winning plane the exact minimum-area rectangle of all projected hull vertices (first
+//!    least edge), its long side the first axis; then `ordered=True` as in `min_volume`.
+//!
+//! Two inputs of trimesh come from qhull's internal order and cannot be derived from geometry:
+//! the order of hull faces (which face stands for a grid cell) and the vertex order of each 2D hull
+//! edge (the sign of the in-plane axes). [`trimesh_oriented`] uses our hull's face order and
+//! counter-clockwise 2D edges; [`trimesh_oriented_with_hull`] takes qhull's own, and then equals
+//! trimesh exactly (tested on fixtures made with trimesh 5.2.4 and scipy's qhull 2020.2).
+//! Older trimesh (3.x, 2020) scored and signed candidates differently.
+
+use std::collections::{BTreeMap, HashMap};
+
+use nalgebra::{Matrix3, Point2, Point3, Vector2, Vector3};
+
+use super::min_volume::{hemisphere, hull_2d, ordered};
+use super::{check_points, fit_to_axes, Obb};
+use crate::error::{GeomError, Result};
+use crate::hull::{convex_hull, Flat};
+
+/// trimesh's `angle_digits = 1`: normals are grouped on a grid of this many radians.
+pub const ANGLE_GRID_RAD: f64 = 0.1;
+
+/// A convex hull in qhull's terms, to run trimesh's search on qhull's own output.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct QhullOrder {
+    /// Indices of the hull vertices into the input points, ascending.
+    pub vertices: Vec<usize>,
+    /// Triangles in qhull's facet order, indices into `vertices`, outward winding.
+    pub faces: Vec<[usize; 3]>,
+    /// The 2D hull edges of the final in-plane step in qhull's order and vertex order, indices
+    /// into `vertices`; `None` walks our 2D hull counter-clockwise instead.
+    pub edges_2d: Option<Vec<[usize; 2]>>,
+}
+
+/// trimesh's `bounding_box_oriented` of the points (in input order, as `mesh.vertices`), with
+/// our hull's face order; corners in trimesh's order by [`Obb::corners`].
+///
+/// Errors as [`super::min_volume`]; coplanar input (trimesh's separate SVD path) is refused.
+pub fn trimesh_oriented(points: &[Point3<f64>]) -> Result<Obb> {
+    check_points(points, 4)?;
+    let hull = convex_hull(points).map_err(|flat| {
+        GeomError::Degenerate(match flat {
+            Flat::Coplanar(_) => "coplanar points: trimesh's box needs a solid".into(),
+            other => format!("no 3D hull: {other:?}"),
+        })
+    })?;
+    let local: HashMap<usize, usize> = hull
+        .vertices
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| (i, k))
+        .collect();
+    let order = QhullOrder {
+        faces: hull.faces.iter().map(|f| f.map(|i| local[&i])).collect(),
+        vertices: hull.vertices,
+        edges_2d: None,
+    };
+    trimesh_oriented_with_hull(points, &order)
+}
+
+/// trimesh's `bounding_box_oriented` given qhull's hull (see [`QhullOrder`]).
+pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> Result<Obb> {
+    check_points(points, 4)?;
+    let bad = |m: String| GeomError::Shape {
+        what: "qhull hull",
+        expected: "valid indices",
+        got: m,
+    };
+    if let Some(&i) = hull.vertices.iter().find(|&&i| i >= points.len()) {
+        return Err(bad(format!(
+            "vertex index {i} with {} points",
+            points.len()
+        )));
+    }
+    let hv: Vec<Point3<f64>> = hull.vertices.iter().map(|&i| points[i]).collect();
+    let in_range = |f: &[usize]| f.iter().all(|&i| i < hv.len());
+    if !hull.faces.iter().all(|f| in_range(f))
+        || !hull.edges_2d.iter().flatten().all(|e| in_range(e))
+    {
+        return Err(bad("a face or edge index beyond the hull vertices".into()));
+    }
+
+    // Step 1: face normals and grid cells.
+    let mut faces: Vec<[usize; 3]> = Vec::new();
+    let mut normals: Vec<Vector3<f64>> = Vec::new();
+    for f in &hull.faces {
+        let [a, b, c] = f.map(|i| hv[i]);
+        let cr = (b - a).cross(&(c - b));
+        let len = cr.norm();
+        if len > 1e-13 {
+            faces.push(*f);
+            normals.push(cr * (1.0 / len));
+        }
+    }
+    if faces.is_empty() {
+        return Err(GeomError::Degenerate(
+            "the hull has no face of positive area".into(),
+        ));
+    }
+    let mut cells: BTreeMap<(i64, i64), (f64, f64)> = BTreeMap::new();
+    for n in &normals {
+        let (theta, phi) = spherical(&hemisphere(*n));
+        let key = |angle: f64| ((angle / ANGLE_GRID_RAD) - 1e-6).round_ties_even() as i64;
+        cells.entry((key(phi), key(theta))).or_insert((theta, phi));
+    }
+
+    // Shared edges (lo < hi) with their two faces.
+    let mut by_edge: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
+    for (k, f) in faces.iter().enumerate() {
+        for e in 0..3 {
+            let (a, b) = (f[e], f[(e + 1) % 3]);
+            by_edge.entry((a.min(b), a.max(b))).or_default().push(k);
+        }
+    }
+    let shared: Vec<((usize, usize), [usize; 2])> = by_edge
+        .into_iter()
+        .filter(|(_, fs)| fs.len() == 2)
+        .map(|(e, fs)| (e, [fs[0], fs[1]]))
+        .collect();
+
+    // Step 2: trimesh's approximate score per cell.
+    let mut best: Option<(f64, Matrix3<f64>)> = None;
+    for &(theta, phi) in cells.values() {
+        let m = spherical_frame(theta, phi);
+        let n = m.row(2).transpose();
+        let front: Vec<bool> = normals.iter().map(|fnorm| fnorm.dot(&n) > -1e-10).collect();
+        if !front.iter().any(|&f| f) {
+            continue;
+        }
+        let projected: Vec<Vector3<f64>> = hv.iter().map(|p| m * p.coords).collect();
+        let silhouette: Vec<(usize, usize)> = shared
+            .iter()
+            .filter(|(_, [f, g])| front[*f] != front[*g])
+            .map(|(e, _)| *e)
+            .collect();
+        let measured: Vec<Vector2<f64>> = silhouette
+            .iter()
+            .map(|&(lo, _)| projected[lo].xy())
+            .collect();
+        let mut area = f64::INFINITY;
+        for &(lo, hi) in &silhouette {
+            let d = projected[hi].xy() - projected[lo].xy();
+            let len = d.norm();
+            if len <= 1e-10 {
+                continue;
+            }
+            let u = d / len;
+            let w = Vector2::new(-u.y, u.x);
+            area = area.min(range(&measured, &u) * range(&measured, &w));
+        }
+        if !area.is_finite() {
+            continue;
+        }
+        let (lo, hi) = projected
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.z), hi.max(p.z))
+            });
+        let volume = area * (hi - lo);
+        if best.is_none_or(|(v, _)| volume < v) {
+            best = Some((volume, m));
+        }
+    }
+    let (_, m) = best.ok_or_else(|| GeomError::Degenerate("no candidate direction".into()))?;
+
+    // Step 3: exact rectangle in the winning plane.
+    let projected: Vec<Vector3<f64>> = hv.iter().map(|p| m * p.coords).collect();
+    let q: Vec<Vector2<f64>> = projected.iter().map(|p| p.xy()).collect();
+    let height = projected
+        .iter()
+        .map(|p| p.z)
+        .fold(f64::NEG_INFINITY, f64::max)
+        - projected.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+    let edges: Vec<(Vector2<f64>, Vector2<f64>)> = match &hull.edges_2d {
+        Some(edges) => edges.iter().map(|&[a, b]| (q[a], q[b])).collect(),
+        None => {
+            let pts: Vec<Point2<f64>> = q.iter().map(|v| Point2::from(*v)).collect();
+            let h = hull_2d(&pts);
+            (0..h.len())
+                .map(|i| (h[i].coords, h[(i + 1) % h.len()].coords))
+                .collect()
+        }
+    };
+    let mut rect: Option<(f64, Vector2<f64>, Vector2<f64>)> = None;
+    for (s0, s1) in edges {
+        let d = s1 - s0;
+        let len = d.norm();
+        if len <= 1e-10 {
+            continue;
+        }
+        let u = d / len;
+        let w = Vector2::new(-u.y, u.x);
+        let ext = Vector2::new(range(&q, &u), range(&q, &w));
+        if rect.is_none_or(|(area, _, _)| ext.x * ext.y < area) {
+            rect = Some((ext.x * ext.y, u, ext));
+        }
+    }
+    let (_, u, ext) = rect.ok_or_else(|| GeomError::Degenerate("flat projection".into()))?;
+    let t = u.y.atan2(u.x);
+    let (mut a, mut b) = (
+        Vector2::new(t.cos(), t.sin()),
+        Vector2::new(-t.sin(), t.cos()),
+    );
+    let mut ext = ext;
+    if ext.y > ext.x {
+        (a, b) = (b, -a);
+        ext = Vector2::new(ext.y, ext.x);
+    }
+    let (e1, e2, n) = (
+        m.row(0).transpose(),
+        m.row(1).transpose(),
+        m.row(2).transpose(),
+    );
+    let axes = Matrix3::from_columns(&[e1 * a.x + e2 * a.y, e1 * b.x + e2 * b.y, n]);
+    let sorted = ordered(axes, Vector3::new(ext.x, ext.y, height));
+    Ok(fit_to_axes(points, sorted))
+}
+
+/// Spherical angles of a unit vector as trimesh computes them.
+fn spherical(n: &Vector3<f64>) -> (f64, f64) {
+    let u = n * (1.0 / n.norm());
+    let u = u.map(|c| if c.abs() < 1e-8 { 0.0 } else { c });
+    (u.y.atan2(u.x), u.z.clamp(-1.0, 1.0).acos())
+}
+
+/// trimesh's projection `M` for angles (θ, φ): rows `e1, e2, n`, `M·n = +z`.
+fn spherical_frame(theta: f64, phi: f64) -> Matrix3<f64> {
+    let (st, ct) = theta.sin_cos();
+    let (sp, cp) = phi.sin_cos();
+    Matrix3::new(cp * ct, cp * st, -sp, -st, ct, 0.0, sp * ct, sp * st, cp)
+}
+
+fn range(points: &[Vector2<f64>], d: &Vector2<f64>) -> f64 {
+    let (lo, hi) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            let s = p.dot(d);
+            (lo.min(s), hi.max(s))
+        });
+    hi - lo
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spherical_frame_maps_the_normal_to_z() {
+        for (theta, phi) in [
+            (0.3, 1.1),
+            (-2.0, 0.2),
+            (0.0, 0.0),
+            (1.0, std::f64::consts::FRAC_PI_2),
+        ] {
+            let m = spherical_frame(theta, phi);
+            let n = m.row(2).transpose();
+            assert!((m * n - Vector3::z()).norm() < 1e-12);
+            assert!((m.determinant() - 1.0).abs() < 1e-12);
+            let (t2, p2) = spherical(&n);
+            if phi > 0.0 {
+                assert!((t2 - theta).abs() < 1e-9 && (p2 - phi).abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn block_box_and_bad_hulls() {
+        let pts: Vec<Point3<f64>> = (0..8)
+            .map(|i| {
+                Point3::new(
+                    (i >> 2 & 1) as f64 * 0.2,
+                    (i >> 1 & 1) as f64 * 0.1,
+                    (i & 1) as f64 * 0.05,
+                )
+            })
+            .collect();
+        let b = trimesh_oriented(&pts).unwrap();
+        assert!((b.extents() - Vector3::new(0.05, 0.1, 0.2)).norm() < 1e-12);
+        let bad = QhullOrder {
+            vertices: vec![0, 1, 99],
+            faces: vec![],
+            edges_2d: None,
+        };
+        assert!(trimesh_oriented_with_hull(&pts, &bad).is_err());
+        let flat: Vec<Point3<f64>> = (0..6)
+            .map(|i| Point3::new(i as f64, (i % 2) as f64, 0.0))
+            .collect();
+        assert!(matches!(
+            trimesh_oriented(&flat),
+            Err(GeomError::Degenerate(_))
+        ));
+    }
+}

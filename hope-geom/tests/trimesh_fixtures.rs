@@ -1,0 +1,115 @@
+//! Our boxes against trimesh 5.2.4's `bounding_box_oriented`, on fixtures made once by
+//! `fixtures/gen_trimesh_obb.py` (the committed JSON; no Python needed here).
+
+use hope_geom::nalgebra::Point3;
+use hope_geom::obb::{min_volume, trimesh_oriented, trimesh_oriented_with_hull, QhullOrder};
+use hope_geom::Obb;
+use serde::Deserialize;
+
+#[derive(Deserialize)]
+struct Fixture {
+    versions: serde_json::Value,
+    cases: Vec<Case>,
+}
+
+#[derive(Deserialize)]
+struct Case {
+    name: String,
+    points: Vec<[f64; 3]>,
+    vertices: Vec<[f64; 3]>,
+    volume: f64,
+    hull_vertices: Vec<usize>,
+    hull_faces: Vec<[usize; 3]>,
+    hull2d_edges: Vec<[usize; 2]>,
+    /// False where trimesh's own result flips under 2-ulp noise (exact geometric ties).
+    roundoff_stable: bool,
+}
+
+impl Case {
+    fn points(&self) -> Vec<Point3<f64>> {
+        self.points.iter().map(|p| Point3::from(*p)).collect()
+    }
+
+    /// Corner `i` of `ours` equals trimesh's vertex `i` for every `i` (1e-9 m).
+    fn same_corners(&self, ours: &Obb) -> bool {
+        let c = ours.corners();
+        (0..8).all(|i| (c[i] - Point3::from(self.vertices[i])).norm() < 1e-9)
+    }
+}
+
+fn fixture() -> Fixture {
+    let fixture: Fixture =
+        serde_json::from_str(include_str!("fixtures/trimesh_obb.json")).expect("fixture parses");
+    assert_eq!(fixture.versions["trimesh"], "5.2.4");
+    assert!(fixture.cases.len() >= 10);
+    fixture
+}
+
+/// Given qhull's facet and 2D edge order, the re-implemented search is trimesh's, corner for
+/// corner, on every case whose result is not a round-off tie.
+#[test]
+fn trimesh_search_with_qhull_order_is_exact() {
+    for case in fixture().cases {
+        let order = QhullOrder {
+            vertices: case.hull_vertices.clone(),
+            faces: case.hull_faces.clone(),
+            edges_2d: Some(case.hull2d_edges.clone()),
+        };
+        let ours = trimesh_oriented_with_hull(&case.points(), &order).unwrap();
+        let rel = (ours.volume() / case.volume - 1.0).abs();
+        assert!(
+            rel < 1e-9,
+            "{}: volume {} vs {}",
+            case.name,
+            ours.volume(),
+            case.volume
+        );
+        if case.roundoff_stable {
+            assert!(
+                case.same_corners(&ours),
+                "{}: corners differ\n{:?}\n{:?}",
+                case.name,
+                ours.corners(),
+                case.vertices
+            );
+        }
+    }
+}
+
+/// With our own hull the box is trimesh's wherever qhull's order does not decide it.
+#[test]
+fn trimesh_search_with_our_hull() {
+    let cases = fixture().cases;
+    let (mut same_box, mut same_corners) = (0, 0);
+    for case in &cases {
+        let ours = trimesh_oriented(&case.points()).unwrap();
+        if (ours.volume() / case.volume - 1.0).abs() < 1e-9 {
+            same_box += 1;
+            same_corners += usize::from(case.same_corners(&ours));
+        }
+    }
+    eprintln!(
+        "our hull: {same_box}/{} same boxes, {same_corners} corner for corner",
+        cases.len()
+    );
+    assert!(
+        same_box >= cases.len() / 2,
+        "only {same_box} of {} boxes agree",
+        cases.len()
+    );
+}
+
+/// The exact search is never larger than trimesh's approximate one.
+#[test]
+fn min_volume_is_at_most_trimesh() {
+    for case in fixture().cases {
+        let ours = min_volume(&case.points()).unwrap();
+        assert!(
+            ours.volume() <= case.volume * (1.0 + 1e-9),
+            "{}: {} > {}",
+            case.name,
+            ours.volume(),
+            case.volume
+        );
+    }
+}
