@@ -98,6 +98,45 @@ impl Mesh {
         }
         s
     }
+
+    /// Writes the mesh as a binary PLY (`double` coordinates, `uchar`-counted `uint` faces),
+    /// little- or big-endian.
+    pub fn to_binary_ply(&self, big_endian: bool) -> Vec<u8> {
+        let format = if big_endian {
+            "binary_big_endian"
+        } else {
+            "binary_little_endian"
+        };
+        let mut out = format!(
+            "ply\nformat {format} 1.0\nelement vertex {}\nproperty double x\nproperty double y\n\
+             property double z\nelement face {}\nproperty list uchar uint vertex_indices\nend_header\n",
+            self.vertices.len(),
+            self.faces.len()
+        )
+        .into_bytes();
+        let f64_bytes = |v: f64| {
+            if big_endian {
+                v.to_be_bytes()
+            } else {
+                v.to_le_bytes()
+            }
+        };
+        let u32_bytes = |v: u32| {
+            if big_endian {
+                v.to_be_bytes()
+            } else {
+                v.to_le_bytes()
+            }
+        };
+        for v in &self.vertices {
+            out.extend(v.coords.iter().flat_map(|&c| f64_bytes(c)));
+        }
+        for f in &self.faces {
+            out.push(3);
+            out.extend(f.iter().flat_map(|&i| u32_bytes(i)));
+        }
+        out
+    }
 }
 
 /// Splits a polygon into a triangle fan. Polygons with fewer than 3 vertices give no triangle.
@@ -141,6 +180,23 @@ mod tests {
         assert!((m.vertices[0].x - 1.0).abs() < 1e-12);
         let pose = RigidTransform::from_translation(nalgebra::Vector3::new(0.0, 5.0, 0.0));
         assert_eq!(m.transformed(&pose).vertices[0].y, 5.0);
+    }
+
+    #[test]
+    fn binary_writer_round_trips() {
+        let m = Mesh::new(
+            vec![
+                Point3::new(0.5, -1.25, 3.0),
+                Point3::new(1.0, 2.0, 3.0),
+                Point3::new(0.0, 0.0, 1e-3),
+            ],
+            vec![[0, 1, 2]],
+        )
+        .unwrap();
+        for big in [false, true] {
+            let back = parse_ply(&m.to_binary_ply(big), Path::new("b.ply"), 1.0).unwrap();
+            assert_eq!(back, m);
+        }
     }
 
     #[test]

@@ -1,0 +1,80 @@
+//! Project checks that run as tests (`cargo test --workspace`), rust-analyzer style.
+
+#[cfg(test)]
+mod tests {
+    use std::path::{Path, PathBuf};
+
+    fn root() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .parent()
+            .expect("workspace root")
+            .to_path_buf()
+    }
+
+    fn read(rel: &str) -> String {
+        std::fs::read_to_string(root().join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))
+    }
+
+    /// Dependency names of a `[dependencies]` table (not dev-dependencies).
+    fn dependencies(manifest: &str) -> Vec<String> {
+        let mut in_deps = false;
+        let mut out = Vec::new();
+        for line in manifest.lines().map(str::trim) {
+            if line.starts_with('[') {
+                in_deps = line == "[dependencies]";
+            } else if in_deps && !line.is_empty() && !line.starts_with('#') {
+                out.push(line.split(['=', ' ', '.']).next().unwrap_or("").to_string());
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn hope_geom_stays_small_and_burn_free() {
+        let allowed = ["nalgebra", "thiserror", "ply-rs-bw", "tobj"];
+        for dep in dependencies(&read("hope-geom/Cargo.toml")) {
+            assert!(
+                allowed.contains(&dep.as_str()),
+                "hope-geom must not depend on {dep}"
+            );
+        }
+        let lock = read("Cargo.lock");
+        assert!(
+            !lock.contains("name = \"burn"),
+            "no Burn crate may be in the workspace yet"
+        );
+    }
+
+    #[test]
+    fn readme_opens_with_the_two_commands_and_ci_runs_them() {
+        let readme = read("README.md");
+        let block: Vec<&str> = readme
+            .split("```sh\n")
+            .nth(1)
+            .and_then(|rest| rest.split("```").next())
+            .expect("README starts with a sh block")
+            .lines()
+            .collect();
+        assert_eq!(block.len(), 2, "exactly two set-up commands: {block:?}");
+        assert!(block[0].starts_with("cargo xtask demo"));
+        let test_cmd = block[1].split('#').next().unwrap().trim();
+        assert_eq!(test_cmd, "cargo test --workspace");
+        let ci = read(".ci/run");
+        assert!(
+            ci.lines().any(|l| l.trim() == test_cmd),
+            ".ci/run must run `{test_cmd}`"
+        );
+        assert!(ci.contains("cargo xtask demo --quick"));
+    }
+
+    #[test]
+    fn library_crates_have_a_readme() {
+        for krate in ["hope-geom"] {
+            let readme = read(&format!("{krate}/README.md"));
+            assert!(
+                readme.contains("```rust"),
+                "{krate}/README.md needs a usage example"
+            );
+        }
+    }
+}
