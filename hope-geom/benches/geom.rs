@@ -3,7 +3,7 @@
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use hope_geom::nalgebra::{Point3, Vector3};
-use hope_geom::obb::{min_volume, pca};
+use hope_geom::obb::{min_volume, pca, trimesh_oriented};
 use hope_geom::{Camera, RigidTransform};
 
 /// A bottle-like surface in mm: 100 rings × 100 segments, a neck, small deterministic jitter,
@@ -36,6 +36,9 @@ fn boxes(c: &mut Criterion) {
     assert_eq!(model.len(), 10_000);
     c.bench_function("min_volume 10k vertices", |b| {
         b.iter(|| min_volume(&model).unwrap())
+    });
+    c.bench_function("trimesh_oriented 10k vertices", |b| {
+        b.iter(|| trimesh_oriented(&model).unwrap())
     });
     c.bench_function("pca 10k vertices", |b| b.iter(|| pca(&model).unwrap()));
 }

@@ -113,3 +113,52 @@ fn min_volume_is_at_most_trimesh() {
         );
     }
 }
+
+/// On blocks both searches find the block itself (the same corner set). The labels may differ:
+/// a block is reached from each of its three face directions, and trimesh picks among them by its
+/// approximate score — only `trimesh_oriented` reproduces that choice.
+#[test]
+fn both_searches_find_blocks() {
+    for (k, rotvec) in [
+        [0.3, 1.2, -0.4],
+        [2.0, -0.1, 0.7],
+        [-1.3, 0.9, 2.2],
+        [0.0, 0.0, 0.4],
+    ]
+    .iter()
+    .enumerate()
+    {
+        let pose = hope_geom::RigidTransform::from_axis_angle(
+            rotvec,
+            &[3],
+            hope_geom::nalgebra::Vector3::new(0.1, -0.2, 0.4),
+        )
+        .unwrap();
+        let mut block: Vec<Point3<f64>> = (0..8)
+            .map(|i| {
+                Point3::new(
+                    (i >> 2 & 1) as f64 * 0.07,
+                    (i >> 1 & 1) as f64 * 0.05,
+                    (i & 1) as f64 * 0.2,
+                )
+            })
+            .collect();
+        block.extend([Point3::new(0.03, 0.02, 0.1), Point3::new(0.01, 0.04, 0.15)]);
+        let points = pose.apply_points(&block);
+        let (exact, approx) = (
+            min_volume(&points).unwrap(),
+            trimesh_oriented(&points).unwrap(),
+        );
+        assert!(
+            (exact.volume() / approx.volume() - 1.0).abs() < 1e-9,
+            "block {k}: different boxes"
+        );
+        let theirs = approx.corners();
+        for a in exact.corners() {
+            assert!(
+                theirs.iter().any(|b| (a - b).norm() < 1e-9),
+                "block {k}: corner {a:?}"
+            );
+        }
+    }
+}

@@ -4,8 +4,10 @@
 //!
 //! Algorithm: convex hull; each distinct hull face normal is a candidate box axis; for each
 //! candidate the hull is projected on the face plane and the minimum-area rectangle of the
-//! projection is found by rotating calipers; the candidate with the least `area × height` wins
-//! (the first one, in hull face order, on exact ties).
+//! projection is found by rotating calipers; the candidate with the least `area × height` wins.
+//! Candidates are tried in trimesh's order (0.1-rad grid cells of their spherical angles), the
+//! first winning ties (volumes equal to 1e-10): a box is reached from each of its face
+//! directions that lies on a hull face, and this fixes which one labels the corners.
 //!
 //! What follows trimesh exactly: candidate normals are flipped into the upper hemisphere
 //! (z > 0, else y > 0, else x > 0); the in-plane first axis is the rectangle's long side, the
@@ -19,10 +21,11 @@
 //!   depends on qhull's internal facet order. We try every distinct normal with the exact area,
 //!   so the box is never larger than trimesh's and is the same box whenever trimesh's pick is
 //!   the optimum (the usual case for the flat-sided FPHA objects).
-//! - The sign of the in-plane axes comes, in trimesh, from the vertex order of one qhull 2D
-//!   edge (clockwise or not about half the time); we make the long axis' largest-magnitude
-//!   component positive. Trimesh's box can therefore be ours turned by 180° about the chosen
-//!   face normal: corner `i` then corresponds to ours with the two in-plane bits flipped.
+//! - Corner labels of the same box can differ from trimesh's: a box is reached from each of its
+//!   face directions lying on a hull face, and trimesh picks one by its approximate score; the
+//!   sign of the in-plane axes comes from the vertex order of one qhull 2D edge (we walk the 2D
+//!   hull counter-clockwise about the normal). For trimesh's labels use
+//!   [`super::trimesh_oriented`].
 //! - trimesh versions differ among themselves (3.x, which the 2020 official files were made
 //!   with, scores and signs candidates differently), so no choice matches every official file.
 
@@ -30,6 +33,7 @@ use std::collections::{HashMap, HashSet};
 
 use nalgebra::{Matrix3, Point2, Point3, Vector2, Vector3};
 
+use super::trimesh::{grid_key, spherical, spherical_frame};
 use super::{check_points, fit_to_axes, pca, Obb};
 use crate::error::{GeomError, Result};
 use crate::hull::{convex_hull, ConvexHull, Flat};
@@ -37,11 +41,12 @@ use crate::hull::{convex_hull, ConvexHull, Flat};
 /// Tolerance of trimesh's hemisphere rule.
 const HEMISPHERE_TOL: f64 = 1e-13;
 
-/// Components below this are zeroed before computing spherical angles (as trimesh does).
-const SPHERICAL_ZERO: f64 = 1e-8;
-
 /// A face counts as turned towards a candidate normal when their dot product exceeds this.
 const SILHOUETTE_TOL: f64 = 1e-12;
+
+/// Candidates whose volumes differ by less than this relative amount are a tie (the first wins):
+/// equal boxes reached from different faces differ only by round-off.
+const TIE_TOLERANCE: f64 = 1e-10;
 
 /// Normals closer than this (per component) are the same candidate.
 const NORMAL_DEDUP: f64 = 1e-12;
@@ -143,13 +148,19 @@ impl HullSearch {
             .collect();
         edges.sort_unstable();
         let mut seen = HashSet::new();
-        let candidates = hull
+        let mut candidates: Vec<Vector3<f64>> = hull
             .normals
             .iter()
             .filter(|n| n.norm_squared() > 0.5)
             .map(|n| hemisphere(*n))
             .filter(|n| seen.insert(n.map(|c| (c / NORMAL_DEDUP).round() as i64).data.0))
             .collect();
+        // Try them in trimesh's grid-cell order (polar cell, then azimuth cell; stable): the order
+        // decides which face direction labels a box reached from several.
+        candidates.sort_by_cached_key(|n| {
+            let (theta, phi) = spherical(n);
+            (grid_key(phi), grid_key(theta))
+        });
         HullSearch {
             points,
             candidates,
@@ -185,7 +196,7 @@ impl HullSearch {
                 &self.points[..]
             };
             let frame = face_frame_with_height(source, *n, hi - lo);
-            if best.is_none_or(|b| frame.volume < b.volume) {
+            if best.is_none_or(|b| frame.volume < b.volume * (1.0 - TIE_TOLERANCE)) {
                 best = Some(frame);
             }
         }
@@ -230,16 +241,14 @@ fn frame_from_rectangle(
 ) -> Frame {
     let hull = hull_2d(projected);
     let rect = min_area_rectangle(&hull);
-    // trimesh: the in-plane x axis is the long side (swap when the second extent is larger).
+    // trimesh: the in-plane x axis is the long side (when the second extent is larger, turn by
+    // +90°: the first axis becomes the edge's left normal, the second minus the edge).
     let (dir, long, short) = if rect.extents.y > rect.extents.x {
         (rect.perp(), rect.extents.y, rect.extents.x)
     } else {
         (rect.dir, rect.extents.x, rect.extents.y)
     };
-    let mut a = (e1 * dir.x + e2 * dir.y).normalize();
-    if a[a.iamax()] < 0.0 {
-        a = -a;
-    }
+    let a = (e1 * dir.x + e2 * dir.y).normalize();
     let b = normal.cross(&a);
     Frame {
         axes: Matrix3::from_columns(&[a, b, normal]),
@@ -271,18 +280,12 @@ pub(super) fn hemisphere(n: Vector3<f64>) -> Vector3<f64> {
 }
 
 /// An orthonormal basis `(e1, e2)` of the plane ⊥ `n` with `e1 × e2 = n` — trimesh's
-/// spherical-angle frame `Rz(θ)·Ry(φ)`.
+/// spherical-angle frame `Rz(θ)·Ry(φ)`, with the grid-free `n` itself as third axis.
 fn plane_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let u = n.map(|c| if c.abs() < SPHERICAL_ZERO { 0.0 } else { c });
-    let theta = u.y.atan2(u.x);
-    let phi = u.z.clamp(-1.0, 1.0).acos();
-    let (st, ct) = theta.sin_cos();
-    let (sp, cp) = phi.sin_cos();
-    let e3 = Vector3::new(ct * sp, st * sp, cp);
-    let e1 = Vector3::new(cp * ct, cp * st, -sp);
-    // Project out the (tiny) difference between the grid-free normal and `n`.
+    let (theta, phi) = spherical(n);
+    let e1 = spherical_frame(theta, phi).row(0).transpose();
+    // Project out the (round-off) difference between the frame's third row and `n`.
     let e1 = (e1 - n * n.dot(&e1)).normalize();
-    debug_assert!((e3 - n).norm() < 1e-6);
     (e1, n.cross(&e1))
 }
 

@@ -113,8 +113,9 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
     let mut cells: BTreeMap<(i64, i64), (f64, f64)> = BTreeMap::new();
     for n in &normals {
         let (theta, phi) = spherical(&hemisphere(*n));
-        let key = |angle: f64| ((angle / ANGLE_GRID_RAD) - 1e-6).round_ties_even() as i64;
-        cells.entry((key(phi), key(theta))).or_insert((theta, phi));
+        cells
+            .entry((grid_key(phi), grid_key(theta)))
+            .or_insert((theta, phi));
     }
 
     // Shared edges (lo < hi) with their two faces.
@@ -229,15 +230,20 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
     Ok(fit_to_axes(points, sorted))
 }
 
+/// trimesh's grid index of an angle: `round(angle / 0.1 − 1e-6)`, ties to even.
+pub(super) fn grid_key(angle: f64) -> i64 {
+    ((angle / ANGLE_GRID_RAD) - 1e-6).round_ties_even() as i64
+}
+
 /// Spherical angles of a unit vector as trimesh computes them.
-fn spherical(n: &Vector3<f64>) -> (f64, f64) {
+pub(super) fn spherical(n: &Vector3<f64>) -> (f64, f64) {
     let u = n * (1.0 / n.norm());
     let u = u.map(|c| if c.abs() < 1e-8 { 0.0 } else { c });
     (u.y.atan2(u.x), u.z.clamp(-1.0, 1.0).acos())
 }
 
 /// trimesh's projection `M` for angles (θ, φ): rows `e1, e2, n`, `M·n = +z`.
-fn spherical_frame(theta: f64, phi: f64) -> Matrix3<f64> {
+pub(super) fn spherical_frame(theta: f64, phi: f64) -> Matrix3<f64> {
     let (st, ct) = theta.sin_cos();
     let (sp, cp) = phi.sin_cos();
     Matrix3::new(cp * ct, cp * st, -sp, -st, ct, 0.0, sp * ct, sp * st, cp)
