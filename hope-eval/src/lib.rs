@@ -8,6 +8,11 @@
 //! - [`align`]: none, root-relative, Procrustes with scale, scale + translation.
 //! - [`fscore`]: F-score between point sets.
 //! - [`breakdown`]: per joint type, per finger, hand vs object.
+//! - `report` (feature `report`, default): `metrics.json`, `per_joint.csv`, `curves.csv`,
+//!   `report.md`.
+//! - `plots` (feature `plots`, default): PCK/PCP curves, bar charts, adjacency heat maps, 2D
+//!   overlays and two-view 3D drawings, as PNG and SVG. `default-features = false` leaves the pure
+//!   metrics (hope-geom, nalgebra, thiserror only).
 //!
 //! Units: errors are in the keypoints' units — pixels for 2D, mm for 3D by convention (the
 //! default PCK range, 0–50 mm in 100 steps, assumes mm). Keypoints in HOPE order unless said.
@@ -21,6 +26,10 @@ pub mod fscore;
 pub mod keypoints;
 pub mod pck;
 pub mod pcp;
+#[cfg(feature = "plots")]
+pub mod plots;
+#[cfg(feature = "report")]
+pub mod report;
 
 pub use crate::align::{align, Alignment, JointOrder};
 pub use crate::error::{EvalError, Result};
