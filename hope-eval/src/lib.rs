@@ -16,6 +16,7 @@
 //!
 //! Units: errors are in the keypoints' units — pixels for 2D, mm for 3D by convention (the
 //! default PCK range, 0–50 mm in 100 steps, assumes mm). Keypoints in HOPE order unless said.
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
 pub mod align;

@@ -20,6 +20,21 @@ pub fn keypoint_name(j: usize) -> String {
     }
 }
 
+/// A 2–3 character code of keypoint `j` for crowded axes: `W`, `T1`…`T4` (thumb MCP…TIP),
+/// `I`, `M`, `R`, `L` likewise, `C0`…`C7` for the box corners.
+pub fn short_keypoint_name(j: usize) -> String {
+    match j {
+        0 => "W".into(),
+        j if j < NUM_HAND_JOINTS => format!(
+            "{}{}",
+            ["T", "I", "M", "R", "L"][(j - 1) / 4],
+            (j - 1) % 4 + 1
+        ),
+        j if j < NUM_HAND_JOINTS + 8 => format!("C{}", j - NUM_HAND_JOINTS),
+        j => j.to_string(),
+    }
+}
+
 /// One evaluated method: its measures and, optionally, its PCP curve.
 #[derive(Debug, Clone)]
 pub struct MethodResult {
@@ -223,6 +238,15 @@ mod tests {
     use super::*;
     use crate::keypoints::Keypoints;
     use crate::pck::{evaluate, PckRange};
+
+    #[test]
+    fn short_names() {
+        let names: Vec<String> = [0, 1, 4, 9, 20, 21, 28, 30]
+            .iter()
+            .map(|&j| short_keypoint_name(j))
+            .collect();
+        assert_eq!(names, ["W", "T1", "T4", "M1", "L4", "C0", "C7", "30"]);
+    }
 
     #[test]
     fn writes_every_file() {

@@ -3,11 +3,14 @@
 mod corners;
 mod demo;
 mod fsutil;
+mod npy;
+mod score;
 mod tidy;
 
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
+use hope_eval::Alignment;
 use hope_geom::ObbMethod;
 
 #[derive(Parser)]
@@ -40,11 +43,52 @@ enum Task {
         #[arg(long, default_value = "pca")]
         obb: ObbMethod,
     },
+    /// Scores predicted 3D keypoints against ground truth (N×K×3 .npy, K = 21 or 29).
+    Score {
+        /// Predictions.
+        #[arg(long)]
+        pred: PathBuf,
+        /// Ground truth.
+        #[arg(long)]
+        gt: PathBuf,
+        /// none | root | procrustes | scale-trans.
+        #[arg(long, default_value = "none")]
+        align: Alignment,
+        /// Units of both arrays.
+        #[arg(long, value_enum, default_value = "mm")]
+        units: score::Units,
+        /// Joint order of both arrays.
+        #[arg(long, value_enum, default_value = "hope")]
+        order: score::Order,
+        /// Score the wrist only (HO-3D evaluation frames).
+        #[arg(long)]
+        wrist_only: bool,
+        /// Also write a report folder (metrics, CSVs, report.md, plots).
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
 }
 
 fn main() -> anyhow::Result<()> {
     match Cli::parse().task {
         Task::Demo { quick, out } => demo::run(quick, &out),
         Task::Corners { mesh, scale, obb } => corners::run(&mesh, scale, obb),
+        Task::Score {
+            pred,
+            gt,
+            align,
+            units,
+            order,
+            wrist_only,
+            report,
+        } => score::run(&score::ScoreArgs {
+            pred,
+            gt,
+            align,
+            units,
+            order,
+            wrist_only,
+            report,
+        }),
     }
 }

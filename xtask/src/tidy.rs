@@ -46,6 +46,27 @@ mod tests {
     }
 
     #[test]
+    fn hope_eval_depends_on_geometry_only() {
+        let required = ["hope-geom", "nalgebra", "thiserror"];
+        let optional = ["serde_json", "plotters", "dejavu", "image"];
+        let manifest = read("hope-eval/Cargo.toml");
+        for dep in dependencies(&manifest) {
+            assert!(
+                required.contains(&dep.as_str()) || optional.contains(&dep.as_str()),
+                "hope-eval must not depend on {dep}"
+            );
+        }
+        let deps_table = manifest.split("\n[dependencies]\n").nth(1).unwrap_or("");
+        let deps_table = deps_table.split("\n[").next().unwrap_or("");
+        for line in deps_table
+            .lines()
+            .filter(|l| optional.iter().any(|o| l.starts_with(o)))
+        {
+            assert!(line.contains("optional = true"), "{line}: must be optional");
+        }
+    }
+
+    #[test]
     fn readme_opens_with_the_two_commands_and_ci_runs_them() {
         let readme = read("README.md");
         let block: Vec<&str> = readme
@@ -69,7 +90,7 @@ mod tests {
 
     #[test]
     fn library_crates_have_a_readme() {
-        for krate in ["hope-geom"] {
+        for krate in ["hope-geom", "hope-eval"] {
             let readme = read(&format!("{krate}/README.md"));
             assert!(
                 readme.contains("```rust"),

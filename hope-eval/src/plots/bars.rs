@@ -5,7 +5,8 @@ use plotters::prelude::*;
 
 use super::{text, Figure, FONT, PALETTE};
 
-/// Bars for categories × methods; `None` values are left out.
+/// Bars for categories × methods; `None` values are left out. Labels are drawn horizontally:
+/// keep them short for many categories (e.g. [`crate::report::short_keypoint_name`]).
 #[derive(Debug, Clone)]
 pub struct BarChart {
     /// Title.
@@ -36,20 +37,14 @@ impl Figure for BarChart {
             .flat_map(|(_, v)| v.iter().flatten())
             .fold(0.0f64, |a, &b| a.max(b));
         let top = if top > 0.0 { top * 1.15 } else { 1.0 };
-        let rotate = self.categories.len() > 8;
         let mut chart = ChartBuilder::on(area)
             .caption(&self.title, (FONT, 24))
             .margin(16)
-            .x_label_area_size(if rotate { 110 } else { 40 })
+            .x_label_area_size(40)
             .y_label_area_size(60)
             .build_cartesian_2d(0.0..n_cat as f64, 0.0..top)
             .map_err(text)?;
         let cats = self.categories.clone();
-        let x_style = if rotate {
-            TextStyle::from((FONT, 13).into_font()).transform(FontTransform::Rotate90)
-        } else {
-            TextStyle::from((FONT, 14).into_font())
-        };
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -62,7 +57,7 @@ impl Figure for BarChart {
                     String::new()
                 }
             })
-            .x_label_style(x_style)
+            .x_label_style((FONT, if n_cat > 12 { 12 } else { 14 }))
             .y_desc(&self.y_label)
             .label_style((FONT, 14))
             .axis_desc_style((FONT, 16))

@@ -1,0 +1,293 @@
+//! `cargo xtask score --pred P.npy --gt G.npy …`: scores predictions against ground truth and
+//! prints a JSON object (`mpjpe_mm`, `auc`, `pck`, `per_joint_mm`, breakdowns, PCP), optionally
+//! writing a report folder with plots.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use hope_eval::plots::{render, BarChart, Curve, CurvePlot, TwoViews3d};
+use hope_eval::report::{method_json, short_keypoint_name, write_report, MethodResult, ReportInfo};
+use hope_eval::{
+    align, evaluate,
+    pcp::{pcp, PcpConfig},
+    Alignment, JointOrder, Keypoints, Mask, PckRange,
+};
+use hope_geom::skeleton::{Finger, JointType, HO3D_TO_HOPE, NUM_HAND_JOINTS};
+
+use crate::npy::read_keypoints;
+
+/// Units of the input arrays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Units {
+    /// Metres (HO-3D, ObMan): multiplied by 1000.
+    M,
+    /// Millimetres (FPHA).
+    Mm,
+}
+
+/// Joint order of the input arrays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Order {
+    /// HOPE order (21 hand joints, then 8 corners).
+    Hope,
+    /// HO-3D's native hand order (reordered to HOPE order before scoring).
+    Ho3dNative,
+}
+
+/// The flags of `score`.
+pub struct ScoreArgs {
+    pub pred: PathBuf,
+    pub gt: PathBuf,
+    pub align: Alignment,
+    pub units: Units,
+    pub order: Order,
+    pub wrist_only: bool,
+    pub report: Option<PathBuf>,
+}
+
+pub fn run(args: &ScoreArgs) -> anyhow::Result<()> {
+    let load = |p: &Path| -> anyhow::Result<Keypoints> {
+        let kp = read_keypoints(p)?;
+        if kp.d() != 3 {
+            bail!(
+                "{}: score needs N×K×3 arrays, got {:?}",
+                p.display(),
+                kp.shape()
+            );
+        }
+        if ![NUM_HAND_JOINTS, NUM_HAND_JOINTS + 8].contains(&kp.k()) {
+            bail!(
+                "{}: expected K = 21 or 29 keypoints, got {}",
+                p.display(),
+                kp.k()
+            );
+        }
+        let kp = if args.units == Units::M {
+            kp.scaled(1000.0)
+        } else {
+            kp
+        };
+        Ok(match args.order {
+            Order::Hope => kp,
+            Order::Ho3dNative => {
+                let index: Vec<usize> = HO3D_TO_HOPE
+                    .iter()
+                    .copied()
+                    .chain(NUM_HAND_JOINTS..kp.k())
+                    .collect();
+                kp.reordered(&index)?
+            }
+        })
+    };
+    let (pred, gt) = (load(&args.pred)?, load(&args.gt)?);
+    pred.check_same_shape(&gt)
+        .context("prediction and ground truth")?;
+    let aligned = align(&pred, &gt, args.align, JointOrder::Hope)?;
+    let mask = args.wrist_only.then(|| Mask::only(gt.n(), gt.k(), &[0]));
+    let range = PckRange::default_3d_mm();
+    let measures = evaluate(&aligned, &gt, mask.as_ref(), &range)?;
+    let pcp_curve = pcp(&aligned, &gt, mask.as_ref(), &PcpConfig::new(range))?;
+    let name = args
+        .pred
+        .file_stem()
+        .map_or("prediction".into(), |s| s.to_string_lossy().into_owned());
+    let result = MethodResult {
+        name,
+        measures,
+        pcp: Some(pcp_curve),
+    };
+
+    let mut json = method_json(&result);
+    json["frames"] = gt.n().into();
+    json["keypoints"] = gt.k().into();
+    json["alignment"] = args.align.name().into();
+    json["wrist_only"] = args.wrist_only.into();
+    println!("{}", serde_json::to_string_pretty(&json)?);
+
+    if let Some(dir) = &args.report {
+        let info = ReportInfo {
+            fields: vec![
+                ("prediction".into(), args.pred.display().to_string()),
+                ("ground truth".into(), args.gt.display().to_string()),
+                (
+                    "frames × keypoints".into(),
+                    format!("{} × {}", gt.n(), gt.k()),
+                ),
+                ("alignment".into(), args.align.name().into()),
+                (
+                    "units".into(),
+                    "mm (inputs in metres were multiplied by 1000)".into(),
+                ),
+                ("wrist only".into(), args.wrist_only.to_string()),
+            ],
+        };
+        let mut files = write_report(dir, &info, std::slice::from_ref(&result))?;
+        files.extend(plots(dir, &result, &aligned, &gt)?);
+        eprintln!("report: {} files in {}", files.len(), dir.display());
+    }
+    Ok(())
+}
+
+fn plots(
+    dir: &Path,
+    r: &MethodResult,
+    pred: &Keypoints,
+    gt: &Keypoints,
+) -> anyhow::Result<Vec<PathBuf>> {
+    let m = &r.measures;
+    let mut files = render(
+        &CurvePlot {
+            title: "3D PCK".into(),
+            x_label: "error threshold (mm)".into(),
+            y_label: "keypoints within threshold (%)".into(),
+            curves: vec![Curve {
+                label: r.name.clone(),
+                x: m.thresholds.clone(),
+                y: m.pck_curve.clone(),
+                auc: Some(m.auc),
+            }],
+        },
+        &dir.join("pck"),
+    )?;
+    if let Some(p) = &r.pcp {
+        files.extend(render(
+            &CurvePlot {
+                title: "3D PCP".into(),
+                x_label: "mean error threshold (mm)".into(),
+                y_label: "correct poses (%)".into(),
+                curves: vec![Curve {
+                    label: r.name.clone(),
+                    x: p.thresholds.clone(),
+                    y: p.fraction.clone(),
+                    auc: Some(p.auc),
+                }],
+            },
+            &dir.join("pcp"),
+        )?);
+    }
+    let per_joint: Vec<Option<f64>> = m
+        .per_joint
+        .iter()
+        .map(|j| j.as_ref().map(|j| j.epe_mean))
+        .collect();
+    let b = hope_eval::breakdown::breakdown(m);
+    let charts = [
+        (
+            "per_joint",
+            "Mean error per keypoint (W wrist, T/I/M/R/L fingers MCP→TIP, C corners)",
+            (0..per_joint.len()).map(short_keypoint_name).collect(),
+            per_joint,
+        ),
+        (
+            "per_joint_type",
+            "Mean error per joint type",
+            JointType::ALL
+                .iter()
+                .map(|t| t.name().to_string())
+                .collect(),
+            b.by_joint_type.iter().map(|x| x.1).collect(),
+        ),
+        (
+            "per_finger",
+            "Mean error per finger",
+            Finger::ALL.iter().map(|f| f.name().to_string()).collect(),
+            b.by_finger.iter().map(|x| x.1).collect(),
+        ),
+    ];
+    for (stem, title, categories, values) in charts {
+        let chart = BarChart {
+            title: title.into(),
+            y_label: "mean error (mm)".into(),
+            categories,
+            series: vec![(r.name.clone(), values)],
+        };
+        files.extend(render(&chart, &dir.join(stem))?);
+    }
+    let rows = |kp: &Keypoints| {
+        (0..kp.k())
+            .map(|j| {
+                let p = kp.point(0, j);
+                [p[0], p[1], p[2]]
+            })
+            .collect()
+    };
+    if gt.n() > 0 {
+        let views = TwoViews3d {
+            title: "frame 0: ground truth (green) vs prediction (red)".into(),
+            gt: rows(gt),
+            pred: rows(pred),
+        };
+        files.extend(render(&views, &dir.join("frame0_3d"))?);
+    }
+    Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use npyz::WriterBuilder;
+
+    fn write_npy(path: &Path, shape: &[u64], data: &[f32]) {
+        let mut out = Vec::new();
+        let mut w = npyz::WriteOptions::new()
+            .default_dtype()
+            .shape(shape)
+            .writer(&mut out)
+            .begin_nd()
+            .unwrap();
+        w.extend(data.iter().copied()).unwrap();
+        w.finish().unwrap();
+        std::fs::write(path, out).unwrap();
+    }
+
+    #[test]
+    fn scores_npy_files_and_writes_a_report() {
+        let dir = std::env::temp_dir().join(format!("xtask-score-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // 3 frames × 29 keypoints in metres; the prediction is off by 3-4-0 mm everywhere.
+        let gt: Vec<f32> = (0..3 * 29 * 3).map(|v| (v % 23) as f32 * 0.01).collect();
+        let pred: Vec<f32> = gt
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + [0.003, 0.004, 0.0][i % 3])
+            .collect();
+        write_npy(&dir.join("gt.npy"), &[3, 29, 3], &gt);
+        write_npy(&dir.join("pred.npy"), &[3, 29, 3], &pred);
+        let args = ScoreArgs {
+            pred: dir.join("pred.npy"),
+            gt: dir.join("gt.npy"),
+            align: Alignment::None,
+            units: Units::M,
+            order: Order::Hope,
+            wrist_only: false,
+            report: Some(dir.join("report")),
+        };
+        run(&args).unwrap();
+        let metrics: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.join("report/metrics.json")).unwrap(),
+        )
+        .unwrap();
+        let mpjpe = metrics["methods"][0]["mpjpe_mm"].as_f64().unwrap();
+        assert!((mpjpe - 5.0).abs() < 1e-3, "{mpjpe}");
+        for f in [
+            "report.md",
+            "per_joint.csv",
+            "curves.csv",
+            "pck.png",
+            "pck.svg",
+            "per_finger.png",
+            "frame0_3d.svg",
+        ] {
+            assert!(dir.join("report").join(f).exists(), "{f} missing");
+        }
+        // A 2D array is refused with its shape.
+        write_npy(&dir.join("bad.npy"), &[3, 29, 2], &vec![0.0; 3 * 29 * 2]);
+        let bad = ScoreArgs {
+            gt: dir.join("bad.npy"),
+            report: None,
+            ..args
+        };
+        let err = run(&bad).unwrap_err().to_string();
+        assert!(err.contains("N×K×3"), "{err}");
+    }
+}
