@@ -1,0 +1,229 @@
+//! From an FPHA tree to the `.npy` files HOPE-Net trains on.
+//!
+//! Frames are the colour images of the sequences that have an object pose file (the official
+//! script iterates the object-pose folder too), in sorted order. A frame whose skeleton line or
+//! pose line is missing is reported with its image path and skipped — or, with `strict`, is an
+//! error. (The official script keys on line position and, on the first missing line, silently
+//! drops the rest of the sequence.)
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use hope_geom::camera::FPHA_COLOR_SIZE;
+use hope_geom::nalgebra::Point3;
+use hope_geom::skeleton::NUM_NODES;
+use hope_geom::ObbMethod;
+
+use crate::error::{DataError, Result};
+use crate::fpha::annotate::{annotate_frame, object_corners_mm, Arithmetic};
+use crate::fpha::index::{model_candidates, FrameIndex, ACTION_SPLIT_FILE};
+use crate::fpha::parse::parse_action_split;
+use crate::fpha::split::{Part, Split, SplitKind};
+use crate::npy::{f64_array_bytes, unicode_array_bytes, write_atomic};
+
+/// Options of [`prepare`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PrepareOptions {
+    /// How to box the object models.
+    pub obb: ObbMethod,
+    /// How to split sequences.
+    pub split: SplitKind,
+    /// Any skipped frame is an error.
+    pub strict: bool,
+    /// Official float32 rounding or f64 throughout.
+    pub arithmetic: Arithmetic,
+}
+
+/// A frame left out, with the reason.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Skipped {
+    /// Its colour image.
+    pub image: PathBuf,
+    /// Why.
+    pub reason: String,
+}
+
+/// The arrays of one split part.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PartData {
+    /// Image paths (`ROOT/Video_files/…`, as the official script builds them).
+    pub images: Vec<String>,
+    /// N×29×2, px.
+    pub points2d: Vec<f64>,
+    /// N×29×3, mm, colour camera.
+    pub points3d: Vec<f64>,
+    /// Frames with at least one of the 29 points outside the 1920×1080 image.
+    pub outside_image: usize,
+}
+
+/// Everything [`prepare`] computed.
+#[derive(Debug, Clone, Default)]
+pub struct Prepared {
+    /// Train, val and test arrays.
+    pub parts: BTreeMap<Part, PartData>,
+    /// Frames skipped, with reasons.
+    pub skipped: Vec<Skipped>,
+    /// Sequences of posed-object actions without an `object_pose.txt` (not part of the data).
+    pub sequences_without_pose: Vec<PathBuf>,
+    /// Frames of sequences the split leaves out (action split only).
+    pub frames_not_in_split: usize,
+    /// The model file used for each object, with its corners in the model frame (mm).
+    pub models: BTreeMap<String, (PathBuf, [Point3<f64>; 8])>,
+}
+
+/// Computes the annotations of every frame.
+pub fn prepare(
+    index: &FrameIndex,
+    options: &PrepareOptions,
+    mut progress: impl FnMut(usize),
+) -> Result<Prepared> {
+    let action_file = match options.split {
+        SplitKind::Action => Some(parse_action_split(
+            &index.root.root.join(ACTION_SPLIT_FILE),
+        )?),
+        _ => None,
+    };
+    let split = Split::new(options.split, action_file.as_ref())?;
+    let mut out = Prepared::default();
+    for part in Part::ALL {
+        out.parts.insert(part, PartData::default());
+    }
+    for (s, seq) in index.sequences.iter().enumerate() {
+        let Some(object) = &seq.object else { continue };
+        let frames = index.frames_of(s);
+        if seq.object_pose.is_none() {
+            out.sequences_without_pose.push(seq.key.rel_path());
+            continue;
+        }
+        let Some(part) = split.part(&seq.key) else {
+            out.frames_not_in_split += frames.len();
+            continue;
+        };
+        if frames.is_empty() {
+            continue;
+        }
+        if !out.models.contains_key(object) {
+            let models =
+                index.root.models.as_ref().ok_or_else(|| {
+                    DataError::invalid(&index.root.root, "no Object_models folder")
+                })?;
+            let candidates = model_candidates(models, object);
+            let path = candidates.iter().find(|p| p.is_file()).ok_or_else(|| {
+                DataError::invalid(
+                    &candidates[0],
+                    format!(
+                        "model of '{object}' not found (also tried {})",
+                        candidates[1..]
+                            .iter()
+                            .map(|p| p.display().to_string())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                )
+            })?;
+            out.models.insert(
+                object.clone(),
+                (path.clone(), object_corners_mm(path, options.obb)?),
+            );
+        }
+        let corners = out.models[object].1;
+        let data = index.load(s)?;
+        let pose_file = data.object_pose.expect("the pose file exists");
+        let data_out = out.parts.get_mut(&part).expect("every part is present");
+        for f in frames {
+            let skeleton = data.skeleton.as_ref().and_then(|sk| {
+                sk.frames
+                    .binary_search_by_key(&f.frame, |x| x.frame)
+                    .ok()
+                    .map(|i| &sk.frames[i])
+            });
+            let pose = pose_file
+                .frames
+                .binary_search_by_key(&f.frame, |x| x.frame)
+                .ok()
+                .map(|i| &pose_file.frames[i]);
+            let (skeleton, pose) = match (skeleton, pose) {
+                (Some(sk), Some(p)) => (sk, p),
+                (sk, _) => {
+                    let reason = if sk.is_none() {
+                        match &seq.skeleton {
+                            None => "no skeleton.txt".to_string(),
+                            Some(p) => format!("no line for frame {} in {}", f.frame, p.display()),
+                        }
+                    } else {
+                        format!(
+                            "no line for frame {} in {}",
+                            f.frame,
+                            pose_file.path.display()
+                        )
+                    };
+                    if options.strict {
+                        return Err(DataError::invalid(&f.color, format!("{reason} (--strict)")));
+                    }
+                    out.skipped.push(Skipped {
+                        image: f.color.clone(),
+                        reason,
+                    });
+                    continue;
+                }
+            };
+            let a = annotate_frame(skeleton, pose, &corners, options.arithmetic);
+            data_out.images.push(f.color.to_string_lossy().into_owned());
+            data_out.points3d.extend(a.points3d.iter().flatten());
+            data_out.points2d.extend(a.points2d.iter().flatten());
+            let outside = a.points2d.iter().any(|p| {
+                !(p[0] >= 0.0
+                    && p[1] >= 0.0
+                    && p[0] < FPHA_COLOR_SIZE.0 as f64
+                    && p[1] < FPHA_COLOR_SIZE.1 as f64)
+            });
+            data_out.outside_image += usize::from(outside);
+        }
+        progress(frames.len());
+    }
+    Ok(out)
+}
+
+impl Prepared {
+    /// Frames kept in all parts.
+    pub fn frames(&self) -> usize {
+        self.parts.values().map(|p| p.images.len()).sum()
+    }
+
+    /// Writes `images-`, `points2d-`, `points3d-{part}.npy` for every part into `dir`.
+    pub fn write_npy(&self, dir: &Path) -> Result<Vec<PathBuf>> {
+        let mut written = Vec::new();
+        for (part, data) in &self.parts {
+            let n = data.images.len();
+            let name = part.name();
+            let files = [
+                (
+                    format!("images-{name}.npy"),
+                    unicode_array_bytes(&data.images),
+                ),
+                (
+                    format!("points2d-{name}.npy"),
+                    if n == 0 {
+                        f64_array_bytes(&[0], &[])
+                    } else {
+                        f64_array_bytes(&[n, NUM_NODES, 2], &data.points2d)
+                    },
+                ),
+                (
+                    format!("points3d-{name}.npy"),
+                    if n == 0 {
+                        f64_array_bytes(&[0], &[])
+                    } else {
+                        f64_array_bytes(&[n, NUM_NODES, 3], &data.points3d)
+                    },
+                ),
+            ];
+            for (file, bytes) in files {
+                let path = dir.join(file);
+                write_atomic(&path, &bytes)?;
+                written.push(path);
+            }
+        }
+        Ok(written)
+    }
+}

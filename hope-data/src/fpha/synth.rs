@@ -1,0 +1,411 @@
+//! Writes synthetic FPHA-format trees — for tests, the demo and benchmarks (the real dataset is
+//! licensed and cannot be downloaded). Hands are plausible kinematic chains around the real
+//! data's mean wrist position; objects are smooth 6D trajectories next to the hand; models are
+//! small asymmetric meshes in metres. Optional quirks reproduce the real release's: an empty
+//! `skeleton.txt`, a CRLF file, a missing pose line, a skeleton shorter than the image list.
+
+use std::f64::consts::TAU;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use hope_geom::camera::fpha_color_extrinsic;
+use hope_geom::nalgebra::{Point3, Vector3};
+use hope_geom::skeleton::{FPHA_TO_HOPE, NUM_HAND_JOINTS};
+use hope_geom::{Mesh, RigidTransform};
+
+use crate::error::{DataError, Result};
+use crate::fpha::index::{
+    object_of_action, ACTION_OBJECT_INFO_FILE, ACTION_SPLIT_FILE, HAND_ANNOTATION_DIRS, MODELS_DIR,
+    OBJECT_ANNOTATION_DIRS, SUBJECTS_INFO_DIR, VIDEO_DIR,
+};
+
+/// What the colour "images" are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SynthImages {
+    /// Empty files with the right names (enough for listing and export).
+    Placeholder,
+    /// Real 1920×1080 JPEGs (one image encoded once, written for every frame).
+    Jpeg,
+}
+
+/// What tree to write.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthConfig {
+    /// Subject numbers.
+    pub subjects: Vec<u32>,
+    /// Actions; those of posed objects get object poses.
+    pub actions: Vec<String>,
+    /// Sequences per (subject, action), numbered from 1.
+    pub sequences: u32,
+    /// Frames per sequence.
+    pub frames: u32,
+    /// Images.
+    pub images: SynthImages,
+    /// Add the real release's quirks.
+    pub quirks: bool,
+    /// Seed of the deterministic variation.
+    pub seed: u64,
+}
+
+impl SynthConfig {
+    /// A tiny tree: 2 subjects, a juice and a salt action (binary and ASCII PLY) plus a
+    /// hand-only action, 3 sequences of 6 frames, quirks on.
+    pub fn tiny() -> Self {
+        SynthConfig {
+            subjects: vec![1, 2],
+            actions: ["open_juice_bottle", "put_salt", "charge_cell_phone"]
+                .map(String::from)
+                .to_vec(),
+            sequences: 3,
+            frames: 6,
+            images: SynthImages::Placeholder,
+            quirks: true,
+            seed: 1,
+        }
+    }
+}
+
+/// What was written, for checking.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SynthReport {
+    /// Colour frames written.
+    pub frames: usize,
+    /// Frames of posed-object sequences (those `prepare` reads).
+    pub object_frames: usize,
+    /// Of those, frames that lack a skeleton or pose line on purpose.
+    pub frames_missing_annotation: usize,
+    /// Files written with quirks, and which.
+    pub quirks: Vec<(PathBuf, &'static str)>,
+}
+
+/// Writes the model of a posed object in metres, and whether it is written as ASCII PLY.
+pub fn object_model(object: &str) -> (Mesh, bool) {
+    match object {
+        "juice_bottle" => (bottle(0.034, 1.15, 0.21), false),
+        "milk" => (carton(0.036, 0.033, 0.095), true),
+        "liquid_soap" => (bottle(0.028, 1.6, 0.18), false),
+        _ => (bottle(0.02, 1.3, 0.09), true), // salt
+    }
+}
+
+/// An elliptical bottle with a neck: rings × segments plus two cap centres.
+pub fn bottle(radius: f64, ellipticity: f64, height: f64) -> Mesh {
+    let (rings, segments) = (16usize, 24usize);
+    let mut vertices = Vec::new();
+    for r in 0..rings {
+        let h = r as f64 / (rings - 1) as f64;
+        let rad = if h < 0.65 {
+            radius
+        } else {
+            radius * (1.0 - 0.55 * ((h - 0.65) / 0.35).sqrt())
+        };
+        for s in 0..segments {
+            let a = s as f64 / segments as f64 * TAU;
+            vertices.push(Point3::new(
+                ellipticity * rad * a.cos(),
+                rad * a.sin(),
+                height * (h - 0.45),
+            ));
+        }
+    }
+    let idx = |r: usize, s: usize| (r * segments + s % segments) as u32;
+    let mut faces = Vec::new();
+    for r in 0..rings - 1 {
+        for s in 0..segments {
+            faces.push([idx(r, s), idx(r, s + 1), idx(r + 1, s + 1)]);
+            faces.push([idx(r, s), idx(r + 1, s + 1), idx(r + 1, s)]);
+        }
+    }
+    let (bottom, top) = (vertices.len() as u32, vertices.len() as u32 + 1);
+    vertices.push(Point3::new(0.0, 0.0, -0.45 * height));
+    vertices.push(Point3::new(0.0, 0.0, 0.55 * height + 0.01));
+    for s in 0..segments {
+        faces.push([bottom, idx(0, s + 1), idx(0, s)]);
+        faces.push([top, idx(rings - 1, s), idx(rings - 1, s + 1)]);
+    }
+    Mesh::new(vertices, faces).expect("generated mesh is valid")
+}
+
+/// A carton with a gable top.
+pub fn carton(w: f64, d: f64, h: f64) -> Mesh {
+    let mut vertices: Vec<Point3<f64>> = (0..8)
+        .map(|i| {
+            Point3::new(
+                if i & 4 != 0 { w } else { -w },
+                if i & 2 != 0 { d } else { -d },
+                if i & 1 != 0 { h } else { -h },
+            )
+        })
+        .collect();
+    vertices.push(Point3::new(0.0, -d, h + 0.025));
+    vertices.push(Point3::new(0.0, d, h + 0.025));
+    let faces = vec![
+        [0, 2, 6],
+        [0, 6, 4],
+        [0, 4, 5],
+        [0, 5, 1],
+        [4, 6, 7],
+        [4, 7, 5],
+        [2, 3, 7],
+        [2, 7, 6],
+        [0, 1, 3],
+        [0, 3, 2],
+        [1, 5, 8],
+        [3, 9, 7],
+        [1, 8, 9],
+        [1, 9, 3],
+        [5, 7, 9],
+        [5, 9, 8],
+    ];
+    Mesh::new(vertices, faces).expect("generated mesh is valid")
+}
+
+/// Deterministic pseudo-random numbers in [-1, 1).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+}
+
+/// Fixed per-subject bone lengths (mm) of [wrist→MCP, MCP→PIP, PIP→DIP, DIP→TIP] per finger.
+fn bone_lengths(subject: u32) -> [[f64; 4]; 5] {
+    let s = 1.0 + 0.04 * (subject as f64 - 3.0);
+    [
+        [35.0, 32.0, 28.0, 22.0],
+        [85.0, 40.0, 24.0, 20.0],
+        [82.0, 44.0, 27.0, 21.0],
+        [78.0, 41.0, 26.0, 20.0],
+        [72.0, 32.0, 19.0, 18.0],
+    ]
+    .map(|f| f.map(|l| (l * s).round()))
+}
+
+/// One frame's hand in HOPE order, world (depth camera) frame, mm.
+fn hand(subject: u32, t: f64, phase: f64) -> [[f64; 3]; NUM_HAND_JOINTS] {
+    let to_world = fpha_color_extrinsic().inverse();
+    let wrist_c = Point3::new(
+        62.0 + 40.0 * (t + phase).sin(),
+        58.0 + 30.0 * (0.7 * t + phase).cos(),
+        355.0 + 50.0 * (0.5 * t).sin(),
+    );
+    let palm = RigidTransform::from_axis_angle(
+        &[0.3 * (t + phase).sin(), 2.6 + 0.2 * t.cos(), 0.4],
+        &[3],
+        Vector3::zeros(),
+    )
+    .expect("finite");
+    let lengths = bone_lengths(subject);
+    let mut hope = [[0.0; 3]; NUM_HAND_JOINTS];
+    hope[0] = to_world.apply(&wrist_c).coords.into();
+    for (f, len) in lengths.iter().enumerate() {
+        let spread = (f as f64 - 2.0) * 0.22 + if f == 0 { -0.5 } else { 0.0 };
+        let curl = 0.25 + 0.25 * (1.3 * t + f as f64 + phase).sin().abs();
+        let mut p = wrist_c;
+        let mut angle: f64 = 0.0;
+        for (b, l) in len.iter().enumerate() {
+            let dir = Vector3::new(
+                spread.sin() * angle.cos(),
+                -angle.sin(),
+                spread.cos() * angle.cos(),
+            );
+            p += palm.apply_vector(&dir) * *l;
+            hope[1 + 4 * f + b] = to_world.apply(&p).coords.into();
+            angle += if b == 0 { 0.1 } else { curl };
+        }
+    }
+    hope
+}
+
+/// The object pose of one frame: model (mm) → world, near the hand.
+fn object_pose(wrist_world: [f64; 3], t: f64, phase: f64) -> RigidTransform {
+    let rotvec = [
+        1.2 + 0.5 * (t + phase).sin(),
+        0.4 * (0.8 * t).cos() - 0.2,
+        0.6 * t + phase,
+    ];
+    let offset = Vector3::new(30.0, 40.0 * (0.5 * t).cos(), 60.0);
+    RigidTransform::from_axis_angle(&rotvec, &[3], Vector3::from(wrist_world) + offset)
+        .expect("finite")
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent).map_err(DataError::io(parent))?;
+    }
+    std::fs::write(path, bytes).map_err(DataError::io(path))
+}
+
+fn gray_jpeg() -> Result<Vec<u8>> {
+    let (w, h) = crate::fpha::index::COLOR_SIZE;
+    let img = image::RgbImage::from_fn(w, h, |x, y| {
+        image::Rgb([(60 + x / 16) as u8, (60 + y / 12) as u8, 90])
+    });
+    let mut out = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut out),
+        image::ImageFormat::Jpeg,
+    )
+    .map_err(|e| DataError::invalid("synthetic image", e.to_string()))?;
+    Ok(out)
+}
+
+/// Writes the tree under `root` (created if needed).
+pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
+    let mut report = SynthReport::default();
+    let jpeg = match config.images {
+        SynthImages::Jpeg => Some(gray_jpeg()?),
+        SynthImages::Placeholder => None,
+    };
+    let mut rng = Rng(config.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut split_train = Vec::new();
+    let mut split_test = Vec::new();
+    let mut objects_written = Vec::new();
+    // Which sequence carries which quirk (the first posed-object action of the first subject).
+    let posed: Vec<&String> = config
+        .actions
+        .iter()
+        .filter(|a| crate::fpha::index::POSED_OBJECTS.contains(&object_of_action(a)))
+        .collect();
+    for &subject in &config.subjects {
+        let mut info = format!(
+            "Subject {subject}\nsynthetic, written by hope-data\naction sequence  frames\n"
+        );
+        for (a, action) in config.actions.iter().enumerate() {
+            let object = object_of_action(action);
+            let has_object = posed.contains(&action);
+            for seq in 1..=config.sequences {
+                let rel = PathBuf::from(format!("Subject_{subject}"))
+                    .join(action)
+                    .join(seq.to_string());
+                let phase = rng.next() * 3.0;
+                let first_posed =
+                    has_object && subject == config.subjects[0] && posed.first() == Some(&action);
+                let quirk = |n: u32| config.quirks && first_posed && seq == n;
+                let mut skel = String::new();
+                let mut poses = String::new();
+                for frame in 0..config.frames {
+                    let t = frame as f64 * 0.05;
+                    let joints = hand(subject, t, phase);
+                    let mut native = [[0.0; 3]; NUM_HAND_JOINTS];
+                    for (k, &n) in FPHA_TO_HOPE.iter().enumerate() {
+                        native[n] = joints[k];
+                    }
+                    let _ = write!(skel, "{frame:04}");
+                    for v in native.iter().flatten() {
+                        let _ = write!(skel, " {v:.6}");
+                    }
+                    skel.push_str(if quirk(2) { "\r\n" } else { "\n" });
+                    let pose = object_pose(joints[0], t, phase).to_matrix();
+                    // A missing pose line (frame 2 of sequence 1).
+                    if !(quirk(1) && frame == 2) {
+                        let _ = write!(poses, "{frame:04}");
+                        for c in 0..4 {
+                            for r in 0..4 {
+                                let _ = write!(poses, " {:.7e}", pose[(r, c)]);
+                            }
+                        }
+                        poses.push('\n');
+                    }
+                    let color = root
+                        .join(VIDEO_DIR)
+                        .join(&rel)
+                        .join("color")
+                        .join(format!("color_{frame:04}.jpeg"));
+                    write(&color, jpeg.as_deref().unwrap_or(&[]))?;
+                }
+                report.frames += config.frames as usize;
+                let skel_path = root
+                    .join(HAND_ANNOTATION_DIRS[0])
+                    .join(&rel)
+                    .join("skeleton.txt");
+                if quirk(3) && config.sequences >= 3 {
+                    // Empty skeleton file (as three real ones are).
+                    skel.clear();
+                    report.frames_missing_annotation += config.frames as usize;
+                    report
+                        .quirks
+                        .push((skel_path.clone(), "empty skeleton.txt"));
+                } else if quirk(2) {
+                    // CRLF endings, and the last two skeleton lines missing.
+                    let keep: Vec<&str> = skel.split_inclusive("\r\n").collect();
+                    skel = keep[..keep.len().saturating_sub(2)].concat();
+                    report.frames_missing_annotation += 2.min(config.frames as usize);
+                    report.quirks.push((
+                        skel_path.clone(),
+                        "CRLF, skeleton shorter than the image list",
+                    ));
+                }
+                write(&skel_path, skel.as_bytes())?;
+                if has_object {
+                    let pose_path = root
+                        .join(OBJECT_ANNOTATION_DIRS[0])
+                        .join(&rel)
+                        .join("object_pose.txt");
+                    if quirk(1) && config.frames > 2 {
+                        report.frames_missing_annotation += 1;
+                        report
+                            .quirks
+                            .push((pose_path.clone(), "missing pose line for frame 2"));
+                    }
+                    write(&pose_path, poses.as_bytes())?;
+                    report.object_frames += config.frames as usize;
+                    if !objects_written.contains(&object) {
+                        objects_written.push(object);
+                    }
+                }
+                let entry = format!("{} {a}", rel.display());
+                if seq % 2 == 1 {
+                    split_train.push(entry)
+                } else {
+                    split_test.push(entry)
+                }
+                let _ = writeln!(info, "{action} {seq}  {}", config.frames);
+            }
+        }
+        write(
+            &root
+                .join(SUBJECTS_INFO_DIR)
+                .join(format!("Subject_{subject}_info.txt")),
+            info.as_bytes(),
+        )?;
+    }
+    for object in objects_written {
+        let (mesh, ascii) = object_model(object);
+        let dir = root.join(MODELS_DIR).join(format!("{object}_model"));
+        let bytes = if ascii {
+            mesh.to_ascii_ply().into_bytes()
+        } else {
+            mesh.to_binary_ply(false)
+        };
+        write(&dir.join(format!("{object}_model.ply")), &bytes)?;
+    }
+    let mut split = format!("Training {}\n", split_train.len());
+    split_train.iter().for_each(|l| {
+        split.push_str(l);
+        split.push('\n');
+    });
+    let _ = writeln!(split, "Test {}", split_test.len());
+    split_test.iter().for_each(|l| {
+        split.push_str(l);
+        split.push('\n');
+    });
+    write(&root.join(ACTION_SPLIT_FILE), split.as_bytes())?;
+    let mut info = String::from("action_id action_name object_id object_name\n");
+    for (a, action) in config.actions.iter().enumerate() {
+        let _ = writeln!(
+            info,
+            "{}   {action}  {}  {}",
+            a + 1,
+            a + 1,
+            object_of_action(action)
+        );
+    }
+    write(&root.join(ACTION_OBJECT_INFO_FILE), info.as_bytes())?;
+    Ok(report)
+}
