@@ -2,6 +2,7 @@
 
 mod corners;
 mod demo;
+mod fpha;
 mod fsutil;
 mod npy;
 mod score;
@@ -10,7 +11,6 @@ mod tidy;
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
-use hope_eval::Alignment;
 use hope_geom::ObbMethod;
 
 #[derive(Parser)]
@@ -31,6 +31,18 @@ enum Task {
         #[arg(long, default_value = "target/hope-demo")]
         out: PathBuf,
     },
+    /// Writes a synthetic dataset tree.
+    #[command(subcommand)]
+    Synth(Dataset<fpha::SynthArgs>),
+    /// Turns a dataset tree into HOPE `.npy` files and `summary.json`.
+    #[command(subcommand)]
+    Prepare(Dataset<fpha::PrepareArgs>),
+    /// Validates a dataset tree without writing anything.
+    #[command(subcommand)]
+    Check(Dataset<RootArg>),
+    /// Draws one frame's annotation on its colour image.
+    #[command(subcommand)]
+    Overlay(Dataset<OverlayArgs>),
     /// Prints the 8 box corners of a mesh (PLY or OBJ) as JSON, in the model frame.
     Corners {
         /// The mesh file.
@@ -44,51 +56,47 @@ enum Task {
         obb: ObbMethod,
     },
     /// Scores predicted 3D keypoints against ground truth (N×K×3 .npy, K = 21 or 29).
-    Score {
-        /// Predictions.
-        #[arg(long)]
-        pred: PathBuf,
-        /// Ground truth.
-        #[arg(long)]
-        gt: PathBuf,
-        /// none | root | procrustes | scale-trans.
-        #[arg(long, default_value = "none")]
-        align: Alignment,
-        /// Units of both arrays.
-        #[arg(long, value_enum, default_value = "mm")]
-        units: score::Units,
-        /// Joint order of both arrays.
-        #[arg(long, value_enum, default_value = "hope")]
-        order: score::Order,
-        /// Score the wrist only (HO-3D evaluation frames).
-        #[arg(long)]
-        wrist_only: bool,
-        /// Also write a report folder (metrics, CSVs, report.md, plots).
-        #[arg(long)]
-        report: Option<PathBuf>,
-    },
+    Score(score::ScoreArgs),
+}
+
+/// The dataset a task applies to.
+#[derive(Subcommand)]
+enum Dataset<A: clap::Args> {
+    /// First-Person Hand Action benchmark.
+    Fpha(A),
+}
+
+#[derive(clap::Args)]
+struct RootArg {
+    /// The dataset root.
+    #[arg(long)]
+    root: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct OverlayArgs {
+    /// The dataset root.
+    #[arg(long)]
+    root: PathBuf,
+    /// Subject_N/<action>/<seq>/<frame>.
+    #[arg(long)]
+    frame: String,
+    /// Output image (PNG; an SVG is written beside it).
+    #[arg(long)]
+    out: PathBuf,
+    /// Box method for the corners.
+    #[arg(long, default_value = "pca")]
+    obb: ObbMethod,
 }
 
 fn main() -> anyhow::Result<()> {
     match Cli::parse().task {
         Task::Demo { quick, out } => demo::run(quick, &out),
+        Task::Synth(Dataset::Fpha(a)) => fpha::run_synth(&a),
+        Task::Prepare(Dataset::Fpha(a)) => fpha::run_prepare(&a).map(|_| ()),
+        Task::Check(Dataset::Fpha(a)) => fpha::run_check(&a.root),
+        Task::Overlay(Dataset::Fpha(a)) => fpha::run_overlay(&a.root, &a.frame, a.obb, &a.out),
         Task::Corners { mesh, scale, obb } => corners::run(&mesh, scale, obb),
-        Task::Score {
-            pred,
-            gt,
-            align,
-            units,
-            order,
-            wrist_only,
-            report,
-        } => score::run(&score::ScoreArgs {
-            pred,
-            gt,
-            align,
-            units,
-            order,
-            wrist_only,
-            report,
-        }),
+        Task::Score(a) => score::run(&a),
     }
 }

@@ -35,13 +35,28 @@ pub enum Order {
 }
 
 /// The flags of `score`.
+#[derive(clap::Args, Debug, Clone)]
 pub struct ScoreArgs {
+    /// Predictions.
+    #[arg(long)]
     pub pred: PathBuf,
+    /// Ground truth.
+    #[arg(long)]
     pub gt: PathBuf,
+    /// none | root | procrustes | scale-trans.
+    #[arg(long, default_value = "none")]
     pub align: Alignment,
+    /// Units of both arrays.
+    #[arg(long, value_enum, default_value = "mm")]
     pub units: Units,
+    /// Joint order of both arrays.
+    #[arg(long, value_enum, default_value = "hope")]
     pub order: Order,
+    /// Score the wrist only (HO-3D evaluation frames).
+    #[arg(long)]
     pub wrist_only: bool,
+    /// Also write a report folder (metrics, CSVs, report.md, plots).
+    #[arg(long)]
     pub report: Option<PathBuf>,
 }
 

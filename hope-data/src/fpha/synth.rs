@@ -195,7 +195,11 @@ fn hand(subject: u32, t: f64, phase: f64) -> [[f64; 3]; NUM_HAND_JOINTS] {
         355.0 + 50.0 * (0.5 * t).sin(),
     );
     let palm = RigidTransform::from_axis_angle(
-        &[0.3 * (t + phase).sin(), 2.6 + 0.2 * t.cos(), 0.4],
+        &[
+            0.3 * (t + phase).sin(),
+            0.3 * t.cos(),
+            0.4 * (0.5 * t + phase).sin(),
+        ],
         &[3],
         Vector3::zeros(),
     )
@@ -209,10 +213,11 @@ fn hand(subject: u32, t: f64, phase: f64) -> [[f64; 3]; NUM_HAND_JOINTS] {
         let mut p = wrist_c;
         let mut angle: f64 = 0.0;
         for (b, l) in len.iter().enumerate() {
+            // Fingers point up the image (−y), spread along x, and curl away from the camera.
             let dir = Vector3::new(
                 spread.sin() * angle.cos(),
-                -angle.sin(),
-                spread.cos() * angle.cos(),
+                -spread.cos() * angle.cos(),
+                angle.sin(),
             );
             p += palm.apply_vector(&dir) * *l;
             hope[1 + 4 * f + b] = to_world.apply(&p).coords.into();
@@ -229,7 +234,7 @@ fn object_pose(wrist_world: [f64; 3], t: f64, phase: f64) -> RigidTransform {
         0.4 * (0.8 * t).cos() - 0.2,
         0.6 * t + phase,
     ];
-    let offset = Vector3::new(30.0, 40.0 * (0.5 * t).cos(), 60.0);
+    let offset = Vector3::new(20.0 + 20.0 * (0.5 * t).cos(), -60.0, 50.0);
     RigidTransform::from_axis_angle(&rotvec, &[3], Vector3::from(wrist_world) + offset)
         .expect("finite")
 }

@@ -18,7 +18,7 @@ pub struct Overlay2d {
     pub size: (u32, u32),
     /// Ground truth.
     pub gt: Vec<[f64; 2]>,
-    /// Prediction.
+    /// Prediction (empty: draw the ground truth alone, e.g. to look at an annotation).
     pub pred: Vec<[f64; 2]>,
 }
 
@@ -49,6 +49,9 @@ impl Figure for Overlay2d {
             (&self.gt, PALETTE[2], "ground truth"),
             (&self.pred, PALETTE[1], "prediction"),
         ] {
+            if pose.is_empty() {
+                continue;
+            }
             let px = |j: usize| (pose[j][0].round() as i32, pose[j][1].round() as i32);
             for [a, b] in segments(pose.len()) {
                 area.draw(&PathElement::new(vec![px(a), px(b)], color.stroke_width(3)))

@@ -1,0 +1,269 @@
+//! `cargo xtask {synth,prepare,check,overlay} fpha …`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use hope_data::fpha::synth::{write_tree, SynthConfig, SynthImages};
+use hope_data::fpha::{
+    check, prepare, Arithmetic, FrameIndex, Part, PrepareOptions, Prepared, SplitKind,
+};
+use hope_eval::plots::{overlay_2d, Overlay2d};
+use hope_geom::ObbMethod;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::fsutil::write_atomic;
+
+/// Flags of `prepare fpha`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PrepareArgs {
+    /// The FPHA root (holding Video_files, Hand_pose_annotation_v1, …).
+    #[arg(long)]
+    pub root: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// pca (the paper's) | min-volume (exact) | trimesh (the official script's) | aabb.
+    #[arg(long, default_value = "pca")]
+    pub obb: ObbMethod,
+    /// hope | action | cross-subject.
+    #[arg(long, default_value = "hope")]
+    pub split: SplitKind,
+    /// A frame without its skeleton or pose line is an error instead of a reported skip.
+    #[arg(long)]
+    pub strict: bool,
+    /// f64 throughout instead of the official script's float32 rounding.
+    #[arg(long)]
+    pub exact: bool,
+}
+
+pub fn run_prepare(args: &PrepareArgs) -> anyhow::Result<Prepared> {
+    let index = FrameIndex::build(&args.root)?;
+    let options = PrepareOptions {
+        obb: args.obb,
+        split: args.split,
+        strict: args.strict,
+        arithmetic: if args.exact {
+            Arithmetic::Exact
+        } else {
+            Arithmetic::Official
+        },
+    };
+    let bar = ProgressBar::new(index.frames.len() as u64);
+    bar.set_style(ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} frames {per_sec} {eta}",
+    )?);
+    if index.frames.len() < 5000 {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let prepared = prepare(&index, &options, |n| bar.inc(n as u64))?;
+    bar.finish_and_clear();
+    prepared.write_npy(&args.out)?;
+    let summary = summary(args, &prepared);
+    write_atomic(
+        &args.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    for part in Part::ALL {
+        let d = &prepared.parts[&part];
+        println!(
+            "{:<5} {:>7} frames, {:>5.1}% with a keypoint outside the image",
+            part.name(),
+            d.images.len(),
+            percent(d.outside_image, d.images.len())
+        );
+    }
+    println!(
+        "skipped {} frames (see summary.json)",
+        prepared.skipped.len()
+    );
+    for s in prepared.skipped.iter().take(5) {
+        println!("  {}: {}", s.image.display(), s.reason);
+    }
+    println!("wrote {}", args.out.display());
+    Ok(prepared)
+}
+
+fn percent(a: usize, b: usize) -> f64 {
+    if b == 0 {
+        0.0
+    } else {
+        100.0 * a as f64 / b as f64
+    }
+}
+
+fn summary(args: &PrepareArgs, p: &Prepared) -> serde_json::Value {
+    let parts: serde_json::Map<_, _> = Part::ALL
+        .iter()
+        .map(|part| (part.name().to_string(), p.parts[part].images.len().into()))
+        .collect();
+    let outside: serde_json::Map<_, _> = Part::ALL
+        .iter()
+        .map(|part| {
+            (
+                part.name().to_string(),
+                (percent(p.parts[part].outside_image, p.parts[part].images.len()) / 100.0).into(),
+            )
+        })
+        .collect();
+    let all_outside: usize = p.parts.values().map(|d| d.outside_image).sum();
+    serde_json::json!({
+        "root": args.root.display().to_string(),
+        "obb": args.obb.name(),
+        "split": args.split.name(),
+        "arithmetic": if args.exact { "exact" } else { "official" },
+        "corner_order": "binary: node 21 + i, i = 4*[axis0 max] + 2*[axis1 max] + [axis2 max]",
+        "frames": parts,
+        "fraction_with_keypoint_outside_image": outside,
+        "fraction_with_keypoint_outside_image_all": percent(all_outside, p.frames()) / 100.0,
+        "skipped_frames": p.skipped.len(),
+        "skipped": p.skipped.iter().map(|s| serde_json::json!({"image": s.image.display().to_string(), "reason": s.reason})).collect::<Vec<_>>(),
+        "sequences_without_object_pose": p.sequences_without_pose.iter().map(|s| s.display().to_string()).collect::<Vec<_>>(),
+        "frames_not_in_split": p.frames_not_in_split,
+        "models": p.models.iter().map(|(o, (path, _))| (o.clone(), serde_json::Value::from(path.display().to_string()))).collect::<serde_json::Map<_, _>>(),
+    })
+}
+
+/// `check fpha --root DIR`: prints the report; fails when a file is malformed.
+pub fn run_check(root: &Path) -> anyhow::Result<()> {
+    let report = check(root)?;
+    print!("{}", report.to_text());
+    if report.has_errors() {
+        bail!(
+            "{} malformed file(s) in {}",
+            report.errors.len(),
+            root.display()
+        );
+    }
+    Ok(())
+}
+
+/// `overlay fpha --root DIR --frame Subject_1/put_salt/1/0 --out FILE.png`.
+pub fn run_overlay(root: &Path, frame: &str, obb: ObbMethod, out: &Path) -> anyhow::Result<()> {
+    let parts: Vec<&str> = frame.split('/').collect();
+    let [subject, action, seq, n] = parts[..] else {
+        bail!("--frame: expected Subject_N/<action>/<seq>/<frame>, got '{frame}'");
+    };
+    let index = FrameIndex::build(root)?;
+    let (s, seq_data) = index
+        .sequences
+        .iter()
+        .enumerate()
+        .find(|(_, q)| {
+            q.key.subject_name() == subject
+                && q.key.action == action
+                && q.key.seq.to_string() == seq
+        })
+        .with_context(|| format!("no sequence {subject}/{action}/{seq} in {}", root.display()))?;
+    let n: u32 = n
+        .parse()
+        .with_context(|| format!("frame '{n}' is not a number"))?;
+    let f = index
+        .frames_of(s)
+        .iter()
+        .find(|f| f.frame == n)
+        .with_context(|| {
+            format!(
+                "no colour frame {n} in {}",
+                seq_data.key.rel_path().display()
+            )
+        })?;
+    let data = index.load(s)?;
+    let sk = data
+        .skeleton
+        .as_ref()
+        .and_then(|k| k.frames.iter().find(|x| x.frame == n))
+        .context("no skeleton line for this frame")?;
+    let object = seq_data
+        .object
+        .as_deref()
+        .context("this action has no posed object")?;
+    let pose = data
+        .object_pose
+        .as_ref()
+        .and_then(|p| p.frames.iter().find(|x| x.frame == n))
+        .context("no object pose for this frame")?;
+    let models = index
+        .root
+        .models
+        .as_ref()
+        .context("no Object_models folder")?;
+    let model = hope_data::fpha::index::model_candidates(models, object)
+        .into_iter()
+        .find(|p| p.is_file())
+        .context("model not found")?;
+    let corners = hope_data::fpha::annotate::object_corners_mm(&model, obb)?;
+    let a = hope_data::fpha::annotate_frame(sk, pose, &corners, Arithmetic::Official);
+    let img = image::open(&f.color)
+        .with_context(|| format!("decoding {}", f.color.display()))?
+        .to_rgb8();
+    let overlay = Overlay2d {
+        size: img.dimensions(),
+        gt: a.points2d.to_vec(),
+        pred: Vec::new(),
+    };
+    let stem = out.with_extension("");
+    let files = overlay_2d(Some(&img), &overlay, &stem)?;
+    println!(
+        "wrote {}",
+        files
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Ok(())
+}
+
+/// Flags of `synth fpha`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SynthArgs {
+    /// Where to write the tree.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Subject numbers.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    pub subjects: Vec<u32>,
+    /// Actions (those of juice_bottle, liquid_soap, milk, salt get object poses).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "open_juice_bottle,pour_liquid_soap,pour_milk,put_salt,charge_cell_phone"
+    )]
+    pub actions: Vec<String>,
+    /// Sequences per subject and action.
+    #[arg(long, default_value_t = 3)]
+    pub sequences: u32,
+    /// Frames per sequence.
+    #[arg(long, default_value_t = 8)]
+    pub frames: u32,
+    /// Real 1920×1080 JPEG frames instead of empty placeholder files.
+    #[arg(long)]
+    pub jpeg: bool,
+    /// Add the real release's quirks (empty file, CRLF, missing lines).
+    #[arg(long)]
+    pub quirks: bool,
+}
+
+pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
+    let config = SynthConfig {
+        subjects: a.subjects.clone(),
+        actions: a.actions.clone(),
+        sequences: a.sequences,
+        frames: a.frames,
+        images: if a.jpeg {
+            SynthImages::Jpeg
+        } else {
+            SynthImages::Placeholder
+        },
+        quirks: a.quirks,
+        seed: 1,
+    };
+    let r = write_tree(&a.out, &config)?;
+    println!(
+        "wrote {} frames ({} with object poses) to {}",
+        r.frames,
+        r.object_frames,
+        a.out.display()
+    );
+    Ok(())
+}
