@@ -82,7 +82,7 @@ pub struct SynthReport {
 pub fn object_model(object: &str) -> (Mesh, bool) {
     match object {
         "juice_bottle" => (bottle(0.034, 1.15, 0.21), false),
-        "milk" => (carton(0.036, 0.033, 0.095), true),
+        "milk" => (bottle(0.036, 1.25, 0.2), true),
         "liquid_soap" => (bottle(0.028, 1.6, 0.18), false),
         _ => (bottle(0.02, 1.3, 0.09), true), // salt
     }
@@ -123,40 +123,6 @@ pub fn bottle(radius: f64, ellipticity: f64, height: f64) -> Mesh {
         faces.push([bottom, idx(0, s + 1), idx(0, s)]);
         faces.push([top, idx(rings - 1, s), idx(rings - 1, s + 1)]);
     }
-    Mesh::new(vertices, faces).expect("generated mesh is valid")
-}
-
-/// A carton with a gable top.
-pub fn carton(w: f64, d: f64, h: f64) -> Mesh {
-    let mut vertices: Vec<Point3<f64>> = (0..8)
-        .map(|i| {
-            Point3::new(
-                if i & 4 != 0 { w } else { -w },
-                if i & 2 != 0 { d } else { -d },
-                if i & 1 != 0 { h } else { -h },
-            )
-        })
-        .collect();
-    vertices.push(Point3::new(0.0, -d, h + 0.025));
-    vertices.push(Point3::new(0.0, d, h + 0.025));
-    let faces = vec![
-        [0, 2, 6],
-        [0, 6, 4],
-        [0, 4, 5],
-        [0, 5, 1],
-        [4, 6, 7],
-        [4, 7, 5],
-        [2, 3, 7],
-        [2, 7, 6],
-        [0, 1, 3],
-        [0, 3, 2],
-        [1, 5, 8],
-        [3, 9, 7],
-        [1, 8, 9],
-        [1, 9, 3],
-        [5, 7, 9],
-        [5, 9, 8],
-    ];
     Mesh::new(vertices, faces).expect("generated mesh is valid")
 }
 
