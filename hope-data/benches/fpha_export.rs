@@ -11,7 +11,14 @@ use hope_geom::ObbMethod;
 pub fn fpha_like_config(frames: u32) -> SynthConfig {
     SynthConfig {
         subjects: (1..=6).collect(),
-        actions: ["open_juice_bottle", "pour_liquid_soap", "pour_milk", "put_salt"].map(String::from).to_vec(),
+        actions: [
+            "open_juice_bottle",
+            "pour_liquid_soap",
+            "pour_milk",
+            "put_salt",
+        ]
+        .map(String::from)
+        .to_vec(),
         sequences: 9,
         frames,
         images: SynthImages::Placeholder,
@@ -31,7 +38,15 @@ fn export(c: &mut Criterion) {
         group.bench_function(format!("{} frames, {obb}", report.frames), |b| {
             b.iter(|| {
                 let index = FrameIndex::build(&root.join("tree")).unwrap();
-                let prepared = prepare(&index, &PrepareOptions { obb, ..Default::default() }, |_| {}).unwrap();
+                let prepared = prepare(
+                    &index,
+                    &PrepareOptions {
+                        obb,
+                        ..Default::default()
+                    },
+                    |_| {},
+                )
+                .unwrap();
                 prepared.write_npy(&root.join("out")).unwrap();
                 prepared.frames()
             })

@@ -4,6 +4,7 @@
 //!
 //! - [`fpha`]: FPHA — index, parsers, splits, validation, annotation, export, synthetic trees.
 //! - [`npy`]: writing and reading the HOPE `.npy` files.
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
 pub mod error;

@@ -1,5 +1,6 @@
 //! `cargo xtask <task>`: the hope-rs pipelines. One file per task; this file only parses flags.
 
+mod bench;
 mod corners;
 mod demo;
 mod fpha;
@@ -55,6 +56,9 @@ enum Task {
         #[arg(long, default_value = "pca")]
         obb: ObbMethod,
     },
+    /// Times a pipeline on generated data against the official script.
+    #[command(subcommand)]
+    Bench(Dataset<bench::BenchArgs>),
     /// Scores predicted 3D keypoints against ground truth (N×K×3 .npy, K = 21 or 29).
     Score(score::ScoreArgs),
 }
@@ -98,5 +102,6 @@ fn main() -> anyhow::Result<()> {
         Task::Overlay(Dataset::Fpha(a)) => fpha::run_overlay(&a.root, &a.frame, a.obb, &a.out),
         Task::Corners { mesh, scale, obb } => corners::run(&mesh, scale, obb),
         Task::Score(a) => score::run(&a),
+        Task::Bench(Dataset::Fpha(a)) => bench::run(&a),
     }
 }

@@ -60,7 +60,14 @@ pub struct ScoreArgs {
     pub report: Option<PathBuf>,
 }
 
+/// Prints [`score`]'s JSON.
 pub fn run(args: &ScoreArgs) -> anyhow::Result<()> {
+    println!("{}", serde_json::to_string_pretty(&score(args)?)?);
+    Ok(())
+}
+
+/// Scores and, with `--report`, writes the report folder; returns the JSON summary.
+pub fn score(args: &ScoreArgs) -> anyhow::Result<serde_json::Value> {
     let load = |p: &Path| -> anyhow::Result<Keypoints> {
         let kp = read_keypoints(p)?;
         if kp.d() != 3 {
@@ -117,7 +124,6 @@ pub fn run(args: &ScoreArgs) -> anyhow::Result<()> {
     json["keypoints"] = gt.k().into();
     json["alignment"] = args.align.name().into();
     json["wrist_only"] = args.wrist_only.into();
-    println!("{}", serde_json::to_string_pretty(&json)?);
 
     if let Some(dir) = &args.report {
         let info = ReportInfo {
@@ -140,7 +146,7 @@ pub fn run(args: &ScoreArgs) -> anyhow::Result<()> {
         files.extend(plots(dir, &result, &aligned, &gt)?);
         eprintln!("report: {} files in {}", files.len(), dir.display());
     }
-    Ok(())
+    Ok(json)
 }
 
 fn plots(

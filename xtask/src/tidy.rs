@@ -46,6 +46,17 @@ mod tests {
     }
 
     #[test]
+    fn hope_data_has_no_deep_learning_dependency() {
+        let allowed = ["hope-geom", "nalgebra", "thiserror", "npyz", "image"];
+        for dep in dependencies(&read("hope-data/Cargo.toml")) {
+            assert!(
+                allowed.contains(&dep.as_str()),
+                "hope-data must not depend on {dep}"
+            );
+        }
+    }
+
+    #[test]
     fn hope_eval_depends_on_geometry_only() {
         let required = ["hope-geom", "nalgebra", "thiserror"];
         let optional = ["serde_json", "plotters", "dejavu", "image"];
@@ -90,7 +101,7 @@ mod tests {
 
     #[test]
     fn library_crates_have_a_readme() {
-        for krate in ["hope-geom", "hope-eval"] {
+        for krate in ["hope-geom", "hope-data", "hope-eval"] {
             let readme = read(&format!("{krate}/README.md"));
             assert!(
                 readme.contains("```rust"),

@@ -1,0 +1,111 @@
+//! `cargo xtask bench fpha [--frames N] [--official make_data.py]`: annotation export on a
+//! generated FPHA-like tree (216 sequences), ours against the official script in the same run.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use hope_data::fpha::synth::{write_tree, SynthConfig, SynthImages};
+use hope_data::fpha::{prepare, FrameIndex, PrepareOptions};
+use hope_geom::ObbMethod;
+
+/// Flags of `bench fpha`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct BenchArgs {
+    /// Frames per sequence (93 gives ~20,000 frames over 216 sequences).
+    #[arg(long, default_value_t = 93)]
+    pub frames: u32,
+    /// The official `datasets/fhad/make_data.py` to time on the same tree (needs python3 with
+    /// numpy and trimesh).
+    #[arg(long)]
+    pub official: Option<PathBuf>,
+    /// Working folder.
+    #[arg(long, default_value = "target/hope-bench")]
+    pub out: PathBuf,
+}
+
+pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
+    let tree = a.out.join("tree");
+    let _ = std::fs::remove_dir_all(&a.out);
+    let config = SynthConfig {
+        subjects: (1..=6).collect(),
+        actions: [
+            "open_juice_bottle",
+            "pour_liquid_soap",
+            "pour_milk",
+            "put_salt",
+        ]
+        .map(String::from)
+        .to_vec(),
+        sequences: 9,
+        frames: a.frames,
+        images: SynthImages::Placeholder,
+        quirks: false,
+        seed: 7,
+    };
+    let report = write_tree(&tree, &config)?;
+    println!(
+        "tree: {} frames in 216 sequences ({})",
+        report.frames,
+        tree.display()
+    );
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let start = Instant::now();
+        let index = FrameIndex::build(&tree)?;
+        let prepared = prepare(
+            &index,
+            &PrepareOptions {
+                obb: ObbMethod::Trimesh,
+                ..Default::default()
+            },
+            |_| {},
+        )?;
+        prepared.write_npy(&a.out.join("ours"))?;
+        best = best.min(start.elapsed().as_secs_f64());
+    }
+    let ours = report.frames as f64 / best;
+    println!("hope-rs  prepare (trimesh boxes, best of 5): {best:.3} s = {ours:.0} frames/s");
+    if let Some(script) = &a.official {
+        let official = time_official(script, &tree, &a.out.join("official"))?;
+        let rate = report.frames as f64 / official;
+        println!("official make_data.py: {official:.3} s = {rate:.0} frames/s");
+        println!("ratio: {:.1}× faster", ours / rate);
+    }
+    Ok(())
+}
+
+fn time_official(script: &Path, tree: &Path, work: &Path) -> anyhow::Result<f64> {
+    let source =
+        std::fs::read_to_string(script).with_context(|| format!("reading {}", script.display()))?;
+    let root = std::fs::canonicalize(tree)?;
+    let lines: Vec<&str> = source
+        .lines()
+        .filter(|l| l.trim_start().starts_with("root = "))
+        .collect();
+    if lines.len() != 1 {
+        bail!(
+            "{}: expected one `root = …` line to point at the tree, found {}",
+            script.display(),
+            lines.len()
+        );
+    }
+    let patched = source.replace(
+        lines[0],
+        &format!("root = {:?}", root.display().to_string()),
+    );
+    std::fs::create_dir_all(work)?;
+    std::fs::write(work.join("make_data.py"), patched)?;
+    let start = Instant::now();
+    let status = std::process::Command::new("python3")
+        .arg("make_data.py")
+        .current_dir(work)
+        .stdout(std::process::Stdio::null())
+        .status()
+        .context("running python3")?;
+    let elapsed = start.elapsed().as_secs_f64();
+    if !status.success() {
+        bail!("the official script failed ({status})");
+    }
+    Ok(elapsed)
+}
