@@ -34,7 +34,7 @@ fn export(c: &mut Criterion) {
     let mut group = c.benchmark_group("fpha export");
     group.sample_size(10);
     group.throughput(Throughput::Elements(report.frames as u64));
-    for obb in [ObbMethod::Pca, ObbMethod::Trimesh] {
+    for obb in [ObbMethod::Pca, ObbMethod::MinVolume] {
         group.bench_function(format!("{} frames, {obb}", report.frames), |b| {
             b.iter(|| {
                 let index = FrameIndex::build(&root.join("tree")).unwrap();

@@ -14,7 +14,7 @@ fn export_equals_the_official_script() {
     let root = fixture.join("tree");
     let index = FrameIndex::build(&root).unwrap();
     let options = PrepareOptions {
-        obb: ObbMethod::Trimesh,
+        obb: ObbMethod::MinVolume,
         arithmetic: Arithmetic::Official,
         ..Default::default()
     };

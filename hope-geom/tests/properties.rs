@@ -87,7 +87,7 @@ proptest! {
     #[test]
     fn oriented_boxes_move_with_the_points(points in cloud(), pose in rigid()) {
         let moved = pose.apply_points(&points);
-        for method in [ObbMethod::Pca, ObbMethod::MinVolume] {
+        for method in [ObbMethod::Pca, ObbMethod::MinVolumeExact] {
             let of_moved = method.compute(&moved).unwrap();
             let moved_box = method.compute(&points).unwrap().transformed(&pose);
             prop_assert!((of_moved.volume() - moved_box.volume()).abs() < 1e-7 * (1.0 + moved_box.volume()),

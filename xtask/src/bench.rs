@@ -56,7 +56,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         let prepared = prepare(
             &index,
             &PrepareOptions {
-                obb: ObbMethod::Trimesh,
+                obb: ObbMethod::MinVolume,
                 ..Default::default()
             },
             |_| {},
@@ -65,7 +65,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
         best = best.min(start.elapsed().as_secs_f64());
     }
     let ours = report.frames as f64 / best;
-    println!("hope-rs  prepare (trimesh boxes, best of 5): {best:.3} s = {ours:.0} frames/s");
+    println!("hope-rs prepare (--obb min-volume, best of 5): {best:.3} s = {ours:.0} frames/s");
     if let Some(script) = &a.official {
         let official = time_official(script, &tree, &a.out.join("official"))?;
         let rate = report.frames as f64 / official;

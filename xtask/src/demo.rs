@@ -69,12 +69,12 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         if report.has_errors() { "ERRORS" } else { "no malformed file" }
     );
 
-    println!("\n== 3. prepare fpha --obb trimesh");
+    println!("\n== 3. prepare fpha --obb min-volume (the official script's boxes)");
     let npy = out.join("hope-npy");
     let args = PrepareArgs {
         root: tree.clone(),
         out: npy.clone(),
-        obb: ObbMethod::Trimesh,
+        obb: ObbMethod::MinVolume,
         split: SplitKind::Hope,
         strict: false,
         exact: false,
@@ -85,7 +85,7 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
     run_overlay(
         &tree,
         "Subject_1/put_salt/2/0",
-        ObbMethod::Trimesh,
+        ObbMethod::MinVolume,
         &out.join("overlay.png"),
     )?;
 

@@ -22,7 +22,7 @@ pub struct PrepareArgs {
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
-    /// pca (the paper's) | min-volume (exact) | trimesh (the official script's) | aabb.
+    /// pca (the paper's) | min-volume (the official script's, trimesh) | min-volume-exact | aabb.
     #[arg(long, default_value = "pca")]
     pub obb: ObbMethod,
     /// hope | action | cross-subject.

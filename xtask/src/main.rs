@@ -52,7 +52,7 @@ enum Task {
         /// Multiplies vertices (1000 turns FPHA's metres into its annotations' mm).
         #[arg(long, default_value_t = 1.0)]
         scale: f64,
-        /// pca | min-volume | trimesh | aabb.
+        /// pca | min-volume (official, trimesh) | min-volume-exact | aabb.
         #[arg(long, default_value = "pca")]
         obb: ObbMethod,
     },

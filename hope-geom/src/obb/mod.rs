@@ -140,16 +140,19 @@ impl Obb {
     }
 }
 
-/// How to build the object box; parsed from `pca`, `min-volume` or `aabb`.
+/// How to build the object box; parsed from `pca`, `min-volume`, `min-volume-exact` or `aabb`
+/// (`trimesh` is accepted for `min-volume`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ObbMethod {
     /// [`pca`] — the paper's method.
     #[default]
     Pca,
-    /// [`min_volume`] — the exact minimum-volume (hull-face) box, trimesh's conventions.
+    /// [`trimesh_oriented`] — the minimum-volume box as the official script computes it
+    /// (trimesh's `bounding_box_oriented`), corners in trimesh's order: the official files'.
     MinVolume,
-    /// [`trimesh_oriented`] — trimesh's own box, as the official script computes it.
-    Trimesh,
+    /// [`min_volume`] — the exact minimum over hull-face boxes (never larger than
+    /// `MinVolume`), in trimesh's axis convention.
+    MinVolumeExact,
     /// [`aabb`] — axis-aligned in the model frame.
     Aabb,
 }
@@ -159,7 +162,7 @@ impl ObbMethod {
     pub const ALL: [ObbMethod; 4] = [
         ObbMethod::Pca,
         ObbMethod::MinVolume,
-        ObbMethod::Trimesh,
+        ObbMethod::MinVolumeExact,
         ObbMethod::Aabb,
     ];
 
@@ -168,7 +171,7 @@ impl ObbMethod {
         match self {
             ObbMethod::Pca => "pca",
             ObbMethod::MinVolume => "min-volume",
-            ObbMethod::Trimesh => "trimesh",
+            ObbMethod::MinVolumeExact => "min-volume-exact",
             ObbMethod::Aabb => "aabb",
         }
     }
@@ -177,8 +180,8 @@ impl ObbMethod {
     pub fn compute(self, points: &[Point3<f64>]) -> Result<Obb> {
         match self {
             ObbMethod::Pca => pca(points),
-            ObbMethod::MinVolume => min_volume(points),
-            ObbMethod::Trimesh => trimesh_oriented(points),
+            ObbMethod::MinVolume => trimesh_oriented(points),
+            ObbMethod::MinVolumeExact => min_volume(points),
             ObbMethod::Aabb => aabb(points),
         }
     }
@@ -194,12 +197,15 @@ impl FromStr for ObbMethod {
     type Err = GeomError;
 
     fn from_str(s: &str) -> Result<Self> {
+        if s == "trimesh" {
+            return Ok(ObbMethod::MinVolume);
+        }
         ObbMethod::ALL
             .into_iter()
             .find(|m| m.name() == s)
             .ok_or_else(|| GeomError::Shape {
                 what: "bounding box method",
-                expected: "one of pca, min-volume, trimesh, aabb",
+                expected: "one of pca, min-volume, min-volume-exact, aabb",
                 got: format!("'{s}'"),
             })
     }
