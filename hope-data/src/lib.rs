@@ -3,13 +3,17 @@
 //! official PyTorch code. No deep-learning dependency.
 //!
 //! - [`fpha`]: FPHA — index, parsers, splits, validation, annotation, export, synthetic trees.
+//! - [`ho3d`]: HO-3D v2/v3 — index, meta pickles, export as the official script, synthetic trees.
 //! - [`npy`]: writing and reading the HOPE `.npy` files.
+//! - [`pickle`]: a safe pickle reader (numpy arrays, never executes anything) and a writer.
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
 pub mod error;
 pub mod fpha;
+pub mod ho3d;
 pub mod npy;
+pub mod pickle;
 
 pub use crate::error::{DataError, Result};
 pub use crate::npy::HopeSplit;

@@ -44,6 +44,23 @@ pub fn f64_array_bytes(shape: &[usize], data: &[f64]) -> Vec<u8> {
     out
 }
 
+/// Bytes of a float32 array (values rounded to f32).
+pub fn f32_array_bytes(shape: &[usize], data: &[f64]) -> Vec<u8> {
+    debug_assert_eq!(shape.iter().product::<usize>(), data.len());
+    let mut out = header("<f4", shape);
+    for v in data {
+        out.extend((*v as f32).to_le_bytes());
+    }
+    out
+}
+
+/// Bytes of a 1-D bool array.
+pub fn bool_array_bytes(flags: &[bool]) -> Vec<u8> {
+    let mut out = header("|b1", &[flags.len()]);
+    out.extend(flags.iter().map(|&b| u8::from(b)));
+    out
+}
+
 /// Bytes of a 1-D numpy unicode array (`<U{max chars}`), as `np.array(list_of_str)` makes it.
 pub fn unicode_array_bytes(strings: &[String]) -> Vec<u8> {
     if strings.is_empty() {
@@ -177,13 +194,16 @@ fn parse_header(bytes: &[u8], path: &Path) -> Result<(String, bool, Vec<usize>, 
 fn read_f64(path: &Path) -> Result<(Vec<usize>, Vec<f64>)> {
     let bytes = std::fs::read(path).map_err(DataError::io(path))?;
     let (descr, fortran, shape, offset) = parse_header(&bytes, path)?;
-    if descr != "<f8" || fortran {
+    let size = match descr.as_str() {
+        "<f8" => 8,
+        "<f4" => 4,
+        _ => 0,
+    };
+    if size == 0 || fortran {
+        let order = if fortran { " (Fortran order)" } else { "" };
         return Err(DataError::invalid(
             path,
-            format!(
-                "expected little-endian float64 in C order, got '{descr}'{}",
-                if fortran { " (Fortran order)" } else { "" }
-            ),
+            format!("expected little-endian float64 or float32 in C order, got '{descr}'{order}"),
         ));
     }
     let count = shape
@@ -191,22 +211,26 @@ fn read_f64(path: &Path) -> Result<(Vec<usize>, Vec<f64>)> {
         .try_fold(1usize, |a, &d| a.checked_mul(d))
         .ok_or_else(|| DataError::invalid(path, "shape overflows"))?;
     let data = &bytes[offset..];
-    if data.len() != count * 8 {
+    if Some(data.len()) != count.checked_mul(size) {
+        let needed = count.saturating_mul(size);
         return Err(DataError::invalid(
             path,
             format!(
-                "shape {shape:?} needs {} data bytes, the file has {}",
-                count * 8,
+                "shape {shape:?} needs {needed} data bytes, the file has {}",
                 data.len()
             ),
         ));
     }
-    Ok((
-        shape,
+    let values = if size == 8 {
         data.chunks_exact(8)
             .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
-            .collect(),
-    ))
+            .collect()
+    } else {
+        data.chunks_exact(4)
+            .map(|c| f64::from(f32::from_le_bytes(c.try_into().expect("4 bytes"))))
+            .collect()
+    };
+    Ok((shape, values))
 }
 
 fn read_strings(path: &Path) -> Result<Vec<String>> {

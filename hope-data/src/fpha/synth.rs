@@ -155,6 +155,17 @@ fn bone_lengths(subject: u32) -> [[f64; 4]; 5] {
 /// One frame's hand in HOPE order, world (depth camera) frame, mm.
 fn hand(subject: u32, t: f64, phase: f64) -> [[f64; 3]; NUM_HAND_JOINTS] {
     let to_world = fpha_color_extrinsic().inverse();
+    synthetic_hand_camera_mm(subject, t, phase)
+        .map(|p| to_world.apply(&Point3::from(p)).coords.into())
+}
+
+/// A plausible right hand in a camera frame (OpenCV axes, mm), HOPE order: the wrist around the
+/// real FPHA mean (62, 58, 355) mm, fingers up the image, per-subject fixed bone lengths.
+pub(crate) fn synthetic_hand_camera_mm(
+    subject: u32,
+    t: f64,
+    phase: f64,
+) -> [[f64; 3]; NUM_HAND_JOINTS] {
     let wrist_c = Point3::new(
         62.0 + 40.0 * (t + phase).sin(),
         58.0 + 30.0 * (0.7 * t + phase).cos(),
@@ -172,7 +183,7 @@ fn hand(subject: u32, t: f64, phase: f64) -> [[f64; 3]; NUM_HAND_JOINTS] {
     .expect("finite");
     let lengths = bone_lengths(subject);
     let mut hope = [[0.0; 3]; NUM_HAND_JOINTS];
-    hope[0] = to_world.apply(&wrist_c).coords.into();
+    hope[0] = wrist_c.coords.into();
     for (f, len) in lengths.iter().enumerate() {
         let spread = (f as f64 - 2.0) * 0.22 + if f == 0 { -0.5 } else { 0.0 };
         let curl = 0.25 + 0.25 * (1.3 * t + f as f64 + phase).sin().abs();
@@ -186,7 +197,7 @@ fn hand(subject: u32, t: f64, phase: f64) -> [[f64; 3]; NUM_HAND_JOINTS] {
                 angle.sin(),
             );
             p += palm.apply_vector(&dir) * *l;
-            hope[1 + 4 * f + b] = to_world.apply(&p).coords.into();
+            hope[1 + 4 * f + b] = p.coords.into();
             angle += if b == 0 { 0.1 } else { curl };
         }
     }

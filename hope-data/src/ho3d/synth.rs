@@ -1,0 +1,209 @@
+//! Writes synthetic HO-3D-format trees (meta pickles by [`crate::pickle::to_pickle`]), for
+//! tests and the demo.
+
+use std::path::Path;
+
+use hope_geom::nalgebra::{Rotation3, Vector3};
+use hope_geom::skeleton::{HO3D_TO_HOPE, NUM_HAND_JOINTS};
+
+use super::{EVAL_DIR, TRAIN_DIR};
+use crate::error::{DataError, Result};
+use crate::fpha::synth::synthetic_hand_camera_mm;
+use crate::pickle::{to_pickle, Dtype, NdArray, Value};
+
+/// What tree to write.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ho3dSynthConfig {
+    /// Training sequences (include `MC6` for a validation split).
+    pub train: Vec<String>,
+    /// Evaluation sequences.
+    pub evaluation: Vec<String>,
+    /// Frames per sequence.
+    pub frames: u32,
+    /// Write `train.txt` / `evaluation.txt`.
+    pub lists: bool,
+    /// A frame with `None` annotations, an `objRot` of shape (3,), float64 joints in one frame.
+    pub quirks: bool,
+}
+
+impl Ho3dSynthConfig {
+    /// Two training sequences (one is MC6), one evaluation sequence, 5 frames each, quirks on.
+    pub fn tiny() -> Self {
+        Ho3dSynthConfig {
+            train: vec!["ABF10".into(), "MC6".into()],
+            evaluation: vec!["SM1".into()],
+            frames: 5,
+            lists: true,
+            quirks: true,
+        }
+    }
+}
+
+fn array(code: &str, shape: &[usize], values: &[f64]) -> Value {
+    let dtype = Dtype::parse(code).expect("valid dtype");
+    let data = match dtype.size {
+        4 => values
+            .iter()
+            .flat_map(|v| (*v as f32).to_le_bytes())
+            .collect(),
+        _ => values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+    };
+    Value::Array(NdArray {
+        dtype,
+        shape: shape.to_vec(),
+        fortran: false,
+        data,
+    })
+}
+
+fn key(k: &str, v: Value) -> (Value, Value) {
+    (Value::Str(k.into()), v)
+}
+
+/// One frame's meta dict (metres, OpenGL frame).
+fn meta(t: f64, phase: f64, evaluation: bool, quirk: Option<u32>) -> Value {
+    // The hand in OpenCV mm → OpenGL metres, native HO-3D order.
+    let hope = synthetic_hand_camera_mm(2, t, phase)
+        .map(|p| [p[0] / 1000.0 + 0.0, -p[1] / 1000.0, -p[2] / 1000.0 - 0.15]);
+    let mut native = [[0.0; 3]; NUM_HAND_JOINTS];
+    for (k, &n) in HO3D_TO_HOPE.iter().enumerate() {
+        native[n] = hope[k];
+    }
+    let rot = Vector3::new(0.4 + 0.3 * (t + phase).sin(), -1.1, 0.2 * t);
+    let trans = Vector3::new(hope[0][0] + 0.04, hope[0][1] + 0.05, hope[0][2] - 0.03);
+    let rest: Vec<[f64; 3]> = (0..8)
+        .map(|i| {
+            [
+                if i & 4 != 0 { 0.03 } else { -0.03 },
+                if i & 2 != 0 { 0.05 } else { -0.05 },
+                if i & 1 != 0 { 0.09 } else { -0.09 },
+            ]
+        })
+        .collect();
+    let r = Rotation3::new(rot);
+    let corners: Vec<f64> = rest
+        .iter()
+        .flat_map(|p| {
+            let q = r * Vector3::from(*p) + trans;
+            [q.x, q.y, q.z]
+        })
+        .collect();
+    let hand = if evaluation {
+        array("f4", &[3], &native[0])
+    } else if quirk == Some(2) {
+        array("f8", &[21, 3], native.as_flattened())
+    } else {
+        array("f4", &[21, 3], native.as_flattened())
+    };
+    let obj_rot = if quirk == Some(1) {
+        array("f4", &[3], rot.as_slice())
+    } else {
+        array("f8", &[3, 1], rot.as_slice())
+    };
+    let mut items = vec![
+        key(
+            "camMat",
+            array(
+                "f8",
+                &[3, 3],
+                &[617.343, 0.0, 312.42, 0.0, 617.343, 241.42, 0.0, 0.0, 1.0],
+            ),
+        ),
+        key("handJoints3D", hand),
+        key("handPose", array("f4", &[48], &[0.0; 48])),
+        key("handTrans", array("f4", &[3], &native[0])),
+        key("handBeta", array("f4", &[10], &[0.0; 10])),
+        key("objRot", obj_rot),
+        key("objTrans", array("f8", &[3], trans.as_slice())),
+        key(
+            "objCorners3DRest",
+            array("f4", &[8, 3], rest.as_flattened()),
+        ),
+        key("objCorners3D", array("f4", &[8, 3], &corners)),
+        key("objName", Value::Str("011_banana".into())),
+        key("objLabel", Value::Int(10)),
+        key("camIDList", Value::List(vec![Value::Str("0".into())])),
+        key(
+            "handBoundingBox",
+            if evaluation {
+                array("f8", &[4], &[200.0, 120.0, 380.0, 300.0])
+            } else {
+                Value::None
+            },
+        ),
+    ];
+    if quirk == Some(3) {
+        // A frame without annotation: every label None.
+        for (k, v) in items.iter_mut() {
+            if k.as_text().is_some_and(|k| k != "camMat" && k != "objName") {
+                *v = Value::None;
+            }
+        }
+    }
+    Value::Dict(items)
+}
+
+/// What was written.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Ho3dSynthReport {
+    /// Training frames.
+    pub train_frames: usize,
+    /// Evaluation frames.
+    pub evaluation_frames: usize,
+    /// Frames written with `None` annotations.
+    pub frames_without_annotation: usize,
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent).map_err(DataError::io(parent))?;
+    }
+    std::fs::write(path, bytes).map_err(DataError::io(path))
+}
+
+/// Writes the tree under `root`.
+pub fn write_tree(root: &Path, config: &Ho3dSynthConfig) -> Result<Ho3dSynthReport> {
+    let mut report = Ho3dSynthReport::default();
+    for (dir, seqs, evaluation) in [
+        (TRAIN_DIR, &config.train, false),
+        (EVAL_DIR, &config.evaluation, true),
+    ] {
+        let mut list = String::new();
+        for (s, seq) in seqs.iter().enumerate() {
+            for f in 0..config.frames {
+                let name = format!("{f:04}");
+                let quirk = (config.quirks && s == 0 && !evaluation)
+                    .then_some(f)
+                    .filter(|&f| (1..=3).contains(&f));
+                let m = meta(f as f64 * 0.1, s as f64, evaluation, quirk);
+                write(
+                    &root
+                        .join(dir)
+                        .join(seq)
+                        .join("meta")
+                        .join(format!("{name}.pkl")),
+                    &to_pickle(&m),
+                )?;
+                write(
+                    &root
+                        .join(dir)
+                        .join(seq)
+                        .join("rgb")
+                        .join(format!("{name}.png")),
+                    &[],
+                )?;
+                list += &format!("{seq}/{name}\n");
+                if evaluation {
+                    report.evaluation_frames += 1
+                } else {
+                    report.train_frames += 1
+                }
+                report.frames_without_annotation += usize::from(quirk == Some(3));
+            }
+        }
+        if config.lists {
+            write(&root.join(format!("{dir}.txt")), list.as_bytes())?;
+        }
+    }
+    Ok(report)
+}

@@ -1,0 +1,947 @@
+//! The pickle virtual machine: protocols 0–5, an allow-list of globals, nothing executed.
+//!
+//! Objects live in an arena and refer to each other by index, so the memo shares them the way
+//! Python does (BUILD and APPEND on a memoised object are seen through every reference) and no
+//! input can make the decoder recurse or drop deeply. Every length read from the file is checked
+//! against the bytes that remain before anything is allocated.
+
+use std::collections::HashMap;
+
+use super::value::{Dtype, NdArray, Value};
+use super::PickleError;
+
+/// Containers nested deeper than this in the result are refused.
+pub const MAX_DEPTH: usize = 256;
+
+type Id = u32;
+
+/// What an allow-listed global does when called.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Callable {
+    Reconstruct,
+    Scalar,
+    FromBuffer,
+    NdArrayClass,
+    DtypeClass,
+    CodecsEncode,
+    CopyregReconstructor,
+    Set,
+    FrozenSet,
+    ByteArray,
+    Bytes,
+    Object,
+}
+
+fn resolve(module: &str, name: &str) -> Option<Callable> {
+    let numpy =
+        |m: &str, sub: &str| m == format!("numpy.core.{sub}") || m == format!("numpy._core.{sub}");
+    Some(match (module, name) {
+        (m, "_reconstruct") if numpy(m, "multiarray") => Callable::Reconstruct,
+        (m, "scalar") if numpy(m, "multiarray") => Callable::Scalar,
+        (m, "_frombuffer") if numpy(m, "numeric") => Callable::FromBuffer,
+        ("numpy", "ndarray") => Callable::NdArrayClass,
+        ("numpy", "dtype") => Callable::DtypeClass,
+        ("_codecs", "encode") => Callable::CodecsEncode,
+        ("copyreg" | "copy_reg", "_reconstructor") => Callable::CopyregReconstructor,
+        ("builtins" | "__builtin__", "set") => Callable::Set,
+        ("builtins" | "__builtin__", "frozenset") => Callable::FrozenSet,
+        ("builtins" | "__builtin__", "bytearray") => Callable::ByteArray,
+        ("builtins" | "__builtin__", "bytes") => Callable::Bytes,
+        ("builtins" | "__builtin__", "object") => Callable::Object,
+        _ => return None,
+    })
+}
+
+#[derive(Debug, Clone)]
+enum Node {
+    None,
+    Bool(bool),
+    Int(i64),
+    BigInt(Vec<u8>),
+    Float(f64),
+    Str(String),
+    Bytes(Vec<u8>),
+    ByteArray(Vec<u8>),
+    List(Vec<Id>),
+    Tuple(Vec<Id>),
+    Dict(Vec<(Id, Id)>),
+    Set(Vec<Id>),
+    FrozenSet(Vec<Id>),
+    Global(Callable, String),
+    Dtype(Dtype),
+    /// `_reconstruct(ndarray, …)` before its BUILD.
+    PendingArray,
+    Array(NdArray),
+    Scalar(Dtype, Vec<u8>),
+}
+
+impl Node {
+    fn kind(&self) -> &'static str {
+        match self {
+            Node::None => "None",
+            Node::Bool(_) => "bool",
+            Node::Int(_) | Node::BigInt(_) => "int",
+            Node::Float(_) => "float",
+            Node::Str(_) => "str",
+            Node::Bytes(_) => "bytes",
+            Node::ByteArray(_) => "bytearray",
+            Node::List(_) => "list",
+            Node::Tuple(_) => "tuple",
+            Node::Dict(_) => "dict",
+            Node::Set(_) => "set",
+            Node::FrozenSet(_) => "frozenset",
+            Node::Global(..) => "global",
+            Node::Dtype(_) => "numpy.dtype",
+            Node::PendingArray => "ndarray (not built)",
+            Node::Array(_) => "ndarray",
+            Node::Scalar(..) => "numpy scalar",
+        }
+    }
+}
+
+struct Vm<'a> {
+    data: &'a [u8],
+    pos: usize,
+    /// Offset of the opcode being executed (for errors).
+    op_at: usize,
+    nodes: Vec<Node>,
+    stack: Vec<Id>,
+    marks: Vec<usize>,
+    memo: HashMap<u64, Id>,
+    proto: u8,
+}
+
+/// Decodes a pickle.
+pub fn load(data: &[u8]) -> Result<Value, PickleError> {
+    let mut vm = Vm {
+        data,
+        pos: 0,
+        op_at: 0,
+        nodes: Vec::new(),
+        stack: Vec::new(),
+        marks: Vec::new(),
+        memo: HashMap::new(),
+        proto: 0,
+    };
+    let top = vm.run()?;
+    vm.convert(top, 0)
+}
+
+impl<'a> Vm<'a> {
+    fn err(&self, message: impl Into<String>) -> PickleError {
+        PickleError::Invalid {
+            offset: self.op_at,
+            message: message.into(),
+        }
+    }
+
+    fn take(&mut self, n: u64) -> Result<&'a [u8], PickleError> {
+        let remaining = (self.data.len() - self.pos) as u64;
+        if n > remaining {
+            return Err(PickleError::Truncated {
+                offset: self.op_at,
+                needed: n,
+                remaining,
+            });
+        }
+        let s = &self.data[self.pos..self.pos + n as usize];
+        self.pos += n as usize;
+        Ok(s)
+    }
+
+    fn u8(&mut self) -> Result<u8, PickleError> {
+        Ok(self.take(1)?[0])
+    }
+
+    fn le<const N: usize>(&mut self) -> Result<[u8; N], PickleError> {
+        Ok(self.take(N as u64)?.try_into().expect("N bytes"))
+    }
+
+    fn line(&mut self) -> Result<&'a str, PickleError> {
+        let rest = &self.data[self.pos..];
+        let end = rest
+            .iter()
+            .position(|&b| b == b'\n')
+            .ok_or(PickleError::Truncated {
+                offset: self.op_at,
+                needed: rest.len() as u64 + 1,
+                remaining: rest.len() as u64,
+            })?;
+        self.pos += end + 1;
+        let line = &rest[..end];
+        let line = line.strip_suffix(b"\r").unwrap_or(line);
+        std::str::from_utf8(line).map_err(|_| self.err("text argument is not UTF-8"))
+    }
+
+    fn push(&mut self, node: Node) -> Id {
+        let id = self.nodes.len() as Id;
+        self.nodes.push(node);
+        self.stack.push(id);
+        id
+    }
+
+    fn pop(&mut self) -> Result<Id, PickleError> {
+        if self.marks.last().is_some_and(|&m| m >= self.stack.len()) {
+            return Err(self.err("stack underflow: only a mark above"));
+        }
+        self.stack.pop().ok_or_else(|| self.err("stack underflow"))
+    }
+
+    fn top(&self) -> Result<Id, PickleError> {
+        self.stack
+            .last()
+            .copied()
+            .ok_or_else(|| self.err("stack underflow"))
+    }
+
+    fn pop_mark(&mut self) -> Result<Vec<Id>, PickleError> {
+        let mark = self
+            .marks
+            .pop()
+            .ok_or_else(|| self.err("no mark on the stack"))?;
+        Ok(self.stack.split_off(mark))
+    }
+
+    fn memo_get(&mut self, index: u64) -> Result<(), PickleError> {
+        let id = *self.memo.get(&index).ok_or(PickleError::Memo {
+            offset: self.op_at,
+            index,
+        })?;
+        self.stack.push(id);
+        Ok(())
+    }
+
+    fn memo_put(&mut self, index: u64) -> Result<(), PickleError> {
+        let id = self.top()?;
+        self.memo.insert(index, id);
+        Ok(())
+    }
+
+    fn global(&mut self, module: &str, name: &str) -> Result<(), PickleError> {
+        match resolve(module, name) {
+            Some(c) => {
+                self.push(Node::Global(c, format!("{module}.{name}")));
+                Ok(())
+            }
+            None => Err(PickleError::Refused {
+                offset: self.op_at,
+                name: format!("{module}.{name}"),
+            }),
+        }
+    }
+
+    fn run(&mut self) -> Result<Id, PickleError> {
+        loop {
+            self.op_at = self.pos;
+            let op = self.u8()?;
+            match op {
+                0x80 => {
+                    self.proto = self.u8()?;
+                    if self.proto > 5 {
+                        return Err(self.err(format!("unsupported protocol {}", self.proto)));
+                    }
+                }
+                0x95 => {
+                    let n = u64::from_le_bytes(self.le()?);
+                    let remaining = (self.data.len() - self.pos) as u64;
+                    if n > remaining {
+                        return Err(PickleError::Truncated {
+                            offset: self.op_at,
+                            needed: n,
+                            remaining,
+                        });
+                    }
+                }
+                b'.' => {
+                    let top = self.pop()?;
+                    return Ok(top);
+                }
+                b'(' => self.marks.push(self.stack.len()),
+                b'0' => {
+                    if self.marks.last() == Some(&self.stack.len()) {
+                        self.marks.pop();
+                    } else {
+                        self.pop()?;
+                    }
+                }
+                b'1' => {
+                    self.pop_mark()?;
+                }
+                b'2' => {
+                    let t = self.top()?;
+                    self.stack.push(t);
+                }
+                b'N' => {
+                    self.push(Node::None);
+                }
+                0x88 => {
+                    self.push(Node::Bool(true));
+                }
+                0x89 => {
+                    self.push(Node::Bool(false));
+                }
+                b'J' => {
+                    let v = i32::from_le_bytes(self.le()?);
+                    self.push(Node::Int(v.into()));
+                }
+                b'K' => {
+                    let v = self.u8()?;
+                    self.push(Node::Int(v.into()));
+                }
+                b'M' => {
+                    let v = u16::from_le_bytes(self.le()?);
+                    self.push(Node::Int(v.into()));
+                }
+                0x8a | 0x8b => {
+                    let n = if op == 0x8a {
+                        u64::from(self.u8()?)
+                    } else {
+                        u64::from(i32::from_le_bytes(self.le()?).max(0) as u32)
+                    };
+                    let bytes = self.take(n)?;
+                    self.push(long_node(bytes));
+                }
+                b'G' => {
+                    let v = f64::from_be_bytes(self.le()?);
+                    self.push(Node::Float(v));
+                }
+                b'I' => {
+                    let l = self.line()?;
+                    let node = match l {
+                        "01" => Node::Bool(true),
+                        "00" => Node::Bool(false),
+                        _ => Node::Int(
+                            l.trim()
+                                .parse()
+                                .map_err(|_| self.err(format!("INT '{l}' is not an integer")))?,
+                        ),
+                    };
+                    self.push(node);
+                }
+                b'L' => {
+                    let l = self.line()?;
+                    let t = l.trim().trim_end_matches('L');
+                    let v: i64 = t
+                        .parse()
+                        .map_err(|_| self.err(format!("LONG '{l}' does not fit in 64 bits")))?;
+                    self.push(Node::Int(v));
+                }
+                b'F' => {
+                    let l = self.line()?;
+                    let v: f64 = l
+                        .trim()
+                        .parse()
+                        .map_err(|_| self.err(format!("FLOAT '{l}' is not a number")))?;
+                    self.push(Node::Float(v));
+                }
+                b'S' => {
+                    let l = self.line()?;
+                    let bytes = unquote(l)
+                        .ok_or_else(|| self.err(format!("STRING {l} is not a quoted string")))?;
+                    self.push(Node::Bytes(bytes));
+                }
+                b'V' => {
+                    let l = self.line()?;
+                    let s = raw_unicode_escape(l).ok_or_else(|| self.err("bad UNICODE escape"))?;
+                    self.push(Node::Str(s));
+                }
+                b'T' | b'U' => {
+                    let n = if op == b'U' {
+                        u64::from(self.u8()?)
+                    } else {
+                        u64::from(u32::from_le_bytes(self.le()?))
+                    };
+                    let b = self.take(n)?.to_vec();
+                    self.push(Node::Bytes(b));
+                }
+                b'B' | b'C' | 0x8e | 0x96 => {
+                    let n = match op {
+                        b'C' => u64::from(self.u8()?),
+                        b'B' => u64::from(u32::from_le_bytes(self.le()?)),
+                        _ => u64::from_le_bytes(self.le()?),
+                    };
+                    let b = self.take(n)?.to_vec();
+                    self.push(if op == 0x96 {
+                        Node::ByteArray(b)
+                    } else {
+                        Node::Bytes(b)
+                    });
+                }
+                b'X' | 0x8c | 0x8d => {
+                    let n = match op {
+                        0x8c => u64::from(self.u8()?),
+                        b'X' => u64::from(u32::from_le_bytes(self.le()?)),
+                        _ => u64::from_le_bytes(self.le()?),
+                    };
+                    let b = self.take(n)?;
+                    let s = std::str::from_utf8(b)
+                        .map_err(|_| self.err("unicode string is not UTF-8"))?
+                        .to_string();
+                    self.push(Node::Str(s));
+                }
+                0x98 => {} // READONLY_BUFFER: in-band buffers are plain bytes already.
+                0x97 => return Err(self.err("out-of-band buffers (NEXT_BUFFER) are not supported")),
+                b')' => {
+                    self.push(Node::Tuple(Vec::new()));
+                }
+                0x85..=0x87 => {
+                    let n = (op - 0x84) as usize;
+                    if self.stack.len() < n
+                        || self.marks.last().is_some_and(|&m| m > self.stack.len() - n)
+                    {
+                        return Err(self.err("stack underflow"));
+                    }
+                    let items = self.stack.split_off(self.stack.len() - n);
+                    self.push(Node::Tuple(items));
+                }
+                b't' => {
+                    let items = self.pop_mark()?;
+                    self.push(Node::Tuple(items));
+                }
+                b']' => {
+                    self.push(Node::List(Vec::new()));
+                }
+                b'l' => {
+                    let items = self.pop_mark()?;
+                    self.push(Node::List(items));
+                }
+                b'}' => {
+                    self.push(Node::Dict(Vec::new()));
+                }
+                b'd' => {
+                    let items = self.pop_mark()?;
+                    if items.len() % 2 != 0 {
+                        return Err(self.err("DICT with an odd number of items"));
+                    }
+                    let pairs = items.chunks_exact(2).map(|c| (c[0], c[1])).collect();
+                    self.push(Node::Dict(pairs));
+                }
+                0x8f => {
+                    self.push(Node::Set(Vec::new()));
+                }
+                0x91 => {
+                    let items = self.pop_mark()?;
+                    self.push(Node::FrozenSet(items));
+                }
+                b'a' => {
+                    let v = self.pop()?;
+                    let list = self.top()?;
+                    self.extend(list, vec![v])?;
+                }
+                b'e' | 0x90 => {
+                    let items = self.pop_mark()?;
+                    let target = self.top()?;
+                    self.extend(target, items)?;
+                }
+                b's' => {
+                    let v = self.pop()?;
+                    let k = self.pop()?;
+                    let d = self.top()?;
+                    self.set_items(d, vec![k, v])?;
+                }
+                b'u' => {
+                    let items = self.pop_mark()?;
+                    if items.len() % 2 != 0 {
+                        return Err(self.err("SETITEMS with an odd number of items"));
+                    }
+                    let d = self.top()?;
+                    self.set_items(d, items)?;
+                }
+                b'q' => {
+                    let i = self.u8()?;
+                    self.memo_put(i.into())?;
+                }
+                b'r' => {
+                    let i = u32::from_le_bytes(self.le()?);
+                    self.memo_put(i.into())?;
+                }
+                b'p' => {
+                    let l = self.line()?;
+                    let i = l
+                        .trim()
+                        .parse()
+                        .map_err(|_| self.err(format!("PUT '{l}' is not an index")))?;
+                    self.memo_put(i)?;
+                }
+                0x94 => {
+                    let i = self.memo.len() as u64;
+                    self.memo_put(i)?;
+                }
+                b'h' => {
+                    let i = self.u8()?;
+                    self.memo_get(i.into())?;
+                }
+                b'j' => {
+                    let i = u32::from_le_bytes(self.le()?);
+                    self.memo_get(i.into())?;
+                }
+                b'g' => {
+                    let l = self.line()?;
+                    let i = l
+                        .trim()
+                        .parse()
+                        .map_err(|_| self.err(format!("GET '{l}' is not an index")))?;
+                    self.memo_get(i)?;
+                }
+                b'c' => {
+                    let module = self.line()?;
+                    let name = self.line()?;
+                    self.global(module, name)?;
+                }
+                0x93 => {
+                    let name = self.pop()?;
+                    let module = self.pop()?;
+                    match (&self.nodes[module as usize], &self.nodes[name as usize]) {
+                        (Node::Str(m), Node::Str(n)) => {
+                            let (m, n) = (m.clone(), n.clone());
+                            self.global(&m, &n)?;
+                        }
+                        _ => return Err(self.err("STACK_GLOBAL needs two strings")),
+                    }
+                }
+                b'R' => {
+                    let args = self.pop()?;
+                    let f = self.pop()?;
+                    let args = self.tuple_items(args)?;
+                    let out = self.call(f, &args)?;
+                    self.push(out);
+                }
+                0x81 => {
+                    let args = self.pop()?;
+                    let cls = self.pop()?;
+                    let args = self.tuple_items(args)?;
+                    let out = self.call(cls, &args)?;
+                    self.push(out);
+                }
+                0x92 => {
+                    let kwargs = self.pop()?;
+                    let args = self.pop()?;
+                    let cls = self.pop()?;
+                    if !matches!(&self.nodes[kwargs as usize], Node::Dict(d) if d.is_empty()) {
+                        return Err(self.err("NEWOBJ_EX with keyword arguments is not supported"));
+                    }
+                    let args = self.tuple_items(args)?;
+                    let out = self.call(cls, &args)?;
+                    self.push(out);
+                }
+                b'o' => {
+                    let items = self.pop_mark()?;
+                    let (&cls, args) = items
+                        .split_first()
+                        .ok_or_else(|| self.err("OBJ without a class"))?;
+                    let out = self.call(cls, args)?;
+                    self.push(out);
+                }
+                b'i' => {
+                    let module = self.line()?.to_string();
+                    let name = self.line()?.to_string();
+                    let args = self.pop_mark()?;
+                    self.global(&module, &name)?;
+                    let cls = self.pop()?;
+                    let out = self.call(cls, &args)?;
+                    self.push(out);
+                }
+                b'b' => {
+                    let state = self.pop()?;
+                    let obj = self.top()?;
+                    self.build(obj, state)?;
+                }
+                b'P' | b'Q' => return Err(self.err("persistent ids are not supported")),
+                0x82..=0x84 => {
+                    return Err(self.err("the copyreg extension registry is not supported"))
+                }
+                other => {
+                    return Err(PickleError::UnknownOpcode {
+                        offset: self.op_at,
+                        opcode: other,
+                    })
+                }
+            }
+        }
+    }
+
+    fn tuple_items(&self, id: Id) -> Result<Vec<Id>, PickleError> {
+        match &self.nodes[id as usize] {
+            Node::Tuple(items) => Ok(items.clone()),
+            other => Err(self.err(format!(
+                "call arguments must be a tuple, got {}",
+                other.kind()
+            ))),
+        }
+    }
+
+    fn extend(&mut self, target: Id, items: Vec<Id>) -> Result<(), PickleError> {
+        match &mut self.nodes[target as usize] {
+            Node::List(v) | Node::Set(v) => {
+                v.extend(items);
+                Ok(())
+            }
+            other => {
+                let kind = other.kind();
+                Err(self.err(format!("cannot append to a {kind}")))
+            }
+        }
+    }
+
+    fn set_items(&mut self, target: Id, items: Vec<Id>) -> Result<(), PickleError> {
+        match &mut self.nodes[target as usize] {
+            Node::Dict(d) => {
+                d.extend(items.chunks_exact(2).map(|c| (c[0], c[1])));
+                Ok(())
+            }
+            other => {
+                let kind = other.kind();
+                Err(self.err(format!("cannot set items on a {kind}")))
+            }
+        }
+    }
+
+    fn bytes_of(&self, id: Id) -> Option<Vec<u8>> {
+        match &self.nodes[id as usize] {
+            Node::Bytes(b) | Node::ByteArray(b) => Some(b.clone()),
+            _ => None,
+        }
+    }
+
+    fn text_of(&self, id: Id) -> Option<String> {
+        match &self.nodes[id as usize] {
+            Node::Str(s) => Some(s.clone()),
+            Node::Bytes(b) => Some(b.iter().map(|&c| c as char).collect()),
+            _ => None,
+        }
+    }
+
+    fn int_of(&self, id: Id) -> Option<i64> {
+        match &self.nodes[id as usize] {
+            Node::Int(i) => Some(*i),
+            Node::Bool(b) => Some(i64::from(*b)),
+            _ => None,
+        }
+    }
+
+    fn shape_of(&self, id: Id) -> Result<Vec<usize>, PickleError> {
+        let items = match &self.nodes[id as usize] {
+            Node::Tuple(t) | Node::List(t) => t.clone(),
+            Node::Int(_) => vec![id],
+            other => {
+                return Err(self.err(format!("array shape must be a tuple, got {}", other.kind())))
+            }
+        };
+        items
+            .iter()
+            .map(|&d| match self.int_of(d) {
+                Some(v) if v >= 0 => Ok(v as usize),
+                _ => Err(self.err("array shape must hold non-negative ints")),
+            })
+            .collect()
+    }
+
+    fn array(
+        &self,
+        dtype: Dtype,
+        shape: Vec<usize>,
+        fortran: bool,
+        data: Vec<u8>,
+    ) -> Result<Node, PickleError> {
+        let expected = shape.iter().try_fold(dtype.size, |a, &d| a.checked_mul(d));
+        if expected != Some(data.len()) {
+            return Err(self.err(format!(
+                "array of shape {shape:?} and dtype {dtype} needs {} bytes, the data has {}",
+                expected.map_or("too many".to_string(), |e| e.to_string()),
+                data.len()
+            )));
+        }
+        Ok(Node::Array(NdArray {
+            dtype,
+            shape,
+            fortran,
+            data,
+        }))
+    }
+
+    fn call(&mut self, f: Id, args: &[Id]) -> Result<Node, PickleError> {
+        let Node::Global(callable, name) = self.nodes[f as usize].clone() else {
+            return Err(self.err(format!("cannot call a {}", self.nodes[f as usize].kind())));
+        };
+        let bad = |vm: &Self, what: &str| vm.err(format!("{name}: {what}"));
+        let arg = |i: usize| args.get(i).copied();
+        Ok(match callable {
+            Callable::Reconstruct | Callable::CopyregReconstructor => {
+                match arg(0).map(|c| &self.nodes[c as usize]) {
+                    Some(Node::Global(Callable::NdArrayClass, _)) => Node::PendingArray,
+                    _ => return Err(bad(self, "only numpy.ndarray can be reconstructed")),
+                }
+            }
+            Callable::DtypeClass => {
+                let code = arg(0)
+                    .and_then(|a| self.text_of(a))
+                    .ok_or_else(|| bad(self, "expected a type code"))?;
+                Node::Dtype(Dtype::parse(&code).ok_or_else(|| {
+                    bad(
+                        self,
+                        &format!("unsupported dtype '{code}' (plain numeric dtypes only)"),
+                    )
+                })?)
+            }
+            Callable::Scalar => {
+                let dtype = match arg(0).map(|a| &self.nodes[a as usize]) {
+                    Some(Node::Dtype(d)) => *d,
+                    _ => return Err(bad(self, "expected a dtype")),
+                };
+                let data = arg(1)
+                    .and_then(|a| self.bytes_of(a))
+                    .ok_or_else(|| bad(self, "expected the scalar's bytes"))?;
+                if data.len() != dtype.size {
+                    return Err(bad(
+                        self,
+                        &format!(
+                            "a {dtype} scalar needs {} bytes, got {}",
+                            dtype.size,
+                            data.len()
+                        ),
+                    ));
+                }
+                Node::Scalar(dtype, data)
+            }
+            Callable::FromBuffer => {
+                let data = arg(0)
+                    .and_then(|a| self.bytes_of(a))
+                    .ok_or_else(|| bad(self, "expected a buffer"))?;
+                let dtype = match arg(1).map(|a| &self.nodes[a as usize]) {
+                    Some(Node::Dtype(d)) => *d,
+                    _ => return Err(bad(self, "expected a dtype")),
+                };
+                let shape = self.shape_of(arg(2).ok_or_else(|| bad(self, "expected a shape"))?)?;
+                let order = arg(3)
+                    .and_then(|a| self.text_of(a))
+                    .unwrap_or_else(|| "C".into());
+                self.array(dtype, shape, order == "F", data)?
+            }
+            Callable::CodecsEncode => {
+                let text = arg(0)
+                    .and_then(|a| self.text_of(a))
+                    .ok_or_else(|| bad(self, "expected text"))?;
+                let enc = arg(1).and_then(|a| self.text_of(a)).unwrap_or_default();
+                if !matches!(enc.as_str(), "latin1" | "latin-1" | "iso-8859-1") {
+                    return Err(bad(self, &format!("only latin1 is supported, got '{enc}'")));
+                }
+                let bytes: Option<Vec<u8>> =
+                    text.chars().map(|c| u8::try_from(c as u32).ok()).collect();
+                Node::Bytes(bytes.ok_or_else(|| bad(self, "a code point above 0xFF"))?)
+            }
+            Callable::Set | Callable::FrozenSet => {
+                let items = match arg(0).map(|a| &self.nodes[a as usize]) {
+                    None => Vec::new(),
+                    Some(Node::List(v) | Node::Tuple(v) | Node::Set(v) | Node::FrozenSet(v)) => {
+                        v.clone()
+                    }
+                    Some(other) => {
+                        return Err(bad(
+                            self,
+                            &format!("cannot make a set of a {}", other.kind()),
+                        ))
+                    }
+                };
+                if callable == Callable::Set {
+                    Node::Set(items)
+                } else {
+                    Node::FrozenSet(items)
+                }
+            }
+            Callable::ByteArray | Callable::Bytes => {
+                let data = match arg(0) {
+                    None => Vec::new(),
+                    Some(a) => match &self.nodes[a as usize] {
+                        Node::Bytes(b) | Node::ByteArray(b) => b.clone(),
+                        Node::Str(s) => s
+                            .chars()
+                            .map(|c| {
+                                u8::try_from(c as u32)
+                                    .map_err(|_| bad(self, "a code point above 0xFF"))
+                            })
+                            .collect::<Result<_, _>>()?,
+                        Node::List(v) | Node::Tuple(v) => v
+                            .iter()
+                            .map(|&i| {
+                                self.int_of(i)
+                                    .and_then(|x| u8::try_from(x).ok())
+                                    .ok_or_else(|| bad(self, "byte values must be 0..=255"))
+                            })
+                            .collect::<Result<_, _>>()?,
+                        other => {
+                            return Err(bad(
+                                self,
+                                &format!("cannot make bytes of a {}", other.kind()),
+                            ))
+                        }
+                    },
+                };
+                if callable == Callable::ByteArray {
+                    Node::ByteArray(data)
+                } else {
+                    Node::Bytes(data)
+                }
+            }
+            Callable::NdArrayClass | Callable::Object => return Err(bad(self, "cannot be called")),
+        })
+    }
+
+    fn build(&mut self, obj: Id, state: Id) -> Result<(), PickleError> {
+        let st = match &self.nodes[state as usize] {
+            Node::Tuple(t) => t.clone(),
+            other => {
+                return Err(self.err(format!("BUILD state must be a tuple, got {}", other.kind())))
+            }
+        };
+        let new = match &self.nodes[obj as usize] {
+            Node::PendingArray => {
+                // (version, shape, dtype, is_fortran, data) or, from older numpy, without version.
+                let st = if st.len() == 5 { &st[1..] } else { &st[..] };
+                let [shape, dtype, fortran, data] = st else {
+                    return Err(self.err(format!(
+                        "ndarray state needs 4 or 5 items, got {}",
+                        st.len()
+                    )));
+                };
+                let shape = self.shape_of(*shape)?;
+                let Node::Dtype(dtype) = self.nodes[*dtype as usize] else {
+                    return Err(self.err("ndarray state: expected a dtype"));
+                };
+                let fortran = self
+                    .int_of(*fortran)
+                    .ok_or_else(|| self.err("ndarray state: expected a bool"))?
+                    != 0;
+                let data = match &self.nodes[*data as usize] {
+                    Node::Bytes(b) | Node::ByteArray(b) => b.clone(),
+                    Node::Str(s) => s.chars().map(|c| c as u32 as u8).collect(),
+                    other => return Err(self.err(format!("ndarray state: expected raw bytes, got {} (object arrays are not supported)", other.kind()))),
+                };
+                self.array(dtype, shape, fortran, data)?
+            }
+            Node::Dtype(d) => {
+                let mut d = *d;
+                let endian = st
+                    .get(1)
+                    .and_then(|&e| self.text_of(e))
+                    .ok_or_else(|| self.err("dtype state: expected a byte order"))?;
+                let structured = st
+                    .iter()
+                    .skip(2)
+                    .take(3)
+                    .any(|&x| !matches!(self.nodes[x as usize], Node::None));
+                if structured {
+                    return Err(self.err("structured dtypes are not supported"));
+                }
+                d.big_endian = endian == ">" && d.size > 1;
+                Node::Dtype(d)
+            }
+            other => return Err(self.err(format!("cannot BUILD a {}", other.kind()))),
+        };
+        self.nodes[obj as usize] = new;
+        Ok(())
+    }
+
+    fn convert(&self, id: Id, depth: usize) -> Result<Value, PickleError> {
+        if depth > MAX_DEPTH {
+            return Err(PickleError::TooDeep { max: MAX_DEPTH });
+        }
+        let items = |v: &[Id]| {
+            v.iter()
+                .map(|&i| self.convert(i, depth + 1))
+                .collect::<Result<Vec<_>, _>>()
+        };
+        Ok(match &self.nodes[id as usize] {
+            Node::None => Value::None,
+            Node::Bool(b) => Value::Bool(*b),
+            Node::Int(i) => Value::Int(*i),
+            Node::BigInt(b) => Value::BigInt(b.clone()),
+            Node::Float(f) => Value::Float(*f),
+            Node::Str(s) => Value::Str(s.clone()),
+            Node::Bytes(b) => Value::Bytes(b.clone()),
+            Node::ByteArray(b) => Value::ByteArray(b.clone()),
+            Node::List(v) => Value::List(items(v)?),
+            Node::Tuple(v) => Value::Tuple(items(v)?),
+            Node::Set(v) => Value::Set(items(v)?),
+            Node::FrozenSet(v) => Value::FrozenSet(items(v)?),
+            Node::Dict(pairs) => {
+                let mut out: Vec<(Value, Value)> = Vec::with_capacity(pairs.len());
+                for &(k, v) in pairs {
+                    let (k, v) = (self.convert(k, depth + 1)?, self.convert(v, depth + 1)?);
+                    // A repeated key keeps its first position and its last value, as in Python.
+                    match out.iter_mut().find(|(ok, _)| *ok == k) {
+                        Some(slot) => slot.1 = v,
+                        None => out.push((k, v)),
+                    }
+                }
+                Value::Dict(out)
+            }
+            Node::Array(a) => Value::Array(a.clone()),
+            Node::Scalar(d, b) => Value::Scalar(*d, b.clone()),
+            other => {
+                return Err(self.err(format!(
+                    "unsupported object in the result: {}",
+                    other.kind()
+                )))
+            }
+        })
+    }
+}
+
+/// LONG1/LONG4 payload: little-endian two's complement.
+fn long_node(bytes: &[u8]) -> Node {
+    if bytes.len() <= 8 {
+        let negative = bytes.last().is_some_and(|b| b & 0x80 != 0);
+        let mut buf = [if negative { 0xff } else { 0 }; 8];
+        buf[..bytes.len()].copy_from_slice(bytes);
+        Node::Int(i64::from_le_bytes(buf))
+    } else {
+        Node::BigInt(bytes.to_vec())
+    }
+}
+
+/// A protocol-0 `STRING` argument: a Python repr in single or double quotes.
+fn unquote(l: &str) -> Option<Vec<u8>> {
+    let q = l.chars().next()?;
+    if !(q == '\'' || q == '"') || l.len() < 2 || !l.ends_with(q) {
+        return None;
+    }
+    let body = &l.as_bytes()[1..l.len() - 1];
+    let mut out = Vec::with_capacity(body.len());
+    let mut i = 0;
+    while i < body.len() {
+        if body[i] == b'\\' && i + 1 < body.len() {
+            i += 1;
+            match body[i] {
+                b'n' => out.push(b'\n'),
+                b't' => out.push(b'\t'),
+                b'r' => out.push(b'\r'),
+                b'x' if i + 2 < body.len() + 1 => {
+                    let hex = std::str::from_utf8(body.get(i + 1..i + 3)?).ok()?;
+                    out.push(u8::from_str_radix(hex, 16).ok()?);
+                    i += 2;
+                }
+                c => out.push(c),
+            }
+        } else {
+            out.push(body[i]);
+        }
+        i += 1;
+    }
+    Some(out)
+}
+
+/// A protocol-0 `UNICODE` argument (raw-unicode-escape).
+fn raw_unicode_escape(l: &str) -> Option<String> {
+    let mut out = String::with_capacity(l.len());
+    let mut chars = l.chars().peekable();
+    while let Some(c) = chars.next() {
+        if c == '\\' && matches!(chars.peek(), Some('u' | 'U')) {
+            let n = if chars.next()? == 'u' { 4 } else { 8 };
+            let hex: String = chars.by_ref().take(n).collect();
+            out.push(char::from_u32(u32::from_str_radix(&hex, 16).ok()?)?);
+        } else {
+            out.push(c);
+        }
+    }
+    Some(out)
+}

@@ -1,0 +1,60 @@
+//! HO-3D end to end on a synthetic tree whose meta pickles our writer made.
+
+use hope_data::fpha::Part;
+use hope_data::ho3d::prepare::{annotate, prepare};
+use hope_data::ho3d::synth::{write_tree, Ho3dSynthConfig};
+use hope_data::ho3d::{meta::Meta, Ho3dIndex};
+use hope_data::{pickle, HopeSplit};
+
+#[test]
+fn prepare_splits_flips_and_reports() {
+    let root = std::env::temp_dir().join(format!("hope-data-ho3d-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let synth = write_tree(&root, &Ho3dSynthConfig::tiny()).unwrap();
+    let index = Ho3dIndex::build(&root).unwrap();
+    assert_eq!(
+        index.frames.len(),
+        synth.train_frames + synth.evaluation_frames
+    );
+    assert_eq!(index.from_lists.len(), 2);
+    let p = prepare(&index, false, |_| {}).unwrap();
+    assert_eq!(p.skipped.len(), synth.frames_without_annotation);
+    assert!(
+        p.skipped[0].reason.contains("handJoints3D"),
+        "{:?}",
+        p.skipped
+    );
+    assert_eq!(p.parts[&Part::Val].images.len(), 5); // MC6
+    assert_eq!(p.parts[&Part::Train].images.len(), 4);
+    assert_eq!(p.parts[&Part::Test].images.len(), 5);
+    assert!(p.parts[&Part::Test].wrist_only.iter().all(|&w| w));
+    // The corners agree with Rest · R(objRot)ᵀ + objTrans (to float32 precision).
+    assert!(
+        p.corner_check_max_m.unwrap() < 1e-6,
+        "{:?}",
+        p.corner_check_max_m
+    );
+    // One training frame had float64 joints: its split is float64; the others float32.
+    assert!(!p.parts[&Part::Train].single && p.parts[&Part::Val].single);
+    // OpenCV frame: objects in front of the camera, projections inside the 640×480 image.
+    for part in Part::ALL {
+        let d = &p.parts[&part];
+        assert!(d.points3d.chunks(3).all(|c| c[2] > 0.0));
+        assert!(d
+            .points2d
+            .chunks(2)
+            .all(|c| (0.0..640.0).contains(&c[0]) && (0.0..480.0).contains(&c[1])));
+    }
+    let out = root.join("out");
+    p.write_npy(&out).unwrap();
+    let val = HopeSplit::load(&out, "val").unwrap();
+    assert_eq!(val.points3d, p.parts[&Part::Val].points3d);
+    // Evaluation frames: the wrist repeated on every hand node.
+    let meta =
+        Meta::from_value(&pickle::load(&index.frames.last().unwrap().meta).unwrap()).unwrap();
+    let (p3, _, wrist_only, _, _) = annotate(&meta).unwrap();
+    assert!(wrist_only && p3[..21].iter().all(|j| *j == p3[0]));
+    // Strict mode: the first frame without annotation is an error naming it.
+    let err = prepare(&index, true, |_| {}).unwrap_err().to_string();
+    assert!(err.contains("ABF10") && err.contains("--strict"), "{err}");
+}
