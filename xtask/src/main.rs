@@ -5,6 +5,7 @@ mod corners;
 mod demo;
 mod fpha;
 mod fsutil;
+mod ho3d;
 mod npy;
 mod score;
 mod tidy;
@@ -34,16 +35,16 @@ enum Task {
     },
     /// Writes a synthetic dataset tree.
     #[command(subcommand)]
-    Synth(Dataset<fpha::SynthArgs>),
+    Synth(Dataset<fpha::SynthArgs, ho3d::SynthArgs>),
     /// Turns a dataset tree into HOPE `.npy` files and `summary.json`.
     #[command(subcommand)]
-    Prepare(Dataset<fpha::PrepareArgs>),
+    Prepare(Dataset<fpha::PrepareArgs, ho3d::PrepareArgs>),
     /// Validates a dataset tree without writing anything.
     #[command(subcommand)]
-    Check(Dataset<RootArg>),
+    Check(Dataset<RootArg, RootArg>),
     /// Draws one frame's annotation on its colour image.
     #[command(subcommand)]
-    Overlay(Dataset<OverlayArgs>),
+    Overlay(FphaOnly<OverlayArgs>),
     /// Prints the 8 box corners of a mesh (PLY or OBJ) as JSON, in the model frame.
     Corners {
         /// The mesh file.
@@ -58,16 +59,25 @@ enum Task {
     },
     /// Times a pipeline on generated data against the official script.
     #[command(subcommand)]
-    Bench(Dataset<bench::BenchArgs>),
+    Bench(FphaOnly<bench::BenchArgs>),
     /// Scores predicted 3D keypoints against ground truth (N×K×3 .npy, K = 21 or 29).
     Score(score::ScoreArgs),
 }
 
 /// The dataset a task applies to.
 #[derive(Subcommand)]
-enum Dataset<A: clap::Args> {
+enum Dataset<F: clap::Args, H: clap::Args> {
     /// First-Person Hand Action benchmark.
-    Fpha(A),
+    Fpha(F),
+    /// HO-3D v2 / v3.
+    Ho3d(H),
+}
+
+/// Tasks implemented for FPHA.
+#[derive(Subcommand)]
+enum FphaOnly<F: clap::Args> {
+    /// First-Person Hand Action benchmark.
+    Fpha(F),
 }
 
 #[derive(clap::Args)]
@@ -97,11 +107,14 @@ fn main() -> anyhow::Result<()> {
     match Cli::parse().task {
         Task::Demo { quick, out } => demo::run(quick, &out),
         Task::Synth(Dataset::Fpha(a)) => fpha::run_synth(&a),
+        Task::Synth(Dataset::Ho3d(a)) => ho3d::run_synth(&a),
         Task::Prepare(Dataset::Fpha(a)) => fpha::run_prepare(&a).map(|_| ()),
+        Task::Prepare(Dataset::Ho3d(a)) => ho3d::run_prepare(&a).map(|_| ()),
         Task::Check(Dataset::Fpha(a)) => fpha::run_check(&a.root),
-        Task::Overlay(Dataset::Fpha(a)) => fpha::run_overlay(&a.root, &a.frame, a.obb, &a.out),
+        Task::Check(Dataset::Ho3d(a)) => ho3d::run_check(&a.root),
+        Task::Overlay(FphaOnly::Fpha(a)) => fpha::run_overlay(&a.root, &a.frame, a.obb, &a.out),
         Task::Corners { mesh, scale, obb } => corners::run(&mesh, scale, obb),
         Task::Score(a) => score::run(&a),
-        Task::Bench(Dataset::Fpha(a)) => bench::run(&a),
+        Task::Bench(FphaOnly::Fpha(a)) => bench::run(&a),
     }
 }
