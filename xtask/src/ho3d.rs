@@ -31,7 +31,9 @@ pub struct PrepareArgs {
 pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Ho3dPrepared> {
     let index = Ho3dIndex::build(&a.root)?;
     let bar = ProgressBar::new(index.frames.len() as u64);
-    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} frames {per_sec} {eta}")?);
+    bar.set_style(ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} frames {per_sec} {eta}",
+    )?);
     if index.frames.len() < 5000 {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
@@ -49,14 +51,29 @@ pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Ho3dPrepared> {
         "corner_check_max_m": p.corner_check_max_m,
         "listed_rgb_missing": index.missing_rgb,
     });
-    write_atomic(&a.out.join("summary.json"), serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    write_atomic(
+        &a.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
     for part in Part::ALL {
         let d = &p.parts[&part];
-        println!("{:<5} {:>7} frames ({})", part.name(), d.images.len(), if d.single { "float32" } else { "float64" });
+        println!(
+            "{:<5} {:>7} frames ({})",
+            part.name(),
+            d.images.len(),
+            if d.single { "float32" } else { "float64" }
+        );
     }
-    println!("skipped {} frames, {} with None values (see summary.json)", p.skipped.len(), p.frames_with_none.len());
+    println!(
+        "skipped {} frames, {} with None values (see summary.json)",
+        p.skipped.len(),
+        p.frames_with_none.len()
+    );
     if let Some(m) = p.corner_check_max_m {
-        println!("objCorners3D vs Rest·R(objRot)ᵀ + objTrans: max difference {:.2e} m", m);
+        println!(
+            "objCorners3D vs Rest·R(objRot)ᵀ + objTrans: max difference {:.2e} m",
+            m
+        );
     }
     println!("wrote {}", a.out.display());
     Ok(p)
@@ -72,9 +89,16 @@ pub fn run_check(root: &Path) -> anyhow::Result<()> {
     let mut per_seq: BTreeMap<(String, String), (usize, usize, usize)> = BTreeMap::new();
     let (mut errors, mut none_frames, mut worst) = (Vec::new(), 0usize, 0.0f64);
     for f in &index.frames {
-        let e = per_seq.entry((f.subset.dir().to_string(), f.sequence.clone())).or_default();
+        let e = per_seq
+            .entry((f.subset.dir().to_string(), f.sequence.clone()))
+            .or_default();
         e.0 += 1;
-        match pickle::load(&f.meta).and_then(|v| Meta::from_value(&v).map_err(|m| hope_data::DataError::Invalid { path: f.meta.clone(), message: m })) {
+        match pickle::load(&f.meta).and_then(|v| {
+            Meta::from_value(&v).map_err(|m| hope_data::DataError::Invalid {
+                path: f.meta.clone(),
+                message: m,
+            })
+        }) {
             Err(err) => errors.push(err.to_string()),
             Ok(m) => {
                 if !m.none_keys.is_empty() {
@@ -90,11 +114,17 @@ pub fn run_check(root: &Path) -> anyhow::Result<()> {
             }
         }
     }
-    println!("\n{:<11} {:<10} {:>7} {:>10} {:>11}", "subset", "sequence", "frames", "with None", "wrist only");
+    println!(
+        "\n{:<11} {:<10} {:>7} {:>10} {:>11}",
+        "subset", "sequence", "frames", "with None", "wrist only"
+    );
     for ((subset, seq), (n, none, wrist)) in &per_seq {
         println!("{subset:<11} {seq:<10} {n:>7} {none:>10} {wrist:>11}");
     }
-    println!("\nframes with None values: {none_frames}; listed frames without RGB: {}", index.missing_rgb.len());
+    println!(
+        "\nframes with None values: {none_frames}; listed frames without RGB: {}",
+        index.missing_rgb.len()
+    );
     println!("objCorners3D vs Rest·R(objRot)ᵀ + objTrans: max difference {worst:.2e} m");
     for e in errors.iter().take(20) {
         println!("error: {e}");
@@ -121,8 +151,17 @@ pub struct SynthArgs {
 }
 
 pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
-    let config = Ho3dSynthConfig { frames: a.frames, quirks: a.quirks, ..Ho3dSynthConfig::tiny() };
+    let config = Ho3dSynthConfig {
+        frames: a.frames,
+        quirks: a.quirks,
+        ..Ho3dSynthConfig::tiny()
+    };
     let r = write_tree(&a.out, &config)?;
-    println!("wrote {} training and {} evaluation frames to {}", r.train_frames, r.evaluation_frames, a.out.display());
+    println!(
+        "wrote {} training and {} evaluation frames to {}",
+        r.train_frames,
+        r.evaluation_frames,
+        a.out.display()
+    );
     Ok(())
 }

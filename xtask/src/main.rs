@@ -5,6 +5,7 @@ mod corners;
 mod demo;
 mod fpha;
 mod fsutil;
+mod fuzz;
 mod ho3d;
 mod npy;
 mod score;
@@ -60,6 +61,9 @@ enum Task {
     /// Times a pipeline on generated data against the official script.
     #[command(subcommand)]
     Bench(FphaOnly<bench::BenchArgs>),
+    /// Fuzzes a parser (needs cargo-fuzz).
+    #[command(subcommand)]
+    Fuzz(FuzzTarget),
     /// Scores predicted 3D keypoints against ground truth (N×K×3 .npy, K = 21 or 29).
     Score(score::ScoreArgs),
 }
@@ -71,6 +75,13 @@ enum Dataset<F: clap::Args, H: clap::Args> {
     Fpha(F),
     /// HO-3D v2 / v3.
     Ho3d(H),
+}
+
+/// What to fuzz.
+#[derive(Subcommand)]
+enum FuzzTarget {
+    /// The pickle reader.
+    Pickle(fuzz::FuzzArgs),
 }
 
 /// Tasks implemented for FPHA.
@@ -115,6 +126,7 @@ fn main() -> anyhow::Result<()> {
         Task::Overlay(FphaOnly::Fpha(a)) => fpha::run_overlay(&a.root, &a.frame, a.obb, &a.out),
         Task::Corners { mesh, scale, obb } => corners::run(&mesh, scale, obb),
         Task::Score(a) => score::run(&a),
+        Task::Fuzz(FuzzTarget::Pickle(a)) => fuzz::run_pickle(&a),
         Task::Bench(FphaOnly::Fpha(a)) => bench::run(&a),
     }
 }

@@ -109,7 +109,15 @@ struct Vm<'a> {
     marks: Vec<usize>,
     memo: HashMap<u64, Id>,
     proto: u8,
+    /// Values and bytes the result may still hold: shared references are copied into the
+    /// owned result, so a small file could otherwise expand exponentially.
+    budget: std::cell::Cell<(usize, usize)>,
 }
+
+/// The result may hold at most this many values per opcode-made object, plus a constant …
+pub const EXPANSION_FACTOR: usize = 8;
+/// … and this many bytes of strings and array data per input byte, plus a constant.
+const BYTES_FACTOR: usize = 8;
 
 /// Decodes a pickle.
 pub fn load(data: &[u8]) -> Result<Value, PickleError> {
@@ -122,8 +130,13 @@ pub fn load(data: &[u8]) -> Result<Value, PickleError> {
         marks: Vec::new(),
         memo: HashMap::new(),
         proto: 0,
+        budget: std::cell::Cell::new((0, 0)),
     };
     let top = vm.run()?;
+    vm.budget.set((
+        EXPANSION_FACTOR * vm.nodes.len() + 1024,
+        BYTES_FACTOR * data.len() + (1 << 20),
+    ));
     vm.convert(top, 0)
 }
 
@@ -212,6 +225,14 @@ impl<'a> Vm<'a> {
     }
 
     fn memo_put(&mut self, index: u64) -> Result<(), PickleError> {
+        // Writers number memo entries from 0; an index beyond the file's length cannot come from
+        // one (CPython's C unpickler would try to allocate a memo that large).
+        if index >= self.data.len() as u64 {
+            return Err(self.err(format!(
+                "memo index {index} is beyond the file's {} bytes",
+                self.data.len()
+            )));
+        }
         let id = self.top()?;
         self.memo.insert(index, id);
         Ok(())
@@ -666,10 +687,31 @@ impl<'a> Vm<'a> {
         let bad = |vm: &Self, what: &str| vm.err(format!("{name}: {what}"));
         let arg = |i: usize| args.get(i).copied();
         Ok(match callable {
-            Callable::Reconstruct | Callable::CopyregReconstructor => {
-                match arg(0).map(|c| &self.nodes[c as usize]) {
+            Callable::Reconstruct => match arg(0).map(|c| &self.nodes[c as usize]) {
+                Some(Node::Global(Callable::NdArrayClass, _)) => Node::PendingArray,
+                _ => return Err(bad(self, "only numpy.ndarray can be reconstructed")),
+            },
+            // copyreg._reconstructor(cls, base, state) = base.__new__(cls, state).
+            Callable::CopyregReconstructor => {
+                match arg(0).map(|c| self.nodes[c as usize].clone()) {
                     Some(Node::Global(Callable::NdArrayClass, _)) => Node::PendingArray,
-                    _ => return Err(bad(self, "only numpy.ndarray can be reconstructed")),
+                    Some(Node::Global(
+                        Callable::Set | Callable::FrozenSet | Callable::ByteArray | Callable::Bytes,
+                        _,
+                    )) => {
+                        let cls = arg(0).expect("matched");
+                        let state: Vec<Id> = arg(2)
+                            .filter(|&s| !matches!(self.nodes[s as usize], Node::None))
+                            .into_iter()
+                            .collect();
+                        return self.call(cls, &state);
+                    }
+                    _ => {
+                        return Err(bad(
+                            self,
+                            "only numpy.ndarray and builtin sets and bytes can be reconstructed",
+                        ))
+                    }
                 }
             }
             Callable::DtypeClass => {
@@ -841,10 +883,27 @@ impl<'a> Vm<'a> {
         Ok(())
     }
 
+    /// Takes one value and `bytes` bytes from the budget.
+    fn spend(&self, bytes: usize) -> Result<(), PickleError> {
+        let (values, left) = self.budget.get();
+        if values == 0 || left < bytes {
+            return Err(self.err("the result would expand far beyond the file (shared references copied over and over)"));
+        }
+        self.budget.set((values - 1, left - bytes));
+        Ok(())
+    }
+
     fn convert(&self, id: Id, depth: usize) -> Result<Value, PickleError> {
         if depth > MAX_DEPTH {
             return Err(PickleError::TooDeep { max: MAX_DEPTH });
         }
+        let bytes = match &self.nodes[id as usize] {
+            Node::Str(s) => s.len(),
+            Node::Bytes(b) | Node::ByteArray(b) | Node::BigInt(b) | Node::Scalar(_, b) => b.len(),
+            Node::Array(a) => a.data.len(),
+            _ => 0,
+        };
+        self.spend(bytes)?;
         let items = |v: &[Id]| {
             v.iter()
                 .map(|&i| self.convert(i, depth + 1))
