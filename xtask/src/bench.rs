@@ -109,3 +109,74 @@ fn time_official(script: &Path, tree: &Path, work: &Path) -> anyhow::Result<f64>
     }
     Ok(elapsed)
 }
+
+/// Flags of `bench pickle`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PickleBenchArgs {
+    /// Meta pickles to decode.
+    #[arg(long, default_value_t = 10_000)]
+    pub files: usize,
+    /// Working folder.
+    #[arg(long, default_value = "target/hope-bench-pickle")]
+    pub out: PathBuf,
+}
+
+/// Decodes HO-3D-sized meta pickles from memory, ours against CPython's `pickle.loads` (with
+/// numpy) on the same bytes in the same run.
+pub fn run_pickle(a: &PickleBenchArgs) -> anyhow::Result<()> {
+    use hope_data::ho3d::synth::{write_tree, Ho3dSynthConfig};
+    let _ = std::fs::remove_dir_all(&a.out);
+    write_tree(
+        &a.out,
+        &Ho3dSynthConfig {
+            frames: 50,
+            quirks: false,
+            ..Ho3dSynthConfig::tiny()
+        },
+    )?;
+    let dir = a.out.join("train/ABF10/meta");
+    let metas: Vec<Vec<u8>> = std::fs::read_dir(&dir)?
+        .map(|e| std::fs::read(e?.path()))
+        .collect::<Result<_, _>>()?;
+    let mean = metas.iter().map(Vec::len).sum::<usize>() / metas.len();
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let start = Instant::now();
+        for i in 0..a.files {
+            std::hint::black_box(hope_data::pickle::from_slice(&metas[i % metas.len()])?);
+        }
+        best = best.min(start.elapsed().as_secs_f64());
+    }
+    let ours = a.files as f64 / best;
+    println!(
+        "{} files of ~{mean} B: hope-rs {ours:.0} files/s (one core, best of 5)",
+        a.files
+    );
+    let script = format!(
+        "import pickle, time, glob\nfiles=[open(p,'rb').read() for p in sorted(glob.glob({dir:?}+'/*.pkl'))]\nn={n}\nbest=1e9\nfor _ in range(5):\n    t=time.perf_counter()\n    for i in range(n): pickle.loads(files[i % len(files)])\n    best=min(best, time.perf_counter()-t)\nprint(n/best)\n",
+        dir = dir.display().to_string(),
+        n = a.files
+    );
+    match std::process::Command::new("python3")
+        .args(["-c", &script])
+        .output()
+    {
+        Ok(o) if o.status.success() => {
+            let rate: f64 = String::from_utf8_lossy(&o.stdout)
+                .trim()
+                .parse()
+                .context("python's output")?;
+            println!("CPython pickle.loads (with numpy): {rate:.0} files/s");
+            println!("ratio: {:.1}×", ours / rate);
+        }
+        Ok(o) => println!(
+            "CPython baseline unavailable: {}",
+            String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        ),
+        Err(e) => println!("CPython baseline unavailable: {e}"),
+    }
+    Ok(())
+}

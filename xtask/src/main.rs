@@ -60,7 +60,7 @@ enum Task {
     },
     /// Times a pipeline on generated data against the official script.
     #[command(subcommand)]
-    Bench(FphaOnly<bench::BenchArgs>),
+    Bench(BenchTarget),
     /// Fuzzes a parser (needs cargo-fuzz).
     #[command(subcommand)]
     Fuzz(FuzzTarget),
@@ -75,6 +75,15 @@ enum Dataset<F: clap::Args, H: clap::Args> {
     Fpha(F),
     /// HO-3D v2 / v3.
     Ho3d(H),
+}
+
+/// What to benchmark.
+#[derive(Subcommand)]
+enum BenchTarget {
+    /// FPHA annotation export against the official script.
+    Fpha(bench::BenchArgs),
+    /// Decoding HO-3D meta pickles against CPython.
+    Pickle(bench::PickleBenchArgs),
 }
 
 /// What to fuzz.
@@ -127,6 +136,7 @@ fn main() -> anyhow::Result<()> {
         Task::Corners { mesh, scale, obb } => corners::run(&mesh, scale, obb),
         Task::Score(a) => score::run(&a),
         Task::Fuzz(FuzzTarget::Pickle(a)) => fuzz::run_pickle(&a),
-        Task::Bench(FphaOnly::Fpha(a)) => bench::run(&a),
+        Task::Bench(BenchTarget::Fpha(a)) => bench::run(&a),
+        Task::Bench(BenchTarget::Pickle(a)) => bench::run_pickle(&a),
     }
 }

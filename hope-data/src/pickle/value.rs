@@ -16,13 +16,14 @@ pub struct Dtype {
 impl Dtype {
     /// Parses a numpy type code such as `f8`, `<i4`, `>f8`, `|u1`, `b1` (native = little-endian).
     pub fn parse(code: &str) -> Option<Dtype> {
-        let (big_endian, rest) = match code.as_bytes().first()? {
-            b'>' => (true, &code[1..]),
-            b'<' | b'|' | b'=' => (false, &code[1..]),
+        let (big_endian, rest) = match code.chars().next()? {
+            '>' => (true, &code[1..]),
+            '<' | '|' | '=' => (false, &code[1..]),
             _ => (false, code),
         };
-        let kind = rest.chars().next()?;
-        let size: usize = rest[1..].parse().ok()?;
+        let mut chars = rest.chars();
+        let kind = chars.next()?;
+        let size: usize = chars.as_str().parse().ok()?;
         let ok = match kind {
             'f' => matches!(size, 2 | 4 | 8),
             'i' | 'u' => matches!(size, 1 | 2 | 4 | 8),

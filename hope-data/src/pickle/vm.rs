@@ -5,7 +5,7 @@
 //! input can make the decoder recurse or drop deeply. Every length read from the file is checked
 //! against the bytes that remain before anything is allocated.
 
-use std::collections::HashMap;
+use std::borrow::Cow;
 
 use super::value::{Dtype, NdArray, Value};
 use super::PickleError;
@@ -32,6 +32,26 @@ enum Callable {
     Object,
 }
 
+impl Callable {
+    /// The name used in messages.
+    fn name(self) -> &'static str {
+        match self {
+            Callable::Reconstruct => "numpy.core.multiarray._reconstruct",
+            Callable::Scalar => "numpy.core.multiarray.scalar",
+            Callable::FromBuffer => "numpy.core.numeric._frombuffer",
+            Callable::NdArrayClass => "numpy.ndarray",
+            Callable::DtypeClass => "numpy.dtype",
+            Callable::CodecsEncode => "_codecs.encode",
+            Callable::CopyregReconstructor => "copyreg._reconstructor",
+            Callable::Set => "builtins.set",
+            Callable::FrozenSet => "builtins.frozenset",
+            Callable::ByteArray => "builtins.bytearray",
+            Callable::Bytes => "builtins.bytes",
+            Callable::Object => "builtins.object",
+        }
+    }
+}
+
 fn resolve(module: &str, name: &str) -> Option<Callable> {
     let numpy =
         |m: &str, sub: &str| m == format!("numpy.core.{sub}") || m == format!("numpy._core.{sub}");
@@ -53,21 +73,22 @@ fn resolve(module: &str, name: &str) -> Option<Callable> {
 }
 
 #[derive(Debug, Clone)]
-enum Node {
+enum Node<'a> {
     None,
     Bool(bool),
     Int(i64),
     BigInt(Vec<u8>),
     Float(f64),
-    Str(String),
-    Bytes(Vec<u8>),
+    /// UTF-8 text as stored (validated when read as text).
+    Str(Cow<'a, [u8]>),
+    Bytes(Cow<'a, [u8]>),
     ByteArray(Vec<u8>),
     List(Vec<Id>),
     Tuple(Vec<Id>),
     Dict(Vec<(Id, Id)>),
     Set(Vec<Id>),
     FrozenSet(Vec<Id>),
-    Global(Callable, String),
+    Global(Callable),
     Dtype(Dtype),
     /// `_reconstruct(ndarray, …)` before its BUILD.
     PendingArray,
@@ -75,7 +96,7 @@ enum Node {
     Scalar(Dtype, Vec<u8>),
 }
 
-impl Node {
+impl Node<'_> {
     fn kind(&self) -> &'static str {
         match self {
             Node::None => "None",
@@ -104,10 +125,13 @@ struct Vm<'a> {
     pos: usize,
     /// Offset of the opcode being executed (for errors).
     op_at: usize,
-    nodes: Vec<Node>,
+    nodes: Vec<Node<'a>>,
     stack: Vec<Id>,
     marks: Vec<usize>,
-    memo: HashMap<u64, Id>,
+    /// Memo slots (indices are bounded by the file length).
+    memo: Vec<Option<Id>>,
+    /// Filled memo slots (MEMOIZE stores at this index).
+    memo_len: usize,
     proto: u8,
     /// Values and bytes the result may still hold: shared references are copied into the
     /// owned result, so a small file could otherwise expand exponentially.
@@ -128,7 +152,8 @@ pub fn load(data: &[u8]) -> Result<Value, PickleError> {
         nodes: Vec::new(),
         stack: Vec::new(),
         marks: Vec::new(),
-        memo: HashMap::new(),
+        memo: Vec::new(),
+        memo_len: 0,
         proto: 0,
         budget: std::cell::Cell::new((0, 0)),
     };
@@ -186,7 +211,7 @@ impl<'a> Vm<'a> {
         std::str::from_utf8(line).map_err(|_| self.err("text argument is not UTF-8"))
     }
 
-    fn push(&mut self, node: Node) -> Id {
+    fn push(&mut self, node: Node<'a>) -> Id {
         let id = self.nodes.len() as Id;
         self.nodes.push(node);
         self.stack.push(id);
@@ -216,10 +241,15 @@ impl<'a> Vm<'a> {
     }
 
     fn memo_get(&mut self, index: u64) -> Result<(), PickleError> {
-        let id = *self.memo.get(&index).ok_or(PickleError::Memo {
-            offset: self.op_at,
-            index,
-        })?;
+        let id = self
+            .memo
+            .get(index as usize)
+            .copied()
+            .flatten()
+            .ok_or(PickleError::Memo {
+                offset: self.op_at,
+                index,
+            })?;
         self.stack.push(id);
         Ok(())
     }
@@ -234,14 +264,20 @@ impl<'a> Vm<'a> {
             )));
         }
         let id = self.top()?;
-        self.memo.insert(index, id);
+        let i = index as usize;
+        if i >= self.memo.len() {
+            self.memo.resize(i + 1, None);
+        }
+        if self.memo[i].replace(id).is_none() {
+            self.memo_len += 1;
+        }
         Ok(())
     }
 
     fn global(&mut self, module: &str, name: &str) -> Result<(), PickleError> {
         match resolve(module, name) {
             Some(c) => {
-                self.push(Node::Global(c, format!("{module}.{name}")));
+                self.push(Node::Global(c));
                 Ok(())
             }
             None => Err(PickleError::Refused {
@@ -359,12 +395,12 @@ impl<'a> Vm<'a> {
                     let l = self.line()?;
                     let bytes = unquote(l)
                         .ok_or_else(|| self.err(format!("STRING {l} is not a quoted string")))?;
-                    self.push(Node::Bytes(bytes));
+                    self.push(Node::Bytes(Cow::Owned(bytes)));
                 }
                 b'V' => {
                     let l = self.line()?;
                     let s = raw_unicode_escape(l).ok_or_else(|| self.err("bad UNICODE escape"))?;
-                    self.push(Node::Str(s));
+                    self.push(Node::Str(Cow::Owned(s.into_bytes())));
                 }
                 b'T' | b'U' => {
                     let n = if op == b'U' {
@@ -372,8 +408,8 @@ impl<'a> Vm<'a> {
                     } else {
                         u64::from(u32::from_le_bytes(self.le()?))
                     };
-                    let b = self.take(n)?.to_vec();
-                    self.push(Node::Bytes(b));
+                    let b = self.take(n)?;
+                    self.push(Node::Bytes(Cow::Borrowed(b)));
                 }
                 b'B' | b'C' | 0x8e | 0x96 => {
                     let n = match op {
@@ -381,11 +417,11 @@ impl<'a> Vm<'a> {
                         b'B' => u64::from(u32::from_le_bytes(self.le()?)),
                         _ => u64::from_le_bytes(self.le()?),
                     };
-                    let b = self.take(n)?.to_vec();
+                    let b = self.take(n)?;
                     self.push(if op == 0x96 {
-                        Node::ByteArray(b)
+                        Node::ByteArray(b.to_vec())
                     } else {
-                        Node::Bytes(b)
+                        Node::Bytes(Cow::Borrowed(b))
                     });
                 }
                 b'X' | 0x8c | 0x8d => {
@@ -394,11 +430,9 @@ impl<'a> Vm<'a> {
                         b'X' => u64::from(u32::from_le_bytes(self.le()?)),
                         _ => u64::from_le_bytes(self.le()?),
                     };
+                    // Validated when read as text (array data only goes through _codecs.encode).
                     let b = self.take(n)?;
-                    let s = std::str::from_utf8(b)
-                        .map_err(|_| self.err("unicode string is not UTF-8"))?
-                        .to_string();
-                    self.push(Node::Str(s));
+                    self.push(Node::Str(Cow::Borrowed(b)));
                 }
                 0x98 => {} // READONLY_BUFFER: in-band buffers are plain bytes already.
                 0x97 => return Err(self.err("out-of-band buffers (NEXT_BUFFER) are not supported")),
@@ -485,8 +519,7 @@ impl<'a> Vm<'a> {
                     self.memo_put(i)?;
                 }
                 0x94 => {
-                    let i = self.memo.len() as u64;
-                    self.memo_put(i)?;
+                    self.memo_put(self.memo_len as u64)?;
                 }
                 b'h' => {
                     let i = self.u8()?;
@@ -515,6 +548,7 @@ impl<'a> Vm<'a> {
                     match (&self.nodes[module as usize], &self.nodes[name as usize]) {
                         (Node::Str(m), Node::Str(n)) => {
                             let (m, n) = (m.clone(), n.clone());
+                            let (m, n) = (self.utf8(&m)?.to_string(), self.utf8(&n)?.to_string());
                             self.global(&m, &n)?;
                         }
                         _ => return Err(self.err("STACK_GLOBAL needs two strings")),
@@ -617,16 +651,21 @@ impl<'a> Vm<'a> {
         }
     }
 
-    fn bytes_of(&self, id: Id) -> Option<Vec<u8>> {
+    fn utf8<'b>(&self, raw: &'b [u8]) -> Result<&'b str, PickleError> {
+        std::str::from_utf8(raw).map_err(|_| self.err("unicode string is not UTF-8"))
+    }
+
+    fn bytes_of(&self, id: Id) -> Option<Cow<'a, [u8]>> {
         match &self.nodes[id as usize] {
-            Node::Bytes(b) | Node::ByteArray(b) => Some(b.clone()),
+            Node::Bytes(b) => Some(b.clone()),
+            Node::ByteArray(b) => Some(Cow::Owned(b.clone())),
             _ => None,
         }
     }
 
     fn text_of(&self, id: Id) -> Option<String> {
         match &self.nodes[id as usize] {
-            Node::Str(s) => Some(s.clone()),
+            Node::Str(s) => std::str::from_utf8(s).ok().map(str::to_string),
             Node::Bytes(b) => Some(b.iter().map(|&c| c as char).collect()),
             _ => None,
         }
@@ -663,7 +702,7 @@ impl<'a> Vm<'a> {
         shape: Vec<usize>,
         fortran: bool,
         data: Vec<u8>,
-    ) -> Result<Node, PickleError> {
+    ) -> Result<Node<'a>, PickleError> {
         let expected = shape.iter().try_fold(dtype.size, |a, &d| a.checked_mul(d));
         if expected != Some(data.len()) {
             return Err(self.err(format!(
@@ -680,24 +719,24 @@ impl<'a> Vm<'a> {
         }))
     }
 
-    fn call(&mut self, f: Id, args: &[Id]) -> Result<Node, PickleError> {
-        let Node::Global(callable, name) = self.nodes[f as usize].clone() else {
+    fn call(&mut self, f: Id, args: &[Id]) -> Result<Node<'a>, PickleError> {
+        let Node::Global(callable) = self.nodes[f as usize] else {
             return Err(self.err(format!("cannot call a {}", self.nodes[f as usize].kind())));
         };
+        let name = callable.name();
         let bad = |vm: &Self, what: &str| vm.err(format!("{name}: {what}"));
         let arg = |i: usize| args.get(i).copied();
         Ok(match callable {
             Callable::Reconstruct => match arg(0).map(|c| &self.nodes[c as usize]) {
-                Some(Node::Global(Callable::NdArrayClass, _)) => Node::PendingArray,
+                Some(Node::Global(Callable::NdArrayClass)) => Node::PendingArray,
                 _ => return Err(bad(self, "only numpy.ndarray can be reconstructed")),
             },
             // copyreg._reconstructor(cls, base, state) = base.__new__(cls, state).
             Callable::CopyregReconstructor => {
                 match arg(0).map(|c| self.nodes[c as usize].clone()) {
-                    Some(Node::Global(Callable::NdArrayClass, _)) => Node::PendingArray,
+                    Some(Node::Global(Callable::NdArrayClass)) => Node::PendingArray,
                     Some(Node::Global(
                         Callable::Set | Callable::FrozenSet | Callable::ByteArray | Callable::Bytes,
-                        _,
                     )) => {
                         let cls = arg(0).expect("matched");
                         let state: Vec<Id> = arg(2)
@@ -743,7 +782,7 @@ impl<'a> Vm<'a> {
                         ),
                     ));
                 }
-                Node::Scalar(dtype, data)
+                Node::Scalar(dtype, data.into_owned())
             }
             Callable::FromBuffer => {
                 let data = arg(0)
@@ -757,19 +796,21 @@ impl<'a> Vm<'a> {
                 let order = arg(3)
                     .and_then(|a| self.text_of(a))
                     .unwrap_or_else(|| "C".into());
-                self.array(dtype, shape, order == "F", data)?
+                self.array(dtype, shape, order == "F", data.into_owned())?
             }
             Callable::CodecsEncode => {
-                let text = arg(0)
-                    .and_then(|a| self.text_of(a))
-                    .ok_or_else(|| bad(self, "expected text"))?;
                 let enc = arg(1).and_then(|a| self.text_of(a)).unwrap_or_default();
                 if !matches!(enc.as_str(), "latin1" | "latin-1" | "iso-8859-1") {
                     return Err(bad(self, &format!("only latin1 is supported, got '{enc}'")));
                 }
-                let bytes: Option<Vec<u8>> =
-                    text.chars().map(|c| u8::try_from(c as u32).ok()).collect();
-                Node::Bytes(bytes.ok_or_else(|| bad(self, "a code point above 0xFF"))?)
+                let bytes = match arg(0).map(|a| &self.nodes[a as usize]) {
+                    Some(Node::Str(raw)) => latin1_from_utf8(raw),
+                    Some(Node::Bytes(b)) => Some(b.to_vec()),
+                    _ => return Err(bad(self, "expected text")),
+                };
+                let bytes = bytes
+                    .ok_or_else(|| bad(self, "text is not UTF-8 or has a code point above 0xFF"))?;
+                Node::Bytes(Cow::Owned(bytes))
             }
             Callable::Set | Callable::FrozenSet => {
                 let items = match arg(0).map(|a| &self.nodes[a as usize]) {
@@ -794,14 +835,11 @@ impl<'a> Vm<'a> {
                 let data = match arg(0) {
                     None => Vec::new(),
                     Some(a) => match &self.nodes[a as usize] {
-                        Node::Bytes(b) | Node::ByteArray(b) => b.clone(),
-                        Node::Str(s) => s
-                            .chars()
-                            .map(|c| {
-                                u8::try_from(c as u32)
-                                    .map_err(|_| bad(self, "a code point above 0xFF"))
-                            })
-                            .collect::<Result<_, _>>()?,
+                        Node::Bytes(b) => b.to_vec(),
+                        Node::ByteArray(b) => b.clone(),
+                        Node::Str(raw) => latin1_from_utf8(raw).ok_or_else(|| {
+                            bad(self, "text is not UTF-8 or has a code point above 0xFF")
+                        })?,
                         Node::List(v) | Node::Tuple(v) => v
                             .iter()
                             .map(|&i| {
@@ -821,7 +859,7 @@ impl<'a> Vm<'a> {
                 if callable == Callable::ByteArray {
                     Node::ByteArray(data)
                 } else {
-                    Node::Bytes(data)
+                    Node::Bytes(Cow::Owned(data))
                 }
             }
             Callable::NdArrayClass | Callable::Object => return Err(bad(self, "cannot be called")),
@@ -854,8 +892,9 @@ impl<'a> Vm<'a> {
                     .ok_or_else(|| self.err("ndarray state: expected a bool"))?
                     != 0;
                 let data = match &self.nodes[*data as usize] {
-                    Node::Bytes(b) | Node::ByteArray(b) => b.clone(),
-                    Node::Str(s) => s.chars().map(|c| c as u32 as u8).collect(),
+                    Node::Bytes(b) => b.to_vec(),
+                    Node::ByteArray(b) => b.clone(),
+                    Node::Str(raw) => latin1_from_utf8(raw).ok_or_else(|| self.err("ndarray state: text data is not latin-1"))?,
                     other => return Err(self.err(format!("ndarray state: expected raw bytes, got {} (object arrays are not supported)", other.kind()))),
                 };
                 self.array(dtype, shape, fortran, data)?
@@ -899,7 +938,8 @@ impl<'a> Vm<'a> {
         }
         let bytes = match &self.nodes[id as usize] {
             Node::Str(s) => s.len(),
-            Node::Bytes(b) | Node::ByteArray(b) | Node::BigInt(b) | Node::Scalar(_, b) => b.len(),
+            Node::Bytes(b) => b.len(),
+            Node::ByteArray(b) | Node::BigInt(b) | Node::Scalar(_, b) => b.len(),
             Node::Array(a) => a.data.len(),
             _ => 0,
         };
@@ -915,8 +955,8 @@ impl<'a> Vm<'a> {
             Node::Int(i) => Value::Int(*i),
             Node::BigInt(b) => Value::BigInt(b.clone()),
             Node::Float(f) => Value::Float(*f),
-            Node::Str(s) => Value::Str(s.clone()),
-            Node::Bytes(b) => Value::Bytes(b.clone()),
+            Node::Str(s) => Value::Str(self.utf8(s)?.to_string()),
+            Node::Bytes(b) => Value::Bytes(b.to_vec()),
             Node::ByteArray(b) => Value::ByteArray(b.clone()),
             Node::List(v) => Value::List(items(v)?),
             Node::Tuple(v) => Value::Tuple(items(v)?),
@@ -946,8 +986,28 @@ impl<'a> Vm<'a> {
     }
 }
 
+/// UTF-8 text whose code points are all ≤ 0xFF → one byte each (protocol 2 stores bytes as
+/// `_codecs.encode(text, 'latin1')`). Decodes and validates in one pass; `None` otherwise.
+fn latin1_from_utf8(raw: &[u8]) -> Option<Vec<u8>> {
+    let mut out = Vec::with_capacity(raw.len());
+    let mut i = 0;
+    while i < raw.len() {
+        let b = raw[i];
+        if b < 0x80 {
+            out.push(b);
+            i += 1;
+        } else if (b == 0xC2 || b == 0xC3) && raw.get(i + 1).is_some_and(|c| c & 0xC0 == 0x80) {
+            out.push(((b & 0x1F) << 6) | (raw[i + 1] & 0x3F));
+            i += 2;
+        } else {
+            return None;
+        }
+    }
+    Some(out)
+}
+
 /// LONG1/LONG4 payload: little-endian two's complement.
-fn long_node(bytes: &[u8]) -> Node {
+fn long_node(bytes: &[u8]) -> Node<'static> {
     if bytes.len() <= 8 {
         let negative = bytes.last().is_some_and(|b| b & 0x80 != 0);
         let mut buf = [if negative { 0xff } else { 0 }; 8];
