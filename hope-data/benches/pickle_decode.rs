@@ -1,5 +1,6 @@
-//! Decoding 10,000 HO-3D-sized meta pickles (~2.5 KB each, protocol 2, as our writer and numpy
-//! write them) from memory, one core. Criterion reports files per second (elements/s).
+//! Decoding 10,000 HO-3D-sized meta pickles from memory, one core: the HO-3D meta dict written
+//! by real Python + numpy 1.x at protocol 2 (as HO-3D's files are; committed fixture, ~2.1 KB),
+//! and our writer's synthetic metas (~3 KB). Criterion reports files per second (elements/s).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use hope_data::ho3d::meta::Meta;
@@ -23,11 +24,30 @@ fn decode(c: &mut Criterion) {
         .collect();
     let files: Vec<&Vec<u8>> = (0..FILES).map(|i| &metas[i % metas.len()]).collect();
     let mean = files.iter().map(|f| f.len()).sum::<usize>() / FILES;
+    let real = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/pickle/ho3d_meta_np1_p2.pkl"
+    ))
+    .unwrap();
     let mut group = c.benchmark_group("pickle");
     group.throughput(Throughput::Elements(FILES as u64));
-    group.bench_function(format!("decode {FILES} HO-3D metas (~{mean} B)"), |b| {
-        b.iter(|| files.iter().map(|f| from_slice(f).unwrap()).count())
-    });
+    group.bench_function(
+        format!(
+            "decode {FILES} numpy-written HO-3D metas ({} B)",
+            real.len()
+        ),
+        |b| {
+            b.iter(|| {
+                (0..FILES)
+                    .map(|_| from_slice(std::hint::black_box(&real)).unwrap())
+                    .count()
+            })
+        },
+    );
+    group.bench_function(
+        format!("decode {FILES} synthetic HO-3D metas (~{mean} B)"),
+        |b| b.iter(|| files.iter().map(|f| from_slice(f).unwrap()).count()),
+    );
     group.bench_function(format!("decode + read fields, {FILES} metas"), |b| {
         b.iter(|| {
             files

@@ -121,62 +121,75 @@ pub struct PickleBenchArgs {
     pub out: PathBuf,
 }
 
-/// Decodes HO-3D-sized meta pickles from memory, ours against CPython's `pickle.loads` (with
-/// numpy) on the same bytes in the same run.
+/// Decodes HO-3D-sized meta pickles from memory — the numpy-written HO-3D fixture and our
+/// synthetic metas — ours against CPython's `pickle.loads` (with numpy) on the same bytes in the
+/// same run.
 pub fn run_pickle(a: &PickleBenchArgs) -> anyhow::Result<()> {
     use hope_data::ho3d::synth::{write_tree, Ho3dSynthConfig};
     let _ = std::fs::remove_dir_all(&a.out);
     write_tree(
         &a.out,
         &Ho3dSynthConfig {
-            frames: 50,
+            frames: 1,
             quirks: false,
             ..Ho3dSynthConfig::tiny()
         },
     )?;
-    let dir = a.out.join("train/ABF10/meta");
-    let metas: Vec<Vec<u8>> = std::fs::read_dir(&dir)?
-        .map(|e| std::fs::read(e?.path()))
-        .collect::<Result<_, _>>()?;
-    let mean = metas.iter().map(Vec::len).sum::<usize>() / metas.len();
-    let mut best = f64::INFINITY;
-    for _ in 0..5 {
-        let start = Instant::now();
-        for i in 0..a.files {
-            std::hint::black_box(hope_data::pickle::from_slice(&metas[i % metas.len()])?);
-        }
-        best = best.min(start.elapsed().as_secs_f64());
-    }
-    let ours = a.files as f64 / best;
-    println!(
-        "{} files of ~{mean} B: hope-rs {ours:.0} files/s (one core, best of 5)",
-        a.files
-    );
-    let script = format!(
-        "import pickle, time, glob\nfiles=[open(p,'rb').read() for p in sorted(glob.glob({dir:?}+'/*.pkl'))]\nn={n}\nbest=1e9\nfor _ in range(5):\n    t=time.perf_counter()\n    for i in range(n): pickle.loads(files[i % len(files)])\n    best=min(best, time.perf_counter()-t)\nprint(n/best)\n",
-        dir = dir.display().to_string(),
-        n = a.files
-    );
-    match std::process::Command::new("python3")
-        .args(["-c", &script])
-        .output()
-    {
-        Ok(o) if o.status.success() => {
-            let rate: f64 = String::from_utf8_lossy(&o.stdout)
-                .trim()
-                .parse()
-                .context("python's output")?;
-            println!("CPython pickle.loads (with numpy): {rate:.0} files/s");
-            println!("ratio: {:.1}×", ours / rate);
-        }
-        Ok(o) => println!(
-            "CPython baseline unavailable: {}",
-            String::from_utf8_lossy(&o.stderr)
-                .lines()
-                .last()
-                .unwrap_or("")
+    let sets = [
+        (
+            "numpy-written HO-3D meta",
+            PathBuf::from("hope-data/tests/fixtures/pickle/ho3d_meta_np1_p2.pkl"),
         ),
-        Err(e) => println!("CPython baseline unavailable: {e}"),
+        (
+            "synthetic HO-3D meta",
+            a.out.join("train/ABF10/meta/0000.pkl"),
+        ),
+    ];
+    for (what, path) in sets {
+        let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+        let mut best = f64::INFINITY;
+        for _ in 0..5 {
+            let start = Instant::now();
+            for _ in 0..a.files {
+                std::hint::black_box(hope_data::pickle::from_slice(std::hint::black_box(&bytes))?);
+            }
+            best = best.min(start.elapsed().as_secs_f64());
+        }
+        let ours = a.files as f64 / best;
+        println!(
+            "{what} ({} B) × {}: hope-rs {ours:.0} files/s (one core, best of 5)",
+            bytes.len(),
+            a.files
+        );
+        let script = format!(
+            "import pickle, time\nb=open({:?},'rb').read()\nbest=1e9\nfor _ in range(5):\n    t=time.perf_counter()\n    for i in range({}): pickle.loads(b)\n    best=min(best, time.perf_counter()-t)\nprint({}/best)\n",
+            path.display().to_string(),
+            a.files,
+            a.files
+        );
+        match std::process::Command::new("python3")
+            .args(["-c", &script])
+            .output()
+        {
+            Ok(o) if o.status.success() => {
+                let rate: f64 = String::from_utf8_lossy(&o.stdout)
+                    .trim()
+                    .parse()
+                    .context("python's output")?;
+                println!(
+                    "  CPython pickle.loads (with numpy): {rate:.0} files/s — ratio {:.1}×",
+                    ours / rate
+                );
+            }
+            Ok(o) => println!(
+                "  CPython baseline unavailable: {}",
+                String::from_utf8_lossy(&o.stderr)
+                    .lines()
+                    .last()
+                    .unwrap_or("")
+            ),
+            Err(e) => println!("  CPython baseline unavailable: {e}"),
+        }
     }
     Ok(())
 }

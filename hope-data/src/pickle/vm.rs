@@ -15,6 +15,30 @@ pub const MAX_DEPTH: usize = 256;
 
 type Id = u32;
 
+/// Call arguments (and BUILD states): at most 16 items, no allocation.
+#[derive(Clone, Copy)]
+struct Args {
+    ids: [Id; 16],
+    len: usize,
+}
+
+impl Args {
+    fn from_slice(s: &[Id]) -> Option<Args> {
+        (s.len() <= 16).then(|| {
+            let mut ids = [0; 16];
+            ids[..s.len()].copy_from_slice(s);
+            Args { ids, len: s.len() }
+        })
+    }
+}
+
+impl std::ops::Deref for Args {
+    type Target = [Id];
+    fn deref(&self) -> &[Id] {
+        &self.ids[..self.len]
+    }
+}
+
 /// What an allow-listed global does when called.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Callable {
@@ -84,7 +108,8 @@ enum Node<'a> {
     Bytes(Cow<'a, [u8]>),
     ByteArray(Vec<u8>),
     List(Vec<Id>),
-    Tuple(Vec<Id>),
+    /// `(start, len)` in the VM's tuple pool (tuples are immutable).
+    Tuple(u32, u32),
     Dict(Vec<(Id, Id)>),
     Set(Vec<Id>),
     FrozenSet(Vec<Id>),
@@ -92,7 +117,7 @@ enum Node<'a> {
     Dtype(Dtype),
     /// `_reconstruct(ndarray, …)` before its BUILD.
     PendingArray,
-    Array(NdArray),
+    Array(Box<NdArray>),
     Scalar(Dtype, Vec<u8>),
 }
 
@@ -107,7 +132,7 @@ impl Node<'_> {
             Node::Bytes(_) => "bytes",
             Node::ByteArray(_) => "bytearray",
             Node::List(_) => "list",
-            Node::Tuple(_) => "tuple",
+            Node::Tuple(..) => "tuple",
             Node::Dict(_) => "dict",
             Node::Set(_) => "set",
             Node::FrozenSet(_) => "frozenset",
@@ -126,6 +151,9 @@ struct Vm<'a> {
     /// Offset of the opcode being executed (for errors).
     op_at: usize,
     nodes: Vec<Node<'a>>,
+    /// Items of all tuples.
+    pool: Vec<Id>,
+
     stack: Vec<Id>,
     marks: Vec<usize>,
     /// Memo slots (indices are bounded by the file length).
@@ -149,8 +177,10 @@ pub fn load(data: &[u8]) -> Result<Value, PickleError> {
         data,
         pos: 0,
         op_at: 0,
-        nodes: Vec::new(),
-        stack: Vec::new(),
+        nodes: Vec::with_capacity(data.len() / 4),
+        pool: Vec::with_capacity(data.len() / 8),
+
+        stack: Vec::with_capacity(64),
         marks: Vec::new(),
         memo: Vec::new(),
         memo_len: 0,
@@ -437,7 +467,7 @@ impl<'a> Vm<'a> {
                 0x98 => {} // READONLY_BUFFER: in-band buffers are plain bytes already.
                 0x97 => return Err(self.err("out-of-band buffers (NEXT_BUFFER) are not supported")),
                 b')' => {
-                    self.push(Node::Tuple(Vec::new()));
+                    self.push(Node::Tuple(self.pool.len() as u32, 0));
                 }
                 0x85..=0x87 => {
                     let n = (op - 0x84) as usize;
@@ -446,12 +476,15 @@ impl<'a> Vm<'a> {
                     {
                         return Err(self.err("stack underflow"));
                     }
-                    let items = self.stack.split_off(self.stack.len() - n);
-                    self.push(Node::Tuple(items));
+                    let start = self.stack.len() - n;
+                    self.tuple_from_stack(start);
                 }
                 b't' => {
-                    let items = self.pop_mark()?;
-                    self.push(Node::Tuple(items));
+                    let mark = self
+                        .marks
+                        .pop()
+                        .ok_or_else(|| self.err("no mark on the stack"))?;
+                    self.tuple_from_stack(mark);
                 }
                 b']' => {
                     self.push(Node::List(Vec::new()));
@@ -615,9 +648,28 @@ impl<'a> Vm<'a> {
         }
     }
 
-    fn tuple_items(&self, id: Id) -> Result<Vec<Id>, PickleError> {
+    /// Moves `stack[start..]` into the pool as a tuple.
+    fn tuple_from_stack(&mut self, start: usize) {
+        let pool_start = self.pool.len() as u32;
+        self.pool.extend_from_slice(&self.stack[start..]);
+        let len = (self.stack.len() - start) as u32;
+        self.stack.truncate(start);
+        self.push(Node::Tuple(pool_start, len));
+    }
+
+    /// The items of a tuple, list, set or frozenset.
+    fn items(&self, id: Id) -> Option<&[Id]> {
         match &self.nodes[id as usize] {
-            Node::Tuple(items) => Ok(items.clone()),
+            Node::Tuple(start, len) => Some(&self.pool[*start as usize..(*start + *len) as usize]),
+            Node::List(v) | Node::Set(v) | Node::FrozenSet(v) => Some(v),
+            _ => None,
+        }
+    }
+
+    fn tuple_items(&self, id: Id) -> Result<Args, PickleError> {
+        match &self.nodes[id as usize] {
+            Node::Tuple(..) => Args::from_slice(self.items(id).expect("a tuple"))
+                .ok_or_else(|| self.err("more than 16 call arguments")),
             other => Err(self.err(format!(
                 "call arguments must be a tuple, got {}",
                 other.kind()
@@ -663,10 +715,11 @@ impl<'a> Vm<'a> {
         }
     }
 
-    fn text_of(&self, id: Id) -> Option<String> {
+    /// Text of a str (borrowed) or of latin-1 bytes (Python 2 strings).
+    fn text_of(&self, id: Id) -> Option<Cow<'_, str>> {
         match &self.nodes[id as usize] {
-            Node::Str(s) => std::str::from_utf8(s).ok().map(str::to_string),
-            Node::Bytes(b) => Some(b.iter().map(|&c| c as char).collect()),
+            Node::Str(s) => std::str::from_utf8(s).ok().map(Cow::Borrowed),
+            Node::Bytes(b) => Some(Cow::Owned(b.iter().map(|&c| c as char).collect())),
             _ => None,
         }
     }
@@ -680,9 +733,10 @@ impl<'a> Vm<'a> {
     }
 
     fn shape_of(&self, id: Id) -> Result<Vec<usize>, PickleError> {
-        let items = match &self.nodes[id as usize] {
-            Node::Tuple(t) | Node::List(t) => t.clone(),
-            Node::Int(_) => vec![id],
+        let single = [id];
+        let items: &[Id] = match &self.nodes[id as usize] {
+            Node::Tuple(..) | Node::List(_) => self.items(id).expect("a sequence"),
+            Node::Int(_) => &single,
             other => {
                 return Err(self.err(format!("array shape must be a tuple, got {}", other.kind())))
             }
@@ -711,12 +765,12 @@ impl<'a> Vm<'a> {
                 data.len()
             )));
         }
-        Ok(Node::Array(NdArray {
+        Ok(Node::Array(Box::new(NdArray {
             dtype,
             shape,
             fortran,
             data,
-        }))
+        })))
     }
 
     fn call(&mut self, f: Id, args: &[Id]) -> Result<Node<'a>, PickleError> {
@@ -795,12 +849,12 @@ impl<'a> Vm<'a> {
                 let shape = self.shape_of(arg(2).ok_or_else(|| bad(self, "expected a shape"))?)?;
                 let order = arg(3)
                     .and_then(|a| self.text_of(a))
-                    .unwrap_or_else(|| "C".into());
-                self.array(dtype, shape, order == "F", data.into_owned())?
+                    .map_or(false, |o| o == "F");
+                self.array(dtype, shape, order, data.into_owned())?
             }
             Callable::CodecsEncode => {
                 let enc = arg(1).and_then(|a| self.text_of(a)).unwrap_or_default();
-                if !matches!(enc.as_str(), "latin1" | "latin-1" | "iso-8859-1") {
+                if !matches!(&*enc, "latin1" | "latin-1" | "iso-8859-1") {
                     return Err(bad(self, &format!("only latin1 is supported, got '{enc}'")));
                 }
                 let bytes = match arg(0).map(|a| &self.nodes[a as usize]) {
@@ -815,8 +869,10 @@ impl<'a> Vm<'a> {
             Callable::Set | Callable::FrozenSet => {
                 let items = match arg(0).map(|a| &self.nodes[a as usize]) {
                     None => Vec::new(),
-                    Some(Node::List(v) | Node::Tuple(v) | Node::Set(v) | Node::FrozenSet(v)) => {
-                        v.clone()
+                    Some(Node::List(_) | Node::Tuple(..) | Node::Set(_) | Node::FrozenSet(_)) => {
+                        self.items(arg(0).expect("matched"))
+                            .expect("a sequence")
+                            .to_vec()
                     }
                     Some(other) => {
                         return Err(bad(
@@ -840,7 +896,9 @@ impl<'a> Vm<'a> {
                         Node::Str(raw) => latin1_from_utf8(raw).ok_or_else(|| {
                             bad(self, "text is not UTF-8 or has a code point above 0xFF")
                         })?,
-                        Node::List(v) | Node::Tuple(v) => v
+                        Node::List(_) | Node::Tuple(..) => self
+                            .items(a)
+                            .expect("a sequence")
                             .iter()
                             .map(|&i| {
                                 self.int_of(i)
@@ -868,7 +926,7 @@ impl<'a> Vm<'a> {
 
     fn build(&mut self, obj: Id, state: Id) -> Result<(), PickleError> {
         let st = match &self.nodes[state as usize] {
-            Node::Tuple(t) => t.clone(),
+            Node::Tuple(..) => self.tuple_items(state)?,
             other => {
                 return Err(self.err(format!("BUILD state must be a tuple, got {}", other.kind())))
             }
@@ -959,7 +1017,7 @@ impl<'a> Vm<'a> {
             Node::Bytes(b) => Value::Bytes(b.to_vec()),
             Node::ByteArray(b) => Value::ByteArray(b.clone()),
             Node::List(v) => Value::List(items(v)?),
-            Node::Tuple(v) => Value::Tuple(items(v)?),
+            Node::Tuple(..) => Value::Tuple(items(self.items(id).expect("a tuple"))?),
             Node::Set(v) => Value::Set(items(v)?),
             Node::FrozenSet(v) => Value::FrozenSet(items(v)?),
             Node::Dict(pairs) => {
@@ -974,7 +1032,7 @@ impl<'a> Vm<'a> {
                 }
                 Value::Dict(out)
             }
-            Node::Array(a) => Value::Array(a.clone()),
+            Node::Array(a) => Value::Array(NdArray::clone(a)),
             Node::Scalar(d, b) => Value::Scalar(*d, b.clone()),
             other => {
                 return Err(self.err(format!(
@@ -989,20 +1047,37 @@ impl<'a> Vm<'a> {
 /// UTF-8 text whose code points are all ≤ 0xFF → one byte each (protocol 2 stores bytes as
 /// `_codecs.encode(text, 'latin1')`). Decodes and validates in one pass; `None` otherwise.
 fn latin1_from_utf8(raw: &[u8]) -> Option<Vec<u8>> {
-    let mut out = Vec::with_capacity(raw.len());
-    let mut i = 0;
+    let mut out = vec![0u8; raw.len()];
+    let (mut i, mut o) = (0, 0);
     while i < raw.len() {
+        // Eight ASCII bytes at a time.
+        if let Some(chunk) = raw.get(i..i + 8) {
+            let word = u64::from_le_bytes(chunk.try_into().expect("8 bytes"));
+            if word & 0x8080_8080_8080_8080 == 0 {
+                out[o..o + 8].copy_from_slice(chunk);
+                i += 8;
+                o += 8;
+                continue;
+            }
+        }
         let b = raw[i];
         if b < 0x80 {
-            out.push(b);
+            out[o] = b;
             i += 1;
-        } else if (b == 0xC2 || b == 0xC3) && raw.get(i + 1).is_some_and(|c| c & 0xC0 == 0x80) {
-            out.push(((b & 0x1F) << 6) | (raw[i + 1] & 0x3F));
+        } else if b & 0xFE == 0xC2 {
+            // U+0080..U+00FF: 110x_xxxx 10xx_xxxx.
+            let c = *raw.get(i + 1)?;
+            if c & 0xC0 != 0x80 {
+                return None;
+            }
+            out[o] = ((b & 0x03) << 6) | (c & 0x3F);
             i += 2;
         } else {
             return None;
         }
+        o += 1;
     }
+    out.truncate(o);
     Some(out)
 }
 
