@@ -4,6 +4,7 @@
 //!
 //! - [`fpha`]: FPHA — index, parsers, splits, validation, annotation, export, synthetic trees.
 //! - [`ho3d`]: HO-3D v2/v3 — index, meta pickles, export as the official script, synthetic trees.
+//! - [`obman`]: ObMan — index, meta pickles, ShapeNet models, export, synthetic trees.
 //! - [`npy`]: writing and reading the HOPE `.npy` files.
 //! - [`pickle`]: a safe pickle reader (numpy arrays, never executes anything) and a writer.
 #![doc = include_str!("../README.md")]
@@ -13,6 +14,7 @@ pub mod error;
 pub mod fpha;
 pub mod ho3d;
 pub mod npy;
+pub mod obman;
 pub mod pickle;
 
 pub use crate::error::{DataError, Result};

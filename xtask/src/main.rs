@@ -8,6 +8,7 @@ mod fsutil;
 mod fuzz;
 mod ho3d;
 mod npy;
+mod obman;
 mod score;
 mod tidy;
 
@@ -36,13 +37,13 @@ enum Task {
     },
     /// Writes a synthetic dataset tree.
     #[command(subcommand)]
-    Synth(Dataset<fpha::SynthArgs, ho3d::SynthArgs>),
+    Synth(Dataset<fpha::SynthArgs, ho3d::SynthArgs, obman::SynthArgs>),
     /// Turns a dataset tree into HOPE `.npy` files and `summary.json`.
     #[command(subcommand)]
-    Prepare(Dataset<fpha::PrepareArgs, ho3d::PrepareArgs>),
+    Prepare(Dataset<fpha::PrepareArgs, ho3d::PrepareArgs, obman::PrepareArgs>),
     /// Validates a dataset tree without writing anything.
     #[command(subcommand)]
-    Check(Dataset<RootArg, RootArg>),
+    Check(Dataset<RootArg, RootArg, obman::CheckArgs>),
     /// Draws one frame's annotation on its colour image.
     #[command(subcommand)]
     Overlay(FphaOnly<OverlayArgs>),
@@ -70,11 +71,13 @@ enum Task {
 
 /// The dataset a task applies to.
 #[derive(Subcommand)]
-enum Dataset<F: clap::Args, H: clap::Args> {
+enum Dataset<F: clap::Args, H: clap::Args, O: clap::Args> {
     /// First-Person Hand Action benchmark.
     Fpha(F),
     /// HO-3D v2 / v3.
     Ho3d(H),
+    /// ObMan (synthetic; needs a local ShapeNetCore.v2).
+    Obman(O),
 }
 
 /// What to benchmark.
@@ -128,10 +131,13 @@ fn main() -> anyhow::Result<()> {
         Task::Demo { quick, out } => demo::run(quick, &out),
         Task::Synth(Dataset::Fpha(a)) => fpha::run_synth(&a),
         Task::Synth(Dataset::Ho3d(a)) => ho3d::run_synth(&a),
+        Task::Synth(Dataset::Obman(a)) => obman::run_synth(&a),
         Task::Prepare(Dataset::Fpha(a)) => fpha::run_prepare(&a).map(|_| ()),
         Task::Prepare(Dataset::Ho3d(a)) => ho3d::run_prepare(&a).map(|_| ()),
+        Task::Prepare(Dataset::Obman(a)) => obman::run_prepare(&a).map(|_| ()),
         Task::Check(Dataset::Fpha(a)) => fpha::run_check(&a.root),
         Task::Check(Dataset::Ho3d(a)) => ho3d::run_check(&a.root),
+        Task::Check(Dataset::Obman(a)) => obman::run_check(&a),
         Task::Overlay(FphaOnly::Fpha(a)) => fpha::run_overlay(&a.root, &a.frame, a.obb, &a.out),
         Task::Corners { mesh, scale, obb } => corners::run(&mesh, scale, obb),
         Task::Score(a) => score::run(&a),
