@@ -8,6 +8,10 @@
 //!    the summary.
 //! 4. Draws one frame's annotation on its image (`OUT/overlay.png`).
 //! 5. Scores a noisy "prediction" of the test split (`OUT/report`: metrics, tables, plots).
+//! 6. Writes a synthetic HO-3D tree (meta pickles by our pickle writer, with unannotated frames)
+//!    and a synthetic ObMan tree with its ShapeNet models; checks and prepares both.
+//! 6. Writes a synthetic HO-3D tree (meta pickles by our pickle writer, with None frames) and a
+//!    synthetic ObMan tree with its ShapeNet models, checks and prepares both.
 
 use std::path::Path;
 
@@ -130,8 +134,44 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         scored["object_mm"].as_f64().unwrap_or(f64::NAN),
         scored["auc"].as_f64().unwrap_or(f64::NAN)
     );
+    println!("\n== 6. HO-3D and ObMan");
+    let ho3d_root = out.join("ho3d");
+    let _ = std::fs::remove_dir_all(&ho3d_root);
+    let frames = if quick { 4 } else { 40 };
+    crate::ho3d::run_synth(&crate::ho3d::SynthArgs {
+        out: ho3d_root.clone(),
+        frames: frames as u32,
+        quirks: true,
+    })?;
+    crate::ho3d::run_check(&ho3d_root)?;
+    crate::ho3d::run_prepare(&crate::ho3d::PrepareArgs {
+        root: ho3d_root,
+        out: out.join("ho3d-npy"),
+        strict: false,
+    })?;
+    let obman_root = out.join("obman");
+    let shapenet = out.join("ShapeNetCore.v2");
+    let _ = std::fs::remove_dir_all(&obman_root);
+    crate::obman::run_synth(&crate::obman::SynthArgs {
+        out: obman_root.clone(),
+        shapenet: shapenet.clone(),
+        frames,
+        quirks: true,
+    })?;
+    crate::obman::run_check(&crate::obman::CheckArgs {
+        root: obman_root.clone(),
+        shapenet: Some(shapenet.clone()),
+    })?;
+    let obman = crate::obman::PrepareArgs {
+        root: obman_root,
+        shapenet,
+        out: out.join("obman-npy"),
+        obb: ObbMethod::Pca,
+        strict: false,
+    };
+    crate::obman::run_prepare(&obman)?;
     println!(
-        "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/",
+        "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/",
         out.display()
     );
     Ok(())
