@@ -54,6 +54,16 @@ fn prepare_splits_flips_and_reports() {
         Meta::from_value(&pickle::load(&index.frames.last().unwrap().meta).unwrap()).unwrap();
     let (p3, _, wrist_only, _, _) = annotate(&meta).unwrap();
     assert!(wrist_only && p3[..21].iter().all(|j| *j == p3[0]));
+    // The rest corners are the corners of the YCB model's axis-aligned box.
+    let path = hope_data::ho3d::prepare::ycb_model_path(
+        &root.join("models"),
+        meta.obj_name.as_deref().unwrap(),
+    );
+    let model = hope_geom::mesh::load_obj(&path, hope_geom::mesh::ObjObjects::Merged, 1.0).unwrap();
+    let corners = hope_geom::obb::aabb(&model.vertices).unwrap().corners();
+    assert!(hope_data::ho3d::prepare::rest_corners_vs_model(&meta, &corners).unwrap() < 1e-6);
+    let shifted = corners.map(|c| c + hope_geom::nalgebra::Vector3::new(0.01, 0.0, 0.0));
+    assert!(hope_data::ho3d::prepare::rest_corners_vs_model(&meta, &shifted).unwrap() > 0.005);
     // Strict mode: the first frame without annotation is an error naming it.
     let err = prepare(&index, true, |_| {}).unwrap_err().to_string();
     assert!(err.contains("ABF10") && err.contains("--strict"), "{err}");

@@ -143,7 +143,10 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         frames: frames as u32,
         quirks: true,
     })?;
-    crate::ho3d::run_check(&ho3d_root)?;
+    crate::ho3d::run_check(&crate::ho3d::CheckArgs {
+        root: ho3d_root.clone(),
+        models: Some(ho3d_root.join("models")),
+    })?;
     crate::ho3d::run_prepare(&crate::ho3d::PrepareArgs {
         root: ho3d_root,
         out: out.join("ho3d-npy"),

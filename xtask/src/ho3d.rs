@@ -1,12 +1,14 @@
 //! `cargo xtask {synth,prepare,check} ho3d …`.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::bail;
 use hope_data::fpha::Part;
 use hope_data::ho3d::meta::{HandJoints, Meta};
-use hope_data::ho3d::prepare::{corner_consistency, prepare, Ho3dPrepared};
+use hope_data::ho3d::prepare::{
+    corner_consistency, prepare, rest_corners_vs_model, ycb_model_path, Ho3dPrepared,
+};
 use hope_data::ho3d::synth::{write_tree, Ho3dSynthConfig};
 use hope_data::ho3d::Ho3dIndex;
 use hope_data::pickle;
@@ -79,9 +81,25 @@ pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Ho3dPrepared> {
     Ok(p)
 }
 
-/// `check ho3d --root DIR`.
-pub fn run_check(root: &Path) -> anyhow::Result<()> {
+/// Flags of `check ho3d`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct CheckArgs {
+    /// The HO-3D root.
+    #[arg(long)]
+    pub root: PathBuf,
+    /// The YCB models folder (`<objName>/textured_simple.obj`): checks objCorners3DRest against
+    /// each model's axis-aligned box.
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+}
+
+/// `check ho3d --root DIR [--models DIR]`.
+pub fn run_check(a: &CheckArgs) -> anyhow::Result<()> {
+    let root = &a.root;
     let index = Ho3dIndex::build(root)?;
+    let mut model_corners: BTreeMap<String, Option<[hope_geom::nalgebra::Point3<f64>; 8]>> =
+        BTreeMap::new();
+    let mut model_worst: Option<f64> = None;
     println!("HO-3D tree {}", root.display());
     if !index.absent.is_empty() {
         println!("absent: {}", index.absent.join(", "));
@@ -111,6 +129,23 @@ pub fn run_check(root: &Path) -> anyhow::Result<()> {
                 if let Some(d) = corner_consistency(&m) {
                     worst = worst.max(d);
                 }
+                if let (Some(dir), Some(name)) = (&a.models, &m.obj_name) {
+                    let corners = model_corners.entry(name.clone()).or_insert_with(|| {
+                        let path = ycb_model_path(dir, name);
+                        let mesh = hope_geom::mesh::load_obj(
+                            &path,
+                            hope_geom::mesh::ObjObjects::Merged,
+                            1.0,
+                        )
+                        .ok()?;
+                        hope_geom::obb::aabb(&mesh.vertices)
+                            .ok()
+                            .map(|b| b.corners())
+                    });
+                    if let Some(d) = corners.as_ref().and_then(|c| rest_corners_vs_model(&m, c)) {
+                        model_worst = Some(model_worst.map_or(d, |w: f64| w.max(d)));
+                    }
+                }
             }
         }
     }
@@ -126,6 +161,22 @@ pub fn run_check(root: &Path) -> anyhow::Result<()> {
         index.missing_rgb.len()
     );
     println!("objCorners3D vs Rest·R(objRot)ᵀ + objTrans: max difference {worst:.2e} m");
+    if a.models.is_some() {
+        let missing: Vec<&String> = model_corners
+            .iter()
+            .filter(|(_, c)| c.is_none())
+            .map(|(n, _)| n)
+            .collect();
+        if !missing.is_empty() {
+            println!("YCB models not found or unreadable: {missing:?}");
+        }
+        match model_worst {
+            Some(w) => println!(
+                "objCorners3DRest vs the YCB models' axis-aligned boxes: max distance {w:.2e} m"
+            ),
+            None => println!("objCorners3DRest could not be compared with any YCB model"),
+        }
+    }
     for e in errors.iter().take(20) {
         println!("error: {e}");
     }

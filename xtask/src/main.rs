@@ -43,7 +43,7 @@ enum Task {
     Prepare(Dataset<fpha::PrepareArgs, ho3d::PrepareArgs, obman::PrepareArgs>),
     /// Validates a dataset tree without writing anything.
     #[command(subcommand)]
-    Check(Dataset<RootArg, RootArg, obman::CheckArgs>),
+    Check(Dataset<RootArg, ho3d::CheckArgs, obman::CheckArgs>),
     /// Draws one frame's annotation on its colour image.
     #[command(subcommand)]
     Overlay(FphaOnly<OverlayArgs>),
@@ -136,7 +136,7 @@ fn main() -> anyhow::Result<()> {
         Task::Prepare(Dataset::Ho3d(a)) => ho3d::run_prepare(&a).map(|_| ()),
         Task::Prepare(Dataset::Obman(a)) => obman::run_prepare(&a).map(|_| ()),
         Task::Check(Dataset::Fpha(a)) => fpha::run_check(&a.root),
-        Task::Check(Dataset::Ho3d(a)) => ho3d::run_check(&a.root),
+        Task::Check(Dataset::Ho3d(a)) => ho3d::run_check(&a),
         Task::Check(Dataset::Obman(a)) => obman::run_check(&a),
         Task::Overlay(FphaOnly::Fpha(a)) => fpha::run_overlay(&a.root, &a.frame, a.obb, &a.out),
         Task::Corners { mesh, scale, obb } => corners::run(&mesh, scale, obb),

@@ -77,6 +77,33 @@ pub fn corner_consistency(meta: &Meta) -> Option<f64> {
         .reduce(f64::max)
 }
 
+/// The YCB model of an object: `models/<objName>/textured_simple.obj` under `models_dir`.
+pub fn ycb_model_path(models_dir: &Path, obj_name: &str) -> PathBuf {
+    models_dir.join(obj_name).join("textured_simple.obj")
+}
+
+/// The largest distance between `objCorners3DRest` and the nearest corner of the model's
+/// axis-aligned box (the corners HO-3D derives from the YCB model), m.
+pub fn rest_corners_vs_model(
+    meta: &Meta,
+    model_corners: &[hope_geom::nalgebra::Point3<f64>; 8],
+) -> Option<f64> {
+    let rest = meta.obj_corners_rest.as_ref()?;
+    (0..8)
+        .map(|i| {
+            let p = hope_geom::nalgebra::Point3::new(
+                rest.values[3 * i],
+                rest.values[3 * i + 1],
+                rest.values[3 * i + 2],
+            );
+            model_corners
+                .iter()
+                .map(|c| (c - p).norm())
+                .fold(f64::INFINITY, f64::min)
+        })
+        .reduce(f64::max)
+}
+
 /// The 29 nodes of a frame: `(points3d, points2d, wrist_only, points3d float32, points2d float32)`.
 pub fn annotate(
     meta: &Meta,

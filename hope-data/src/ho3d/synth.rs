@@ -205,5 +205,20 @@ pub fn write_tree(root: &Path, config: &Ho3dSynthConfig) -> Result<Ho3dSynthRepo
             write(&root.join(format!("{dir}.txt")), list.as_bytes())?;
         }
     }
+    // The object's model (HO-3D ships YCB's): a box whose axis-aligned corners are the rest corners.
+    let mut obj = String::from("# synthetic YCB-style model written by hope-data\no banana\n");
+    for i in 0..8 {
+        let c = |bit: usize, h: f64| if i & bit != 0 { h } else { -h };
+        obj += &format!("v {} {} {}\n", c(4, 0.03), c(2, 0.05), c(1, 0.09));
+    }
+    for f in [
+        "1 2 4 3", "5 7 8 6", "1 5 6 2", "3 4 8 7", "1 3 7 5", "2 6 8 4",
+    ] {
+        obj += &format!("f {f}\n");
+    }
+    write(
+        &root.join("models/011_banana/textured_simple.obj"),
+        obj.as_bytes(),
+    )?;
     Ok(report)
 }
