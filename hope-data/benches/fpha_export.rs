@@ -3,34 +3,14 @@
 //! no image decoding. Criterion reports frames per second (elements/s).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use hope_data::fpha::synth::{write_tree, SynthConfig, SynthImages};
+use hope_data::fpha::synth::{write_tree, SynthConfig};
 use hope_data::fpha::{prepare, FrameIndex, PrepareOptions};
 use hope_geom::ObbMethod;
-
-/// 6 subjects × 4 posed-object actions × 9 sequences = 216 sequences.
-pub fn fpha_like_config(frames: u32) -> SynthConfig {
-    SynthConfig {
-        subjects: (1..=6).collect(),
-        actions: [
-            "open_juice_bottle",
-            "pour_liquid_soap",
-            "pour_milk",
-            "put_salt",
-        ]
-        .map(String::from)
-        .to_vec(),
-        sequences: 9,
-        frames,
-        images: SynthImages::Placeholder,
-        quirks: false,
-        seed: 7,
-    }
-}
 
 fn export(c: &mut Criterion) {
     let root = std::env::temp_dir().join(format!("hope-bench-fpha-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
-    let report = write_tree(&root.join("tree"), &fpha_like_config(93)).unwrap();
+    let report = write_tree(&root.join("tree"), &SynthConfig::fpha_like(93)).unwrap();
     let mut group = c.benchmark_group("fpha export");
     group.sample_size(10);
     group.throughput(Throughput::Elements(report.frames as u64));

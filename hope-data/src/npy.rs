@@ -83,6 +83,48 @@ pub fn unicode_array_bytes(strings: &[String]) -> Vec<u8> {
     out
 }
 
+/// Bytes of an N×29×`dim` points array (float32 when `single`); an empty split as numpy writes
+/// `np.array([])`.
+pub fn points_bytes(n: usize, dim: usize, values: &[f64], single: bool) -> Vec<u8> {
+    let nodes = hope_geom::skeleton::NUM_NODES;
+    match (n, single) {
+        (0, _) => f64_array_bytes(&[0], &[]),
+        (_, true) => f32_array_bytes(&[n, nodes, dim], values),
+        (_, false) => f64_array_bytes(&[n, nodes, dim], values),
+    }
+}
+
+/// Writes one split's `images-`, `points2d-` and `points3d-{split}.npy` into `dir` (points as
+/// float32 where asked, numpy's promotion of float32 inputs); returns the paths.
+pub fn write_split(
+    dir: &Path,
+    split: &str,
+    images: &[String],
+    points2d: &[f64],
+    points3d: &[f64],
+    single: [bool; 2],
+) -> Result<Vec<PathBuf>> {
+    let n = images.len();
+    let files = [
+        (format!("images-{split}.npy"), unicode_array_bytes(images)),
+        (
+            format!("points2d-{split}.npy"),
+            points_bytes(n, 2, points2d, single[0]),
+        ),
+        (
+            format!("points3d-{split}.npy"),
+            points_bytes(n, 3, points3d, single[1]),
+        ),
+    ];
+    let mut written = Vec::new();
+    for (file, bytes) in files {
+        let path = dir.join(file);
+        write_atomic(&path, &bytes)?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
 /// Writes bytes to `path` through a temporary file and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let parent = path

@@ -21,7 +21,7 @@ use hope_geom::ObbMethod;
 use crate::error::{DataError, Result};
 use crate::fpha::split::Part;
 use crate::fpha::Skipped;
-use crate::npy::{f64_array_bytes, unicode_array_bytes, write_atomic};
+use crate::npy::write_split;
 use crate::pickle::{self, Value};
 
 /// The folder of the ShapeNet release inside `obj_path`.
@@ -261,26 +261,14 @@ impl ObmanPrepared {
     pub fn write_npy(&self, dir: &Path) -> Result<Vec<PathBuf>> {
         let mut written = Vec::new();
         for (part, (images, p2, p3)) in &self.parts {
-            let n = images.len();
-            let arr = |v: &[f64], d: usize| {
-                if n == 0 {
-                    f64_array_bytes(&[0], &[])
-                } else {
-                    f64_array_bytes(&[n, NUM_NODES, d], v)
-                }
-            };
-            for (file, bytes) in [
-                (
-                    format!("images-{}.npy", part.name()),
-                    unicode_array_bytes(images),
-                ),
-                (format!("points2d-{}.npy", part.name()), arr(p2, 2)),
-                (format!("points3d-{}.npy", part.name()), arr(p3, 3)),
-            ] {
-                let path = dir.join(file);
-                write_atomic(&path, &bytes)?;
-                written.push(path);
-            }
+            written.extend(write_split(
+                dir,
+                part.name(),
+                images,
+                p2,
+                p3,
+                [false, false],
+            )?);
         }
         Ok(written)
     }

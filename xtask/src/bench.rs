@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use hope_data::fpha::synth::{write_tree, SynthConfig, SynthImages};
+use hope_data::fpha::synth::{write_tree, SynthConfig};
 use hope_data::fpha::{prepare, FrameIndex, PrepareOptions};
 use hope_geom::ObbMethod;
 
@@ -27,22 +27,7 @@ pub struct BenchArgs {
 pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let tree = a.out.join("tree");
     let _ = std::fs::remove_dir_all(&a.out);
-    let config = SynthConfig {
-        subjects: (1..=6).collect(),
-        actions: [
-            "open_juice_bottle",
-            "pour_liquid_soap",
-            "pour_milk",
-            "put_salt",
-        ]
-        .map(String::from)
-        .to_vec(),
-        sequences: 9,
-        frames: a.frames,
-        images: SynthImages::Placeholder,
-        quirks: false,
-        seed: 7,
-    };
+    let config = SynthConfig::fpha_like(a.frames);
     let report = write_tree(&tree, &config)?;
     println!(
         "tree: {} frames in 216 sequences ({})",

@@ -9,9 +9,8 @@ use hope_data::fpha::{
 };
 use hope_eval::plots::{overlay_2d, Overlay2d};
 use hope_geom::ObbMethod;
-use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::fsutil::write_atomic;
+use crate::fsutil::{frames_bar, skipped_json, write_atomic};
 
 /// Flags of `prepare fpha`.
 #[derive(clap::Args, Debug, Clone)]
@@ -48,13 +47,7 @@ pub fn run_prepare(args: &PrepareArgs) -> anyhow::Result<Prepared> {
             Arithmetic::Official
         },
     };
-    let bar = ProgressBar::new(index.frames.len() as u64);
-    bar.set_style(ProgressStyle::with_template(
-        "{bar:40} {pos}/{len} frames {per_sec} {eta}",
-    )?);
-    if index.frames.len() < 5000 {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
+    let bar = frames_bar(index.frames.len())?;
     let prepared = prepare(&index, &options, |n| bar.inc(n as u64))?;
     bar.finish_and_clear();
     prepared.write_npy(&args.out)?;
@@ -116,7 +109,7 @@ fn summary(args: &PrepareArgs, p: &Prepared) -> serde_json::Value {
         "fraction_with_keypoint_outside_image": outside,
         "fraction_with_keypoint_outside_image_all": percent(all_outside, p.frames()) / 100.0,
         "skipped_frames": p.skipped.len(),
-        "skipped": p.skipped.iter().map(|s| serde_json::json!({"image": s.image.display().to_string(), "reason": s.reason})).collect::<Vec<_>>(),
+        "skipped": skipped_json(&p.skipped),
         "sequences_without_object_pose": p.sequences_without_pose.iter().map(|s| s.display().to_string()).collect::<Vec<_>>(),
         "frames_not_in_split": p.frames_not_in_split,
         "models": p.models.iter().map(|(o, (path, _))| (o.clone(), serde_json::Value::from(path.display().to_string()))).collect::<serde_json::Map<_, _>>(),

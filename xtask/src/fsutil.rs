@@ -21,3 +21,35 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     std::fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))?;
     Ok(())
 }
+
+/// A progress bar over `n` frames, drawn only for long runs.
+pub fn frames_bar(n: usize) -> anyhow::Result<indicatif::ProgressBar> {
+    let bar = indicatif::ProgressBar::new(n as u64);
+    bar.set_style(indicatif::ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} frames {per_sec} {eta}",
+    )?);
+    if n < 5000 {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    Ok(bar)
+}
+
+/// Skipped frames as JSON rows `{image, reason}`.
+pub fn skipped_json(skipped: &[hope_data::fpha::Skipped]) -> serde_json::Value {
+    skipped
+        .iter()
+        .map(|s| serde_json::json!({"image": s.image.display().to_string(), "reason": s.reason}))
+        .collect()
+}
+
+/// Prints the first errors of a check and fails if there is any; prints OK otherwise.
+pub fn finish_check(errors: &[String], what: &str) -> anyhow::Result<()> {
+    for e in errors.iter().take(20) {
+        println!("error: {e}");
+    }
+    if !errors.is_empty() {
+        anyhow::bail!("{} {what}", errors.len());
+    }
+    println!("OK");
+    Ok(())
+}

@@ -3,7 +3,6 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use anyhow::bail;
 use hope_data::fpha::Part;
 use hope_data::ho3d::meta::{HandJoints, Meta};
 use hope_data::ho3d::prepare::{
@@ -12,9 +11,8 @@ use hope_data::ho3d::prepare::{
 use hope_data::ho3d::synth::{write_tree, Ho3dSynthConfig};
 use hope_data::ho3d::Ho3dIndex;
 use hope_data::pickle;
-use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::fsutil::write_atomic;
+use crate::fsutil::{finish_check, frames_bar, skipped_json, write_atomic};
 
 /// Flags of `prepare ho3d`.
 #[derive(clap::Args, Debug, Clone)]
@@ -32,13 +30,7 @@ pub struct PrepareArgs {
 
 pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Ho3dPrepared> {
     let index = Ho3dIndex::build(&a.root)?;
-    let bar = ProgressBar::new(index.frames.len() as u64);
-    bar.set_style(ProgressStyle::with_template(
-        "{bar:40} {pos}/{len} frames {per_sec} {eta}",
-    )?);
-    if index.frames.len() < 5000 {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
+    let bar = frames_bar(index.frames.len())?;
     let p = prepare(&index, a.strict, |n| bar.inc(n as u64))?;
     bar.finish_and_clear();
     p.write_npy(&a.out)?;
@@ -48,7 +40,7 @@ pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Ho3dPrepared> {
         "dtype_points3d": Part::ALL.iter().map(|part| (part.name().to_string(), (if p.parts[part].single { "float32" } else { "float64" }).into())).collect::<serde_json::Map<_, _>>(),
         "wrist_only_frames": p.parts.values().map(|d| d.wrist_only.iter().filter(|&&w| w).count()).sum::<usize>(),
         "skipped_frames": p.skipped.len(),
-        "skipped": p.skipped.iter().map(|s| serde_json::json!({"image": s.image.display().to_string(), "reason": s.reason})).collect::<Vec<_>>(),
+        "skipped": skipped_json(&p.skipped),
         "frames_with_none_values": p.frames_with_none.iter().map(|(m, k)| serde_json::json!({"meta": m.display().to_string(), "keys": k})).collect::<Vec<_>>(),
         "corner_check_max_m": p.corner_check_max_m,
         "listed_rgb_missing": index.missing_rgb,
@@ -177,14 +169,7 @@ pub fn run_check(a: &CheckArgs) -> anyhow::Result<()> {
             None => println!("objCorners3DRest could not be compared with any YCB model"),
         }
     }
-    for e in errors.iter().take(20) {
-        println!("error: {e}");
-    }
-    if !errors.is_empty() {
-        bail!("{} unreadable or malformed meta file(s)", errors.len());
-    }
-    println!("OK");
-    Ok(())
+    finish_check(&errors, "unreadable or malformed meta file(s)")
 }
 
 /// Flags of `synth ho3d`.

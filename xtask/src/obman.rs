@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 
-use anyhow::bail;
 use hope_data::fpha::Part;
 use hope_data::obman::{
     index, local_model_path, prepare, write_synthetic, ObmanMeta, ObmanPrepared,
@@ -10,7 +9,7 @@ use hope_data::obman::{
 use hope_data::pickle;
 use hope_geom::ObbMethod;
 
-use crate::fsutil::write_atomic;
+use crate::fsutil::{finish_check, skipped_json, write_atomic};
 
 /// Flags of `prepare obman`.
 #[derive(clap::Args, Debug, Clone)]
@@ -42,7 +41,7 @@ pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<ObmanPrepared> {
         "obb": a.obb.name(),
         "frames": Part::ALL.iter().map(|part| (part.name().to_string(), p.parts[part].0.len().into())).collect::<serde_json::Map<_, _>>(),
         "skipped_frames": p.skipped.len(),
-        "skipped": p.skipped.iter().map(|s| serde_json::json!({"image": s.image.display().to_string(), "reason": s.reason})).collect::<Vec<_>>(),
+        "skipped": skipped_json(&p.skipped),
         "models": p.models.len(),
         "projected_joints_vs_coords_2d_max_px": p.joints_2d_check_px,
     });
@@ -101,14 +100,7 @@ pub fn run_check(a: &CheckArgs) -> anyhow::Result<()> {
     if a.shapenet.is_some() {
         println!("frames whose ShapeNet model is missing: {missing_models}");
     }
-    for e in errors.iter().take(20) {
-        println!("error: {e}");
-    }
-    if !errors.is_empty() {
-        bail!("{} unreadable or malformed meta file(s)", errors.len());
-    }
-    println!("OK");
-    Ok(())
+    finish_check(&errors, "unreadable or malformed meta file(s)")
 }
 
 /// Flags of `synth obman`.

@@ -287,7 +287,7 @@ fn color_frame_number(path: &Path) -> Option<u32> {
 /// `base/Subject_N/<action>/<seq>` folders.
 fn list_sequences(base: &Path, ignored: &mut Vec<PathBuf>) -> Result<Vec<(SequenceKey, PathBuf)>> {
     let mut out = Vec::new();
-    for subject_dir in dirs(base)? {
+    for subject_dir in sorted_dirs(base)? {
         let name = subject_dir
             .file_name()
             .and_then(|n| n.to_str())
@@ -296,13 +296,13 @@ fn list_sequences(base: &Path, ignored: &mut Vec<PathBuf>) -> Result<Vec<(Sequen
             ignored.push(subject_dir);
             continue;
         };
-        for action_dir in dirs(&subject_dir)? {
+        for action_dir in sorted_dirs(&subject_dir)? {
             let action = action_dir
                 .file_name()
                 .and_then(|n| n.to_str())
                 .unwrap_or("")
                 .to_string();
-            for seq_dir in dirs(&action_dir)? {
+            for seq_dir in sorted_dirs(&action_dir)? {
                 match seq_dir
                     .file_name()
                     .and_then(|n| n.to_str())
@@ -324,7 +324,8 @@ fn list_sequences(base: &Path, ignored: &mut Vec<PathBuf>) -> Result<Vec<(Sequen
     Ok(out)
 }
 
-fn dirs(path: &Path) -> Result<Vec<PathBuf>> {
+/// The sub-folders of `path`, sorted by name.
+pub(crate) fn sorted_dirs(path: &Path) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for entry in std::fs::read_dir(path).map_err(DataError::io(path))? {
         let p = entry.map_err(DataError::io(path))?.path();

@@ -11,7 +11,6 @@ use std::path::{Path, PathBuf};
 
 use hope_geom::camera::FPHA_COLOR_SIZE;
 use hope_geom::nalgebra::Point3;
-use hope_geom::skeleton::NUM_NODES;
 use hope_geom::ObbMethod;
 
 use crate::error::{DataError, Result};
@@ -19,7 +18,7 @@ use crate::fpha::annotate::{annotate_frame, object_corners_mm, Arithmetic};
 use crate::fpha::index::{model_candidates, FrameIndex, ACTION_SPLIT_FILE};
 use crate::fpha::parse::parse_action_split;
 use crate::fpha::split::{Part, Split, SplitKind};
-use crate::npy::{f64_array_bytes, unicode_array_bytes, write_atomic};
+use crate::npy::write_split;
 
 /// Options of [`prepare`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -193,36 +192,15 @@ impl Prepared {
     /// Writes `images-`, `points2d-`, `points3d-{part}.npy` for every part into `dir`.
     pub fn write_npy(&self, dir: &Path) -> Result<Vec<PathBuf>> {
         let mut written = Vec::new();
-        for (part, data) in &self.parts {
-            let n = data.images.len();
-            let name = part.name();
-            let files = [
-                (
-                    format!("images-{name}.npy"),
-                    unicode_array_bytes(&data.images),
-                ),
-                (
-                    format!("points2d-{name}.npy"),
-                    if n == 0 {
-                        f64_array_bytes(&[0], &[])
-                    } else {
-                        f64_array_bytes(&[n, NUM_NODES, 2], &data.points2d)
-                    },
-                ),
-                (
-                    format!("points3d-{name}.npy"),
-                    if n == 0 {
-                        f64_array_bytes(&[0], &[])
-                    } else {
-                        f64_array_bytes(&[n, NUM_NODES, 3], &data.points3d)
-                    },
-                ),
-            ];
-            for (file, bytes) in files {
-                let path = dir.join(file);
-                write_atomic(&path, &bytes)?;
-                written.push(path);
-            }
+        for (part, d) in &self.parts {
+            written.extend(write_split(
+                dir,
+                part.name(),
+                &d.images,
+                &d.points2d,
+                &d.points3d,
+                [false, false],
+            )?);
         }
         Ok(written)
     }

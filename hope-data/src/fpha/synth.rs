@@ -63,6 +63,27 @@ impl SynthConfig {
             seed: 1,
         }
     }
+
+    /// Like FPHA's object subset: 6 subjects × the 4 posed-object actions × 9 sequences = 216
+    /// sequences of `frames` frames, placeholder images, no quirks (benchmarks).
+    pub fn fpha_like(frames: u32) -> Self {
+        SynthConfig {
+            subjects: (1..=6).collect(),
+            actions: [
+                "open_juice_bottle",
+                "pour_liquid_soap",
+                "pour_milk",
+                "put_salt",
+            ]
+            .map(String::from)
+            .to_vec(),
+            sequences: 9,
+            frames,
+            images: SynthImages::Placeholder,
+            quirks: false,
+            seed: 7,
+        }
+    }
 }
 
 /// What was written, for checking.

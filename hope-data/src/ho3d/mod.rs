@@ -103,7 +103,7 @@ impl Ho3dIndex {
                     entries.push((seq.to_string(), frame.to_string()));
                 }
             } else {
-                for seq_dir in sorted_dirs(&dir)? {
+                for seq_dir in crate::fpha::index::sorted_dirs(&dir)? {
                     let seq = seq_dir
                         .file_name()
                         .map(|n| n.to_string_lossy().into_owned())
@@ -160,16 +160,4 @@ impl Ho3dIndex {
         }
         Ok(index)
     }
-}
-
-fn sorted_dirs(path: &Path) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for entry in std::fs::read_dir(path).map_err(DataError::io(path))? {
-        let p = entry.map_err(DataError::io(path))?.path();
-        if p.is_dir() {
-            out.push(p);
-        }
-    }
-    out.sort();
-    Ok(out)
 }

@@ -18,9 +18,7 @@ use super::{Ho3dIndex, Subset, VAL_SEQUENCE};
 use crate::error::{DataError, Result};
 use crate::fpha::split::Part;
 use crate::fpha::Skipped;
-use crate::npy::{
-    bool_array_bytes, f32_array_bytes, f64_array_bytes, unicode_array_bytes, write_atomic,
-};
+use crate::npy::{bool_array_bytes, write_atomic, write_split};
 use crate::pickle;
 
 /// The arrays of one part.
@@ -272,32 +270,17 @@ impl Ho3dPrepared {
     pub fn write_npy(&self, dir: &Path) -> Result<Vec<PathBuf>> {
         let mut written = Vec::new();
         for (part, d) in &self.parts {
-            let n = d.images.len();
-            let name = part.name();
-            let arr = |values: &[f64], dim: usize, single: bool| match (n, single) {
-                (0, _) => f64_array_bytes(&[0], &[]),
-                (_, true) => f32_array_bytes(&[n, NUM_NODES, dim], values),
-                (_, false) => f64_array_bytes(&[n, NUM_NODES, dim], values),
-            };
-            for (file, bytes) in [
-                (format!("images-{name}.npy"), unicode_array_bytes(&d.images)),
-                (
-                    format!("points2d-{name}.npy"),
-                    arr(&d.points2d, 2, d.single_2d),
-                ),
-                (
-                    format!("points3d-{name}.npy"),
-                    arr(&d.points3d, 3, d.single),
-                ),
-                (
-                    format!("wrist_only-{name}.npy"),
-                    bool_array_bytes(&d.wrist_only),
-                ),
-            ] {
-                let path = dir.join(file);
-                write_atomic(&path, &bytes)?;
-                written.push(path);
-            }
+            written.extend(write_split(
+                dir,
+                part.name(),
+                &d.images,
+                &d.points2d,
+                &d.points3d,
+                [d.single_2d, d.single],
+            )?);
+            let path = dir.join(format!("wrist_only-{}.npy", part.name()));
+            write_atomic(&path, &bool_array_bytes(&d.wrist_only))?;
+            written.push(path);
         }
         Ok(written)
     }

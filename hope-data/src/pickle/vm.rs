@@ -587,18 +587,12 @@ impl<'a> Vm<'a> {
                         _ => return Err(self.err("STACK_GLOBAL needs two strings")),
                     }
                 }
-                b'R' => {
+                // REDUCE f(*args) and NEWOBJ cls.__new__(cls, *args): the same call here.
+                b'R' | 0x81 => {
                     let args = self.pop()?;
                     let f = self.pop()?;
                     let args = self.tuple_items(args)?;
                     let out = self.call(f, &args)?;
-                    self.push(out);
-                }
-                0x81 => {
-                    let args = self.pop()?;
-                    let cls = self.pop()?;
-                    let args = self.tuple_items(args)?;
-                    let out = self.call(cls, &args)?;
                     self.push(out);
                 }
                 0x92 => {
