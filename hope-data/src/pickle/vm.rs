@@ -118,7 +118,7 @@ enum Node<'a> {
     /// `_reconstruct(ndarray, …)` before its BUILD.
     PendingArray,
     Array(Box<NdArray>),
-    Scalar(Dtype, Vec<u8>),
+    Scalar(Box<(Dtype, Vec<u8>)>),
 }
 
 impl Node<'_> {
@@ -830,7 +830,7 @@ impl<'a> Vm<'a> {
                         ),
                     ));
                 }
-                Node::Scalar(dtype, data.into_owned())
+                Node::Scalar(Box::new((dtype, data.into_owned())))
             }
             Callable::FromBuffer => {
                 let data = arg(0)
@@ -991,7 +991,8 @@ impl<'a> Vm<'a> {
         let bytes = match &self.nodes[id as usize] {
             Node::Str(s) => s.len(),
             Node::Bytes(b) => b.len(),
-            Node::ByteArray(b) | Node::BigInt(b) | Node::Scalar(_, b) => b.len(),
+            Node::ByteArray(b) | Node::BigInt(b) => b.len(),
+            Node::Scalar(s) => s.1.len(),
             Node::Array(a) => a.data.len(),
             _ => 0,
         };
@@ -1027,7 +1028,7 @@ impl<'a> Vm<'a> {
                 Value::Dict(out)
             }
             Node::Array(a) => Value::Array(NdArray::clone(a)),
-            Node::Scalar(d, b) => Value::Scalar(*d, b.clone()),
+            Node::Scalar(s) => Value::Scalar(s.0, s.1.clone()),
             other => {
                 return Err(self.err(format!(
                     "unsupported object in the result: {}",
@@ -1132,4 +1133,19 @@ fn raw_unicode_escape(l: &str) -> Option<String> {
         }
     }
     Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nodes_stay_small() {
+        // Nodes are copied on every push: keep them two words plus a tag.
+        assert!(
+            std::mem::size_of::<Node>() <= 32,
+            "Node is {} bytes",
+            std::mem::size_of::<Node>()
+        );
+    }
 }
