@@ -10,7 +10,7 @@ use hope_data::fpha::{
 use hope_eval::plots::{overlay_2d, Overlay2d};
 use hope_geom::ObbMethod;
 
-use crate::fsutil::{frames_bar, skipped_json, write_atomic};
+use crate::fsutil::{frames_bar, skipped_json, write_summary};
 
 /// Flags of `prepare fpha`.
 #[derive(clap::Args, Debug, Clone)]
@@ -52,10 +52,7 @@ pub fn run_prepare(args: &PrepareArgs) -> anyhow::Result<Prepared> {
     bar.finish_and_clear();
     prepared.write_npy(&args.out)?;
     let summary = summary(args, &prepared);
-    write_atomic(
-        &args.out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    write_summary(&args.out, &summary)?;
     for part in Part::ALL {
         let d = &prepared.parts[&part];
         println!(

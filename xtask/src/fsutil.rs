@@ -22,6 +22,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Writes `summary.json` (pretty-printed) into `dir`, atomically.
+pub fn write_summary(dir: &Path, summary: &serde_json::Value) -> anyhow::Result<()> {
+    write_atomic(
+        &dir.join("summary.json"),
+        serde_json::to_string_pretty(summary)?.as_bytes(),
+    )
+}
+
 /// A progress bar over `n` frames, drawn only for long runs.
 pub fn frames_bar(n: usize) -> anyhow::Result<indicatif::ProgressBar> {
     let bar = indicatif::ProgressBar::new(n as u64);

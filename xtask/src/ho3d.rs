@@ -12,7 +12,7 @@ use hope_data::ho3d::synth::{write_tree, Ho3dSynthConfig};
 use hope_data::ho3d::Ho3dIndex;
 use hope_data::pickle;
 
-use crate::fsutil::{finish_check, frames_bar, skipped_json, write_atomic};
+use crate::fsutil::{finish_check, frames_bar, skipped_json, write_summary};
 
 /// Flags of `prepare ho3d`.
 #[derive(clap::Args, Debug, Clone)]
@@ -45,10 +45,7 @@ pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Ho3dPrepared> {
         "corner_check_max_m": p.corner_check_max_m,
         "listed_rgb_missing": index.missing_rgb,
     });
-    write_atomic(
-        &a.out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    write_summary(&a.out, &summary)?;
     for part in Part::ALL {
         let d = &p.parts[&part];
         println!(

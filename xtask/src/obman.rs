@@ -9,7 +9,7 @@ use hope_data::obman::{
 use hope_data::pickle;
 use hope_geom::ObbMethod;
 
-use crate::fsutil::{finish_check, skipped_json, write_atomic};
+use crate::fsutil::{finish_check, skipped_json, write_summary};
 
 /// Flags of `prepare obman`.
 #[derive(clap::Args, Debug, Clone)]
@@ -45,10 +45,7 @@ pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<ObmanPrepared> {
         "models": p.models.len(),
         "projected_joints_vs_coords_2d_max_px": p.joints_2d_check_px,
     });
-    write_atomic(
-        &a.out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    write_summary(&a.out, &summary)?;
     for part in Part::ALL {
         println!("{:<5} {:>7} frames", part.name(), p.parts[&part].0.len());
     }

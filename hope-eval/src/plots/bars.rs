@@ -3,7 +3,7 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{text, Figure, FONT, PALETTE};
+use super::{draw_legend, text, Figure, FONT, PALETTE};
 
 /// Bars for categories × methods; `None` values are left out. Labels are drawn horizontally:
 /// keep them short for many categories (e.g. [`crate::report::short_keypoint_name`]).
@@ -79,14 +79,7 @@ impl Figure for BarChart {
                     Rectangle::new([(x, y - 6), (x + 14, y + 6)], color.filled())
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .label_font((FONT, 15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(text)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         Ok(())
     }
 }

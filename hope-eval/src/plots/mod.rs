@@ -91,6 +91,21 @@ pub fn render(figure: &impl Figure, stem: &Path) -> Result<Vec<PathBuf>> {
     Ok(vec![png_path, svg_path])
 }
 
+/// Draws the series legend the way every chart here does (white, framed, 15 px text).
+pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .label_font((FONT, 15))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(text)
+}
+
 /// Maps any displayable error to text (plotters' errors are generic over the backend).
 pub(crate) fn text<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
