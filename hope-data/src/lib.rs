@@ -12,6 +12,7 @@
 
 pub mod error;
 pub mod fpha;
+pub mod frame;
 pub mod ho3d;
 pub mod npy;
 pub mod obman;

@@ -275,7 +275,9 @@ fn read_f64(path: &Path) -> Result<(Vec<usize>, Vec<f64>)> {
     Ok((shape, values))
 }
 
-fn read_strings(path: &Path) -> Result<Vec<String>> {
+/// Reads a 1-D numpy unicode array (`<U…`, e.g. `images-*.npy`); an empty float64 array (what
+/// numpy writes for an empty list) reads as no string.
+pub fn read_strings(path: &Path) -> Result<Vec<String>> {
     let bytes = std::fs::read(path).map_err(DataError::io(path))?;
     let (descr, _, shape, offset) = parse_header(&bytes, path)?;
     if descr == "<f8" && shape == [0] {

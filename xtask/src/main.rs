@@ -9,6 +9,7 @@ mod fuzz;
 mod ho3d;
 mod npy;
 mod obman;
+mod predict;
 mod score;
 mod tidy;
 
@@ -67,6 +68,8 @@ enum Task {
     Fuzz(FuzzTarget),
     /// Scores predicted 3D keypoints against ground truth (N×K×3 .npy, K = 21 or 29).
     Score(score::ScoreArgs),
+    /// Runs a HOPE-Net / Graph U-Net / GraphNet checkpoint over images or 2D keypoints.
+    Predict(predict::PredictArgs),
 }
 
 /// The dataset a task applies to.
@@ -141,6 +144,7 @@ fn main() -> anyhow::Result<()> {
         Task::Overlay(FphaOnly::Fpha(a)) => fpha::run_overlay(&a.root, &a.frame, a.obb, &a.out),
         Task::Corners { mesh, scale, obb } => corners::run(&mesh, scale, obb),
         Task::Score(a) => score::run(&a),
+        Task::Predict(a) => predict::run(&a),
         Task::Fuzz(FuzzTarget::Pickle(a)) => fuzz::run_pickle(&a),
         Task::Bench(BenchTarget::Fpha(a)) => bench::run(&a),
         Task::Bench(BenchTarget::Pickle(a)) => bench::run_pickle(&a),

@@ -38,10 +38,41 @@ mod tests {
                 "hope-geom must not depend on {dep}"
             );
         }
-        let lock = read("Cargo.lock");
+    }
+
+    /// Burn (and so the model) stays out of the geometry, data and evaluation crates.
+    #[test]
+    fn only_the_model_side_depends_on_burn() {
+        for krate in ["hope-geom", "hope-data", "hope-eval"] {
+            let deps = dependencies(&read(&format!("{krate}/Cargo.toml")));
+            assert!(
+                !deps
+                    .iter()
+                    .any(|d| d.starts_with("burn") || d == "hope-model"),
+                "{krate} must not depend on Burn or hope-model: {deps:?}"
+            );
+        }
+        let model = dependencies(&read("hope-model/Cargo.toml"));
         assert!(
-            !lock.contains("name = \"burn"),
-            "no Burn crate may be in the workspace yet"
+            !model.iter().any(|d| d.starts_with("hope-")),
+            "hope-model stands alone: {model:?}"
+        );
+    }
+
+    /// hope-model keeps its own copy of the skeleton (it does not depend on hope-geom).
+    #[test]
+    fn model_skeleton_equals_the_geometry_skeleton() {
+        assert_eq!(
+            hope_model::adjacency::HAND_EDGES,
+            hope_geom::skeleton::HAND_BONES
+        );
+        assert_eq!(
+            hope_model::adjacency::BOX_EDGES,
+            hope_geom::obb::BOX_EDGES_BINARY
+        );
+        assert_eq!(
+            hope_model::adjacency::NUM_NODES,
+            hope_geom::skeleton::NUM_NODES
         );
     }
 
@@ -101,7 +132,7 @@ mod tests {
 
     #[test]
     fn library_crates_have_a_readme() {
-        for krate in ["hope-geom", "hope-data", "hope-eval"] {
+        for krate in ["hope-geom", "hope-data", "hope-eval", "hope-model"] {
             let readme = read(&format!("{krate}/README.md"));
             assert!(
                 readme.contains("```rust"),

@@ -1,0 +1,76 @@
+//! Colour frames as network input: the official transform `Resize((224, 224))` + `ToTensor()`.
+
+use std::path::Path;
+
+use crate::{DataError, Result};
+
+/// Side of the square image HOPE-Net takes, in pixels.
+pub const NETWORK_IMAGE_SIZE: u32 = 224;
+
+/// Decodes `path` (JPEG or PNG) and returns it as `3 × size × size` floats, channel-major RGB in
+/// `[0, 1]` — what torchvision's `Resize((size, size))` followed by `ToTensor()` gives. No
+/// mean/std normalisation (the official code has none).
+///
+/// The resize is skipped when the image already has the size; otherwise it is the `image`
+/// crate's triangle (bilinear) filter, which like PIL's bilinear widens its support when
+/// shrinking. Values can differ from PIL's by a few 1/255.
+pub fn network_input(path: &Path, size: u32) -> Result<Vec<f32>> {
+    let img = image::open(path)
+        .map_err(|e| DataError::invalid(path, format!("cannot decode image: {e}")))?
+        .to_rgb8();
+    let img = if img.dimensions() == (size, size) {
+        img
+    } else {
+        image::imageops::resize(&img, size, size, image::imageops::FilterType::Triangle)
+    };
+    let plane = (size as usize) * (size as usize);
+    let mut chw = vec![0.0f32; 3 * plane];
+    for (i, px) in img.pixels().enumerate() {
+        for (c, &v) in px.0.iter().enumerate() {
+            chw[c * plane + i] = f32::from(v) / 255.0;
+        }
+    }
+    Ok(chw)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keeps_224_images_exact_and_resizes_others() {
+        let dir = std::env::temp_dir().join(format!("hope-frame-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let exact = dir.join("exact.png");
+        image::RgbImage::from_fn(224, 224, |x, y| image::Rgb([x as u8, y as u8, 255]))
+            .save(&exact)
+            .unwrap();
+        let v = network_input(&exact, NETWORK_IMAGE_SIZE).unwrap();
+        assert_eq!(v.len(), 3 * 224 * 224);
+        // Pixel (x = 3, y = 2): R = 3, G = 2, B = 255, channel-major.
+        let i = 2 * 224 + 3;
+        assert_eq!(
+            [v[i], v[224 * 224 + i], v[2 * 224 * 224 + i]],
+            [3.0 / 255.0, 2.0 / 255.0, 1.0]
+        );
+
+        let flat = dir.join("flat.png");
+        image::RgbImage::from_pixel(640, 480, image::Rgb([51, 102, 204]))
+            .save(&flat)
+            .unwrap();
+        let v = network_input(&flat, NETWORK_IMAGE_SIZE).unwrap();
+        assert!(v[..224 * 224].iter().all(|&r| (r - 0.2).abs() < 1e-6));
+        assert!(v[2 * 224 * 224..].iter().all(|&b| (b - 0.8).abs() < 1e-6));
+
+        let bad = dir.join("bad.png");
+        std::fs::write(&bad, b"not an image").unwrap();
+        let err = network_input(&bad, NETWORK_IMAGE_SIZE)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("bad.png") && err.contains("cannot decode"),
+            "{err}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,30 @@
+#![doc = include_str!("../README.md")]
+
+//! HOPE-Net (Doosti et al., CVPR 2020) in Burn 0.22.
+//!
+//! - [`graph_conv`]: adaptive graph convolution with the official normalisation (column sums,
+//!   no added identity, ε = 1e-5).
+//! - [`node_pool`], [`gpool`]: trainable/fixed pooling over the node dimension, and Gao & Ji's
+//!   gPool for the ablation.
+//! - [`graph_unet`], [`graph_net`], [`mlp`], [`lifter`]: the 2D → 3D networks of Tables 1–3.
+//! - [`resnet`], [`hopenet`]: the image encoders and the full cascade.
+//! - [`checkpoint`]: official PyTorch state_dicts in, Burnpack (+ config) out and in.
+//!
+//! Every network is built from a `…Config` (JSON-serialisable) with `init(&device)`; the default
+//! device is Burn's pure-Rust `flex` CPU backend.
+
+pub mod adjacency;
+pub mod checkpoint;
+pub mod error;
+pub mod gpool;
+pub mod graph_conv;
+pub mod graph_net;
+pub mod graph_unet;
+pub mod hopenet;
+pub mod lifter;
+pub mod mlp;
+pub mod node_pool;
+pub mod resnet;
+
+pub use burn;
+pub use error::ModelError;

@@ -1,0 +1,69 @@
+//! torchvision's `BasicBlock` (ResNet10/18).
+
+use burn::nn::conv::Conv2d;
+use burn::nn::BatchNorm;
+use burn::prelude::*;
+use burn::tensor::activation::relu;
+
+use super::conv::{batch_norm, conv, conv_bn, fold_batch_norm};
+use super::downsample::Downsample;
+
+/// Two 3×3 convolutions with a residual connection.
+#[derive(Module, Debug)]
+pub struct BasicBlock {
+    /// 3×3, stride `s`.
+    pub conv1: Conv2d,
+    /// `None` once folded (see [`BasicBlock::fold_batch_norm`]).
+    pub bn1: Option<BatchNorm>,
+    /// 3×3.
+    pub conv2: Conv2d,
+    /// Folded like `bn1`.
+    pub bn2: Option<BatchNorm>,
+    /// 1×1 projection of the identity when the shape changes (PyTorch `downsample.0/1`).
+    pub downsample: Option<Downsample>,
+}
+
+impl BasicBlock {
+    /// Output channels per input "plane" count.
+    pub const EXPANSION: usize = 1;
+
+    /// A block from `inplanes` to `planes` channels.
+    pub fn new(inplanes: usize, planes: usize, stride: usize, device: &Device) -> Self {
+        let downsample = (stride != 1 || inplanes != planes)
+            .then(|| Downsample::new(inplanes, planes, stride, device));
+        Self {
+            conv1: conv(inplanes, planes, 3, stride, device),
+            bn1: Some(batch_norm(planes, device)),
+            conv2: conv(planes, planes, 3, 1, device),
+            bn2: Some(batch_norm(planes, device)),
+            downsample,
+        }
+    }
+
+    /// # Shapes
+    /// - `x`: `[B, inplanes, H, W]` → `[B, planes, H/s, W/s]`
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let identity = match &self.downsample {
+            Some(d) => d.forward(x.clone()),
+            None => x.clone(),
+        };
+        let out = relu(conv_bn(&self.conv1, &self.bn1, x));
+        let out = conv_bn(&self.conv2, &self.bn2, out);
+        relu(out + identity)
+    }
+
+    /// Fold every BatchNorm into its convolution (inference only).
+    pub fn fold_batch_norm(self) -> Self {
+        let fold = |c: Conv2d, bn: Option<BatchNorm>| match bn {
+            Some(bn) => fold_batch_norm(c, bn),
+            None => c,
+        };
+        Self {
+            conv1: fold(self.conv1, self.bn1),
+            bn1: None,
+            conv2: fold(self.conv2, self.bn2),
+            bn2: None,
+            downsample: self.downsample.map(Downsample::fold_batch_norm),
+        }
+    }
+}

@@ -1,0 +1,64 @@
+//! Convolution + BatchNorm helpers shared by the residual blocks, and inference-time folding.
+
+use burn::module::Param;
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::{BatchNorm, BatchNormConfig, Initializer, PaddingConfig2d};
+use burn::prelude::*;
+
+/// torchvision's convolution initialisation: Kaiming normal, fan-out, ReLU gain.
+fn kaiming_fan_out() -> Initializer {
+    Initializer::KaimingNormal {
+        gain: std::f64::consts::SQRT_2,
+        fan_out_only: true,
+    }
+}
+
+/// A bias-free `k`×`k` convolution with padding `k / 2` (torchvision's conv3x3 / conv1x1 / stem).
+pub fn conv(
+    channels_in: usize,
+    channels_out: usize,
+    kernel: usize,
+    stride: usize,
+    device: &Device,
+) -> Conv2d {
+    let p = kernel / 2;
+    Conv2dConfig::new([channels_in, channels_out], [kernel, kernel])
+        .with_stride([stride, stride])
+        .with_padding(PaddingConfig2d::Explicit(p, p, p, p))
+        .with_bias(false)
+        .with_initializer(kaiming_fan_out())
+        .init(device)
+}
+
+/// BatchNorm with PyTorch's defaults (ε = 1e-5, momentum 0.1; γ = 1, β = 0).
+pub fn batch_norm(channels: usize, device: &Device) -> BatchNorm {
+    BatchNormConfig::new(channels).init(device)
+}
+
+/// `bn(conv(x))`, or `conv(x)` once the norm has been folded in.
+pub fn conv_bn(conv: &Conv2d, bn: &Option<BatchNorm>, x: Tensor<4>) -> Tensor<4> {
+    let y = conv.forward(x);
+    match bn {
+        Some(bn) => bn.forward(y),
+        None => y,
+    }
+}
+
+/// Fold an inference-mode BatchNorm into the convolution before it:
+/// `W' = W · γ/√(σ² + ε)` per output channel and `b' = β − μ · γ/√(σ² + ε)` (+ the old bias
+/// scaled likewise). Equal to `bn(conv(x))` with running statistics, up to rounding.
+pub fn fold_batch_norm(conv: Conv2d, bn: BatchNorm) -> Conv2d {
+    let scale = bn.running_var.value().add_scalar(bn.epsilon).sqrt().recip() * bn.gamma.val(); // [C_out]
+    let c = scale.dims()[0];
+    let weight = conv.weight.val() * scale.clone().reshape([c, 1, 1, 1]);
+    let shift = bn.beta.val() - bn.running_mean.value() * scale.clone();
+    let bias = match &conv.bias {
+        Some(b) => b.val() * scale + shift,
+        None => shift,
+    };
+    Conv2d {
+        weight: Param::from_tensor(weight),
+        bias: Some(Param::from_tensor(bias)),
+        ..conv
+    }
+}

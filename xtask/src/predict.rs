@@ -1,0 +1,257 @@
+//! `cargo xtask predict`: runs a HOPE-Net, Graph U-Net or GraphNet checkpoint over 2D keypoints
+//! or images and writes the predictions as float64 `.npy`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use hope_data::frame::{network_input, NETWORK_IMAGE_SIZE as IMAGE_SIZE};
+use hope_data::npy::{f64_array_bytes, read_strings, write_atomic};
+use hope_model::burn::prelude::*;
+use hope_model::checkpoint::{load_checkpoint, Model, ModelConfig, Prediction};
+use hope_model::hopenet::HopeNetConfig;
+use hope_model::resnet::ResNetDepth;
+
+use crate::npy::read_keypoints;
+
+/// Nodes per frame.
+const NODES: usize = 29;
+
+/// `--model`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModelArg {
+    /// The full cascade (needs `--images`).
+    Hopenet,
+    /// The Adaptive Graph U-Net, 2D → 3D (needs `--points2d`).
+    Graphunet,
+    /// The stand-alone GraphNet, 2D → 3D (needs `--points2d`).
+    Graphnet,
+}
+
+/// `--encoder`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EncoderArg {
+    /// BasicBlock [1, 1, 1, 1] (the paper).
+    Resnet10,
+    /// BasicBlock [2, 2, 2, 2].
+    Resnet18,
+    /// Bottleneck [3, 4, 6, 3] (the official `HopeNet`).
+    Resnet50,
+}
+
+/// The flags of `predict`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PredictArgs {
+    /// PyTorch state_dict (zip or legacy, with or without `module.`) or a hope-rs Burnpack file
+    /// (which carries its own config: `--model`/`--encoder` are then ignored).
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    /// Which network a PyTorch checkpoint holds.
+    #[arg(long, value_enum, default_value = "hopenet")]
+    pub model: ModelArg,
+    /// HOPE-Net's encoder in a PyTorch checkpoint (the official HopeNet builds ResNet50).
+    #[arg(long, value_enum, default_value = "resnet50")]
+    pub encoder: EncoderArg,
+    /// N×29×2 float32/float64 2D keypoints (Graph U-Net / GraphNet input).
+    #[arg(long, conflicts_with = "images", required_unless_present = "images")]
+    pub points2d: Option<PathBuf>,
+    /// 1-D numpy string array of image paths (as `images-*.npy`; HOPE-Net input).
+    #[arg(long)]
+    pub images: Option<PathBuf>,
+    /// Directory that relative image paths are relative to (default: the current directory,
+    /// as in the official loader).
+    #[arg(long)]
+    pub image_root: Option<PathBuf>,
+    /// Frames per forward pass.
+    #[arg(long, default_value_t = 16)]
+    pub batch: usize,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+impl PredictArgs {
+    /// The config a PyTorch checkpoint is loaded into.
+    pub fn model_config(&self) -> ModelConfig {
+        let depth = match self.encoder {
+            EncoderArg::Resnet10 => ResNetDepth::ResNet10,
+            EncoderArg::Resnet18 => ResNetDepth::ResNet18,
+            EncoderArg::Resnet50 => ResNetDepth::ResNet50,
+        };
+        match self.model {
+            ModelArg::Hopenet => ModelConfig::HopeNet(HopeNetConfig::with_depth(depth)),
+            ModelArg::Graphunet => ModelConfig::graph_unet(),
+            ModelArg::Graphnet => ModelConfig::graph_net(),
+        }
+    }
+}
+
+/// Predictions for a whole input, row-major float32 as computed.
+#[derive(Debug, Default)]
+pub struct Predictions {
+    /// Frames.
+    pub frames: usize,
+    /// HOPE-Net's encoder 2D (`N×29×2`), empty for lifters.
+    pub points2d_init: Vec<f32>,
+    /// HOPE-Net's refined 2D, empty for lifters.
+    pub points2d: Vec<f32>,
+    /// `N×29×3`.
+    pub points3d: Vec<f32>,
+}
+
+/// Loads a checkpoint for inference (BatchNorm folded into the convolutions).
+pub fn load_model(
+    checkpoint: &Path,
+    config: &ModelConfig,
+    device: &Device,
+) -> anyhow::Result<(Model, ModelConfig)> {
+    let (model, config) = load_checkpoint(checkpoint, config, device)?;
+    Ok((model.fold_batch_norm(), config))
+}
+
+/// Runs `model` over `frames` inputs in batches; `input(range)` builds one batch's tensor.
+pub fn run_batches(
+    model: &Model,
+    frames: usize,
+    batch: usize,
+    mut input: impl FnMut(std::ops::Range<usize>) -> anyhow::Result<Tensor<4>>,
+    mut input2d: impl FnMut(std::ops::Range<usize>) -> anyhow::Result<Tensor<3>>,
+) -> anyhow::Result<Predictions> {
+    let bar = crate::fsutil::frames_bar(frames)?;
+    let mut out = Predictions {
+        frames,
+        ..Default::default()
+    };
+    let take = |t: Tensor<3>| -> anyhow::Result<Vec<f32>> {
+        t.into_data()
+            .try_to_vec::<f32>()
+            .map_err(|e| anyhow::anyhow!("reading a prediction: {e:?}"))
+    };
+    for start in (0..frames).step_by(batch.max(1)) {
+        let range = start..(start + batch.max(1)).min(frames);
+        let n = range.len();
+        let prediction = match model {
+            Model::HopeNet(m) => Prediction::HopeNet(m.forward(input(range)?)),
+            Model::Lifter(m) => Prediction::Points3d(m.forward(input2d(range)?)),
+        };
+        match prediction {
+            Prediction::HopeNet(o) => {
+                out.points2d_init.extend(take(o.points2d_init)?);
+                out.points2d.extend(take(o.points2d)?);
+                out.points3d.extend(take(o.points3d)?);
+            }
+            Prediction::Points3d(p) => out.points3d.extend(take(p)?),
+        }
+        bar.inc(n as u64);
+    }
+    bar.finish_and_clear();
+    Ok(out)
+}
+
+/// Image paths of a `images-*.npy` list, resolved against `root`.
+pub fn image_paths(list: &Path, root: Option<&Path>) -> anyhow::Result<Vec<PathBuf>> {
+    let paths = read_strings(list)?;
+    Ok(paths
+        .into_iter()
+        .map(PathBuf::from)
+        .map(|p| match root {
+            Some(r) if p.is_relative() => r.join(p),
+            _ => p,
+        })
+        .collect())
+}
+
+/// A batch of images as `[B, 3, 224, 224]`.
+pub fn image_batch(paths: &[PathBuf], device: &Device) -> anyhow::Result<Tensor<4>> {
+    let mut data = Vec::with_capacity(paths.len() * 3 * (IMAGE_SIZE * IMAGE_SIZE) as usize);
+    for p in paths {
+        data.extend(network_input(p, IMAGE_SIZE)?);
+    }
+    let s = IMAGE_SIZE as usize;
+    Ok(Tensor::from_data(
+        TensorData::new(data, [paths.len(), 3, s, s]),
+        device,
+    ))
+}
+
+/// Rows `range` of an `N×29×2` array as `[B, 29, 2]`.
+pub fn points_batch(values: &[f64], range: std::ops::Range<usize>, device: &Device) -> Tensor<3> {
+    let per = NODES * 2;
+    let v: Vec<f32> = values[range.start * per..range.end * per]
+        .iter()
+        .map(|&x| x as f32)
+        .collect();
+    Tensor::from_data(TensorData::new(v, [range.len(), NODES, 2]), device)
+}
+
+/// Writes `values` (`frames × 29 × dim`) as float64 `.npy`.
+pub fn write_points(path: &Path, frames: usize, dim: usize, values: &[f32]) -> anyhow::Result<()> {
+    let v: Vec<f64> = values.iter().map(|&x| f64::from(x)).collect();
+    write_atomic(path, &f64_array_bytes(&[frames, NODES, dim], &v))?;
+    Ok(())
+}
+
+/// Runs `predict`.
+pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
+    let device = Device::flex();
+    let (model, config) = load_model(&args.checkpoint, &args.model_config(), &device)?;
+    let is_hopenet = matches!(model, Model::HopeNet(_));
+    let predictions = match (&args.images, &args.points2d) {
+        (Some(list), _) => {
+            if !is_hopenet {
+                bail!(
+                    "--images needs a HOPE-Net checkpoint; {} takes --points2d",
+                    config.describe()
+                );
+            }
+            let paths = image_paths(list, args.image_root.as_deref())?;
+            run_batches(
+                &model,
+                paths.len(),
+                args.batch,
+                |r| image_batch(&paths[r], &device),
+                |_| unreachable!("HOPE-Net takes images"),
+            )?
+        }
+        (None, Some(points)) => {
+            if is_hopenet {
+                bail!("--points2d needs a 2D→3D checkpoint (--model graphunet|graphnet); HOPE-Net takes --images");
+            }
+            let kp = read_keypoints(points)?;
+            if kp.k() != NODES || kp.d() != 2 {
+                bail!(
+                    "{}: expected N×29×2 keypoints, got {:?}",
+                    points.display(),
+                    kp.shape()
+                );
+            }
+            run_batches(
+                &model,
+                kp.n(),
+                args.batch,
+                |_| unreachable!("lifters take 2D keypoints"),
+                |r| Ok(points_batch(kp.as_slice(), r, &device)),
+            )?
+        }
+        (None, None) => bail!("give --points2d or --images"),
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let n = predictions.frames;
+    write_points(&args.out.join("points3d.npy"), n, 3, &predictions.points3d)?;
+    if is_hopenet {
+        write_points(
+            &args.out.join("points2d_init.npy"),
+            n,
+            2,
+            &predictions.points2d_init,
+        )?;
+        write_points(&args.out.join("points2d.npy"), n, 2, &predictions.points2d)?;
+    }
+    eprintln!(
+        "predict: {} frames with {} → {}",
+        n,
+        config.describe(),
+        args.out.display()
+    );
+    Ok(())
+}
