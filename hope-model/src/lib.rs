@@ -21,6 +21,7 @@ pub mod graph_conv;
 pub mod graph_net;
 pub mod graph_unet;
 pub mod hopenet;
+pub mod inference;
 pub mod lifter;
 pub mod mlp;
 pub mod node_pool;

@@ -81,7 +81,16 @@ impl NodeLinear {
     /// # Shapes
     /// - `x`: `[B, in_nodes, F]` → `[B, out_nodes, F]`
     pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
-        self.fc.forward(x.swap_dims(1, 2)).swap_dims(1, 2)
+        // (Xᵀ W + b)ᵀ = Wᵀ X + bᵀ: one broadcast matmul, no transposed copy of `x`.
+        let w = self.fc.weight.val().transpose().unsqueeze::<3>(); // [1, out, in]
+        let y = w.matmul(x);
+        match &self.fc.bias {
+            Some(b) => {
+                let out = b.dims()[0];
+                y + b.val().reshape([1, out, 1])
+            }
+            None => y,
+        }
     }
 }
 

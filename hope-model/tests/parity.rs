@@ -11,6 +11,7 @@ use hope_model::checkpoint::{load_checkpoint, load_pytorch, Model, ModelConfig};
 use hope_model::graph_net::GraphNetConfig;
 use hope_model::graph_unet::GraphUNetConfig;
 use hope_model::hopenet::HopeNetConfig;
+use hope_model::inference::GraphUNetInference;
 use hope_model::lifter::Lifter;
 use hope_model::resnet::ResNetDepth;
 use hope_model::ModelError;
@@ -59,6 +60,9 @@ fn graph_unet_matches_pytorch_in_both_file_formats() {
         assert_eq!(report.applied, 6 + 10 * 2 + 10 * 2 + 4, "{file}");
         let y = net.forward(tensor("graphunet_in.npy", &dev));
         assert_close(y, "graphunet_out.npy", file);
+        let engine = GraphUNetInference::new(&net).unwrap();
+        let y = engine.forward_tensor(tensor("graphunet_in.npy", &dev));
+        assert_close(y, "graphunet_out.npy", "plain-Rust engine");
     }
 }
 

@@ -1,0 +1,73 @@
+//! Criterion benchmarks for the shapes on Burn's flex CPU backend: GraphUNet forward at
+//! batch 1 and 512, one Adam training step at batch 64, and HOPE-Net (ResNet10) forward at batch 1
+//! with and without BatchNorm folded into the convolutions. The Graph U-Net is also timed in the
+//! plain-Rust inference engine (`hope_model::inference`).
+
+use std::time::Duration;
+
+use burn::nn::loss::{MseLoss, Reduction};
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use burn::tensor::Distribution;
+use criterion::{criterion_group, criterion_main, Criterion};
+use hope_model::graph_unet::GraphUNetConfig;
+use hope_model::hopenet::HopeNetConfig;
+use hope_model::inference::GraphUNetInference;
+use hope_model::resnet::ResNetDepth;
+
+fn sync<const D: usize>(t: Tensor<D>) {
+    // Reading the data forces the computation to finish.
+    std::hint::black_box(t.into_data());
+}
+
+fn graph_unet(c: &mut Criterion) {
+    let dev = Device::flex();
+    dev.seed(1);
+    let net = GraphUNetConfig::new().init(&dev);
+    for batch in [1usize, 512] {
+        let x = Tensor::<3>::random([batch, 29, 2], Distribution::Default, &dev);
+        c.bench_function(&format!("graphunet_forward_b{batch}"), |b| {
+            b.iter(|| sync(net.forward(x.clone())))
+        });
+        let engine = GraphUNetInference::new(&net).unwrap();
+        let xs = x.clone().into_data().try_to_vec::<f32>().unwrap();
+        c.bench_function(&format!("graphunet_inference_engine_b{batch}"), |b| {
+            b.iter(|| std::hint::black_box(engine.forward(&xs)))
+        });
+    }
+
+    let ad = Device::flex().autodiff();
+    ad.seed(1);
+    let mut net = GraphUNetConfig::new().init(&ad);
+    let mut opt = AdamConfig::new().with_epsilon(1e-8).init();
+    let x = Tensor::<3>::random([64, 29, 2], Distribution::Default, &ad);
+    let y = Tensor::<3>::random([64, 29, 3], Distribution::Default, &ad);
+    c.bench_function("graphunet_train_step_adam_b64", |b| {
+        b.iter(|| {
+            let loss = MseLoss::new().forward(net.forward(x.clone()), y.clone(), Reduction::Mean);
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            net = opt.step(1e-3, net.clone(), grads);
+            sync(net.a_0.val());
+        })
+    });
+}
+
+fn hopenet(c: &mut Criterion) {
+    let dev = Device::flex();
+    dev.seed(2);
+    let net = HopeNetConfig::with_depth(ResNetDepth::ResNet10).init(&dev);
+    let images = Tensor::<4>::random([1, 3, 224, 224], Distribution::Default, &dev);
+    let mut g = c.benchmark_group("hopenet_resnet10");
+    g.sample_size(30).measurement_time(Duration::from_secs(8));
+    g.bench_function("forward_b1", |b| {
+        b.iter(|| sync(net.forward(images.clone()).points3d))
+    });
+    let folded = net.fold_batch_norm();
+    g.bench_function("forward_b1_folded_bn", |b| {
+        b.iter(|| sync(folded.forward(images.clone()).points3d))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, graph_unet, hopenet);
+criterion_main!(benches);
