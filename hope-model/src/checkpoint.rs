@@ -7,7 +7,7 @@ use burn::store::{ApplyResult, BurnpackStore, ModuleSnapshot, PytorchStore};
 
 use crate::graph_net::GraphNetConfig;
 use crate::graph_unet::GraphUNetConfig;
-use crate::hopenet::{HopeNet, HopeNetConfig, HopeNetOutput};
+use crate::hopenet::{HopeNet, HopeNetConfig};
 use crate::lifter::{Lifter, LifterConfig};
 use crate::ModelError;
 
@@ -75,15 +75,6 @@ pub enum Model {
     HopeNet(HopeNet),
     /// See [`Lifter`].
     Lifter(Lifter),
-}
-
-/// What a model predicts for one batch.
-#[derive(Debug, Clone)]
-pub enum Prediction {
-    /// HOPE-Net's three outputs.
-    HopeNet(HopeNetOutput),
-    /// A lifter's 3D keypoints, `[B, 29, 3]`.
-    Points3d(Tensor<3>),
 }
 
 impl Model {

@@ -61,3 +61,19 @@ pub fn finish_check(errors: &[String], what: &str) -> anyhow::Result<()> {
     println!("OK");
     Ok(())
 }
+
+/// A deterministic standard-normal generator: Box–Muller on a xorshift stream seeded by `seed`
+/// (any non-zero value).
+pub fn gaussian(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed.max(1);
+    move || {
+        let mut u = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let (a, b) = (u(), u());
+        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    }
+}

@@ -3,6 +3,7 @@
 mod bench;
 mod corners;
 mod demo;
+mod eval;
 mod fpha;
 mod fsutil;
 mod fuzz;
@@ -70,6 +71,9 @@ enum Task {
     Score(score::ScoreArgs),
     /// Runs a HOPE-Net / Graph U-Net / GraphNet checkpoint over images or 2D keypoints.
     Predict(predict::PredictArgs),
+    /// Runs a checkpoint over a HOPE `.npy` split and writes the report (optionally with the
+    /// 2D-noise robustness experiment).
+    Eval(eval::EvalArgs),
 }
 
 /// The dataset a task applies to.
@@ -145,6 +149,7 @@ fn main() -> anyhow::Result<()> {
         Task::Corners { mesh, scale, obb } => corners::run(&mesh, scale, obb),
         Task::Score(a) => score::run(&a),
         Task::Predict(a) => predict::run(&a),
+        Task::Eval(a) => eval::run(&a),
         Task::Fuzz(FuzzTarget::Pickle(a)) => fuzz::run_pickle(&a),
         Task::Bench(BenchTarget::Fpha(a)) => bench::run(&a),
         Task::Bench(BenchTarget::Pickle(a)) => bench::run_pickle(&a),

@@ -7,8 +7,10 @@ use anyhow::{bail, Context};
 use hope_data::frame::{network_input, NETWORK_IMAGE_SIZE as IMAGE_SIZE};
 use hope_data::npy::{f64_array_bytes, read_strings, write_atomic};
 use hope_model::burn::prelude::*;
-use hope_model::checkpoint::{load_checkpoint, Model, ModelConfig, Prediction};
+use hope_model::checkpoint::{load_checkpoint, Model, ModelConfig};
 use hope_model::hopenet::HopeNetConfig;
+use hope_model::inference::GraphUNetInference;
+use hope_model::lifter::Lifter;
 use hope_model::resnet::ResNetDepth;
 
 use crate::npy::read_keypoints;
@@ -98,66 +100,113 @@ pub struct Predictions {
     pub points3d: Vec<f32>,
 }
 
-/// Loads a checkpoint for inference (BatchNorm folded into the convolutions).
-pub fn load_model(
-    checkpoint: &Path,
-    config: &ModelConfig,
-    device: &Device,
-) -> anyhow::Result<(Model, ModelConfig)> {
-    let (model, config) = load_checkpoint(checkpoint, config, device)?;
-    Ok((model.fold_batch_norm(), config))
+/// A loaded checkpoint ready for inference: BatchNorm folded into the convolutions, and the
+/// Graph U-Net (alone or HOPE-Net's last stage) on the plain-Rust engine.
+pub struct Runner {
+    model: Model,
+    /// What was loaded.
+    pub config: ModelConfig,
+    lift_engine: Option<GraphUNetInference>,
+    device: Device,
+    batch: usize,
 }
 
-/// Runs `model` over `frames` inputs in batches; `input(range)` builds one batch's tensor.
-pub fn run_batches(
-    model: &Model,
-    frames: usize,
-    batch: usize,
-    mut input: impl FnMut(std::ops::Range<usize>) -> anyhow::Result<Tensor<4>>,
-    mut input2d: impl FnMut(std::ops::Range<usize>) -> anyhow::Result<Tensor<3>>,
-) -> anyhow::Result<Predictions> {
-    let bar = crate::fsutil::frames_bar(frames)?;
-    let mut out = Predictions {
-        frames,
-        ..Default::default()
-    };
-    let take = |t: Tensor<3>| -> anyhow::Result<Vec<f32>> {
-        t.into_data()
-            .try_to_vec::<f32>()
-            .map_err(|e| anyhow::anyhow!("reading a prediction: {e:?}"))
-    };
-    for start in (0..frames).step_by(batch.max(1)) {
-        let range = start..(start + batch.max(1)).min(frames);
-        let n = range.len();
-        let prediction = match model {
-            Model::HopeNet(m) => Prediction::HopeNet(m.forward(input(range)?)),
-            Model::Lifter(m) => Prediction::Points3d(m.forward(input2d(range)?)),
+impl Runner {
+    /// Loads `checkpoint` (a PyTorch file into `config`, or a Burnpack file with its own config).
+    pub fn load(checkpoint: &Path, config: &ModelConfig, batch: usize) -> anyhow::Result<Self> {
+        let device = Device::flex();
+        let (model, config) = load_checkpoint(checkpoint, config, &device)?;
+        let model = model.fold_batch_norm();
+        let unet = match &model {
+            Model::HopeNet(m) => Some(&m.graphunet),
+            Model::Lifter(Lifter::GraphUNet(m)) => Some(m),
+            Model::Lifter(_) => None,
         };
-        match prediction {
-            Prediction::HopeNet(o) => {
-                out.points2d_init.extend(take(o.points2d_init)?);
-                out.points2d.extend(take(o.points2d)?);
-                out.points3d.extend(take(o.points3d)?);
-            }
-            Prediction::Points3d(p) => out.points3d.extend(take(p)?),
-        }
-        bar.inc(n as u64);
+        let lift_engine = unet.and_then(|m| GraphUNetInference::new(m).ok());
+        Ok(Self {
+            model,
+            config,
+            lift_engine,
+            device,
+            batch: batch.max(1),
+        })
     }
-    bar.finish_and_clear();
-    Ok(out)
+
+    /// Whether the model takes images.
+    pub fn is_hopenet(&self) -> bool {
+        matches!(self.model, Model::HopeNet(_))
+    }
+
+    /// HOPE-Net over images, in batches with a progress bar.
+    pub fn images(&self, paths: &[PathBuf]) -> anyhow::Result<Predictions> {
+        let Model::HopeNet(net) = &self.model else {
+            bail!(
+                "images need a HOPE-Net checkpoint; {} takes 2D keypoints",
+                self.config.describe()
+            );
+        };
+        let bar = crate::fsutil::frames_bar(paths.len())?;
+        let mut out = Predictions {
+            frames: paths.len(),
+            ..Default::default()
+        };
+        for chunk in paths.chunks(self.batch) {
+            let o = net.forward(image_batch(chunk, &self.device)?);
+            out.points2d_init.extend(values(o.points2d_init)?);
+            out.points2d.extend(values(o.points2d)?);
+            out.points3d.extend(values(o.points3d)?);
+            bar.inc(chunk.len() as u64);
+        }
+        bar.finish_and_clear();
+        Ok(out)
+    }
+
+    /// The 2D → 3D network (a lifter, or HOPE-Net's Graph U-Net stage) over `N×29×2` keypoints.
+    pub fn lift(&self, points2d: &[f64]) -> anyhow::Result<Vec<f32>> {
+        let frames = points2d.len() / (NODES * 2);
+        if let Some(engine) = &self.lift_engine {
+            let x: Vec<f32> = points2d.iter().map(|&v| v as f32).collect();
+            return Ok(engine.forward(&x));
+        }
+        let bar = crate::fsutil::frames_bar(frames)?;
+        let mut out = Vec::with_capacity(frames * NODES * 3);
+        for start in (0..frames).step_by(self.batch) {
+            let range = start..(start + self.batch).min(frames);
+            let n = range.len();
+            let x = points_batch(points2d, range, &self.device);
+            let y = match &self.model {
+                Model::HopeNet(m) => m.graphunet.forward(x),
+                Model::Lifter(m) => m.forward(x),
+            };
+            out.extend(values(y)?);
+            bar.inc(n as u64);
+        }
+        bar.finish_and_clear();
+        Ok(out)
+    }
+}
+
+fn values(t: Tensor<3>) -> anyhow::Result<Vec<f32>> {
+    t.into_data()
+        .try_to_vec::<f32>()
+        .map_err(|e| anyhow::anyhow!("reading a prediction: {e:?}"))
 }
 
 /// Image paths of a `images-*.npy` list, resolved against `root`.
 pub fn image_paths(list: &Path, root: Option<&Path>) -> anyhow::Result<Vec<PathBuf>> {
-    let paths = read_strings(list)?;
-    Ok(paths
-        .into_iter()
+    Ok(image_paths_of(&read_strings(list)?, root))
+}
+
+/// `paths` resolved against `root` (relative ones only).
+pub fn image_paths_of(paths: &[String], root: Option<&Path>) -> Vec<PathBuf> {
+    paths
+        .iter()
         .map(PathBuf::from)
         .map(|p| match root {
             Some(r) if p.is_relative() => r.join(p),
             _ => p,
         })
-        .collect())
+        .collect()
 }
 
 /// A batch of images as `[B, 3, 224, 224]`.
@@ -192,28 +241,11 @@ pub fn write_points(path: &Path, frames: usize, dim: usize, values: &[f32]) -> a
 
 /// Runs `predict`.
 pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
-    let device = Device::flex();
-    let (model, config) = load_model(&args.checkpoint, &args.model_config(), &device)?;
-    let is_hopenet = matches!(model, Model::HopeNet(_));
+    let runner = Runner::load(&args.checkpoint, &args.model_config(), args.batch)?;
     let predictions = match (&args.images, &args.points2d) {
-        (Some(list), _) => {
-            if !is_hopenet {
-                bail!(
-                    "--images needs a HOPE-Net checkpoint; {} takes --points2d",
-                    config.describe()
-                );
-            }
-            let paths = image_paths(list, args.image_root.as_deref())?;
-            run_batches(
-                &model,
-                paths.len(),
-                args.batch,
-                |r| image_batch(&paths[r], &device),
-                |_| unreachable!("HOPE-Net takes images"),
-            )?
-        }
+        (Some(list), _) => runner.images(&image_paths(list, args.image_root.as_deref())?)?,
         (None, Some(points)) => {
-            if is_hopenet {
+            if runner.is_hopenet() {
                 bail!("--points2d needs a 2D→3D checkpoint (--model graphunet|graphnet); HOPE-Net takes --images");
             }
             let kp = read_keypoints(points)?;
@@ -224,13 +256,11 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
                     kp.shape()
                 );
             }
-            run_batches(
-                &model,
-                kp.n(),
-                args.batch,
-                |_| unreachable!("lifters take 2D keypoints"),
-                |r| Ok(points_batch(kp.as_slice(), r, &device)),
-            )?
+            Predictions {
+                frames: kp.n(),
+                points3d: runner.lift(kp.as_slice())?,
+                ..Default::default()
+            }
         }
         (None, None) => bail!("give --points2d or --images"),
     };
@@ -238,7 +268,7 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     let n = predictions.frames;
     write_points(&args.out.join("points3d.npy"), n, 3, &predictions.points3d)?;
-    if is_hopenet {
+    if runner.is_hopenet() {
         write_points(
             &args.out.join("points2d_init.npy"),
             n,
@@ -250,7 +280,7 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
     eprintln!(
         "predict: {} frames with {} → {}",
         n,
-        config.describe(),
+        runner.config.describe(),
         args.out.display()
     );
     Ok(())

@@ -143,61 +143,80 @@ pub fn score(args: &ScoreArgs) -> anyhow::Result<serde_json::Value> {
             ],
         };
         let mut files = write_report(dir, &info, std::slice::from_ref(&result))?;
-        files.extend(plots(dir, &result, &aligned, &gt)?);
+        files.extend(plots(dir, std::slice::from_ref(&result), &aligned, &gt)?);
         eprintln!("report: {} files in {}", files.len(), dir.display());
     }
     Ok(json)
 }
 
-fn plots(
+/// PCK and PCP curves of every method on one chart each, per-joint / per-joint-type /
+/// per-finger bars with one series per method, and frame 0 of `pred` (the first method's
+/// aligned prediction) against `gt` from two viewpoints.
+pub fn plots(
     dir: &Path,
-    r: &MethodResult,
+    results: &[MethodResult],
     pred: &Keypoints,
     gt: &Keypoints,
 ) -> anyhow::Result<Vec<PathBuf>> {
-    let m = &r.measures;
     let mut files = render(
         &CurvePlot {
             title: "3D PCK".into(),
             x_label: "error threshold (mm)".into(),
             y_label: "keypoints within threshold (%)".into(),
-            curves: vec![Curve {
-                label: r.name.clone(),
-                x: m.thresholds.clone(),
-                y: m.pck_curve.clone(),
-                auc: Some(m.auc),
-            }],
+            curves: results
+                .iter()
+                .map(|r| Curve {
+                    label: r.name.clone(),
+                    x: r.measures.thresholds.clone(),
+                    y: r.measures.pck_curve.clone(),
+                    auc: Some(r.measures.auc),
+                })
+                .collect(),
         },
         &dir.join("pck"),
     )?;
-    if let Some(p) = &r.pcp {
+    let pcp_curves: Vec<Curve> = results
+        .iter()
+        .filter_map(|r| {
+            r.pcp.as_ref().map(|p| Curve {
+                label: r.name.clone(),
+                x: p.thresholds.clone(),
+                y: p.fraction.clone(),
+                auc: Some(p.auc),
+            })
+        })
+        .collect();
+    if !pcp_curves.is_empty() {
         files.extend(render(
             &CurvePlot {
                 title: "3D PCP".into(),
                 x_label: "mean error threshold (mm)".into(),
                 y_label: "correct poses (%)".into(),
-                curves: vec![Curve {
-                    label: r.name.clone(),
-                    x: p.thresholds.clone(),
-                    y: p.fraction.clone(),
-                    auc: Some(p.auc),
-                }],
+                curves: pcp_curves,
             },
             &dir.join("pcp"),
         )?);
     }
-    let per_joint: Vec<Option<f64>> = m
-        .per_joint
-        .iter()
-        .map(|j| j.as_ref().map(|j| j.epe_mean))
-        .collect();
-    let b = hope_eval::breakdown::breakdown(m);
+    let per_joint = |m: &hope_eval::Measures| -> Vec<Option<f64>> {
+        m.per_joint
+            .iter()
+            .map(|j| j.as_ref().map(|j| j.epe_mean))
+            .collect()
+    };
+    let series =
+        |values: &dyn Fn(&MethodResult) -> Vec<Option<f64>>| -> Vec<(String, Vec<Option<f64>>)> {
+            results
+                .iter()
+                .map(|r| (r.name.clone(), values(r)))
+                .collect()
+        };
+    let k = results.first().map_or(0, |r| r.measures.per_joint.len());
     let charts = [
         (
             "per_joint",
             "Mean error per keypoint (W wrist, T/I/M/R/L fingers MCP→TIP, C corners)",
-            (0..per_joint.len()).map(short_keypoint_name).collect(),
-            per_joint,
+            (0..k).map(short_keypoint_name).collect::<Vec<_>>(),
+            series(&|r| per_joint(&r.measures)),
         ),
         (
             "per_joint_type",
@@ -206,21 +225,33 @@ fn plots(
                 .iter()
                 .map(|t| t.name().to_string())
                 .collect(),
-            b.by_joint_type.iter().map(|x| x.1).collect(),
+            series(&|r| {
+                hope_eval::breakdown::breakdown(&r.measures)
+                    .by_joint_type
+                    .iter()
+                    .map(|x| x.1)
+                    .collect()
+            }),
         ),
         (
             "per_finger",
             "Mean error per finger",
             Finger::ALL.iter().map(|f| f.name().to_string()).collect(),
-            b.by_finger.iter().map(|x| x.1).collect(),
+            series(&|r| {
+                hope_eval::breakdown::breakdown(&r.measures)
+                    .by_finger
+                    .iter()
+                    .map(|x| x.1)
+                    .collect()
+            }),
         ),
     ];
-    for (stem, title, categories, values) in charts {
+    for (stem, title, categories, series) in charts {
         let chart = BarChart {
             title: title.into(),
             y_label: "mean error (mm)".into(),
             categories,
-            series: vec![(r.name.clone(), values)],
+            series,
         };
         files.extend(render(&chart, &dir.join(stem))?);
     }
