@@ -5,7 +5,7 @@ use burn::nn::BatchNorm;
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
-use super::conv::{batch_norm, conv, conv_bn, fold_batch_norm};
+use super::conv::{batch_norm, conv, conv_bn, fold_optional};
 use super::downsample::Downsample;
 
 /// Two 3×3 convolutions with a residual connection.
@@ -43,10 +43,7 @@ impl BasicBlock {
     /// # Shapes
     /// - `x`: `[B, inplanes, H, W]` → `[B, planes, H/s, W/s]`
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let identity = match &self.downsample {
-            Some(d) => d.forward(x.clone()),
-            None => x.clone(),
-        };
+        let identity = Downsample::identity(&self.downsample, x.clone());
         let out = relu(conv_bn(&self.conv1, &self.bn1, x));
         let out = conv_bn(&self.conv2, &self.bn2, out);
         relu(out + identity)
@@ -54,14 +51,10 @@ impl BasicBlock {
 
     /// Fold every BatchNorm into its convolution (inference only).
     pub fn fold_batch_norm(self) -> Self {
-        let fold = |c: Conv2d, bn: Option<BatchNorm>| match bn {
-            Some(bn) => fold_batch_norm(c, bn),
-            None => c,
-        };
         Self {
-            conv1: fold(self.conv1, self.bn1),
+            conv1: fold_optional(self.conv1, self.bn1),
             bn1: None,
-            conv2: fold(self.conv2, self.bn2),
+            conv2: fold_optional(self.conv2, self.bn2),
             bn2: None,
             downsample: self.downsample.map(Downsample::fold_batch_norm),
         }

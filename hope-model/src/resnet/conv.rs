@@ -44,6 +44,14 @@ pub fn conv_bn(conv: &Conv2d, bn: &Option<BatchNorm>, x: Tensor<4>) -> Tensor<4>
     }
 }
 
+/// [`fold_batch_norm`] when there is a norm left to fold.
+pub fn fold_optional(conv: Conv2d, bn: Option<BatchNorm>) -> Conv2d {
+    match bn {
+        Some(bn) => fold_batch_norm(conv, bn),
+        None => conv,
+    }
+}
+
 /// Fold an inference-mode BatchNorm into the convolution before it:
 /// `W' = W · γ/√(σ² + ε)` per output channel and `b' = β − μ · γ/√(σ² + ε)` (+ the old bias
 /// scaled likewise). Equal to `bn(conv(x))` with running statistics, up to rounding.

@@ -4,7 +4,7 @@ use burn::nn::conv::Conv2d;
 use burn::nn::BatchNorm;
 use burn::prelude::*;
 
-use super::conv::{batch_norm, conv, conv_bn, fold_batch_norm};
+use super::conv::{batch_norm, conv, conv_bn, fold_optional};
 
 /// 1×1 convolution with stride, then BatchNorm. PyTorch keys `downsample.0` / `downsample.1`
 /// are remapped to `downsample.conv` / `downsample.bn` when loading.
@@ -33,12 +33,17 @@ impl Downsample {
 
     /// Fold the BatchNorm into the convolution (inference only).
     pub fn fold_batch_norm(self) -> Self {
-        match self.bn {
-            Some(bn) => Self {
-                conv: fold_batch_norm(self.conv, bn),
-                bn: None,
-            },
-            None => self,
+        Self {
+            conv: fold_optional(self.conv, self.bn),
+            bn: None,
+        }
+    }
+
+    /// The identity branch of a residual block: `x` itself, or its projection.
+    pub fn identity(downsample: &Option<Self>, x: Tensor<4>) -> Tensor<4> {
+        match downsample {
+            Some(d) => d.forward(x),
+            None => x,
         }
     }
 }

@@ -203,12 +203,8 @@ impl ResNet {
     /// train it.
     pub fn fold_batch_norm(self) -> Self {
         let fold_all = |v: Vec<Block>| v.into_iter().map(Block::fold_batch_norm).collect();
-        let conv1 = match self.bn1 {
-            Some(bn) => fold_batch_norm(self.conv1, bn),
-            None => self.conv1,
-        };
         Self {
-            conv1,
+            conv1: conv::fold_optional(self.conv1, self.bn1),
             bn1: None,
             layer1: fold_all(self.layer1),
             layer2: fold_all(self.layer2),
