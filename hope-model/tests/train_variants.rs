@@ -87,7 +87,8 @@ fn every_lifter_variant_trains() {
 /// With the official normalisation an all-zero adjacency has degree ε, so the first Adam step
 /// pushes some column sums below zero and `(Σ + ε)^-½` is NaN from then on. PyTorch does the same
 /// with the official `GraphUNet` (`tests/fixtures/parity/check_zeros_init.py`, torch 2.15: a
-/// finite first loss, then NaN, at lr 1e-2, 1e-3 and 1e-4) — the paper's Table 3 reports this initialisation as a failure (92805 mm).
+/// finite first loss, then NaN, at lr 1e-2, 1e-3 and 1e-4) — the paper's Table 3 reports this
+/// initialisation as a failure (92805 mm).
 /// The variant still runs: its first loss and gradients are finite.
 #[test]
 fn zeros_initialisation_diverges_as_in_pytorch() {
