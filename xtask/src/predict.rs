@@ -100,8 +100,9 @@ pub struct Predictions {
     pub points3d: Vec<f32>,
 }
 
-/// A loaded checkpoint ready for inference: BatchNorm folded into the convolutions, and the
-/// Graph U-Net (alone or HOPE-Net's last stage) on the plain-Rust engine.
+/// A loaded checkpoint ready for inference, the Graph U-Net (alone or HOPE-Net's last stage) on
+/// the plain-Rust engine. BatchNorm is not folded: on flex that measured no faster
+/// (`cargo bench -p hope-model`, `hopenet_resnet10`).
 pub struct Runner {
     model: Model,
     /// What was loaded.
@@ -116,7 +117,6 @@ impl Runner {
     pub fn load(checkpoint: &Path, config: &ModelConfig, batch: usize) -> anyhow::Result<Self> {
         let device = Device::flex();
         let (model, config) = load_checkpoint(checkpoint, config, &device)?;
-        let model = model.fold_batch_norm();
         let unet = match &model {
             Model::HopeNet(m) => Some(&m.graphunet),
             Model::Lifter(Lifter::GraphUNet(m)) => Some(m),
