@@ -223,10 +223,22 @@ pub fn load_burnpack(
         path: path.to_path_buf(),
         message: "not a Burnpack file".into(),
     })?;
+    load_burnpack_as(path, config, device)
+}
+
+/// Load the tensors of the Burnpack file `path` into a network built from `config` (its stored
+/// config, already read).
+fn load_burnpack_as(
+    path: &Path,
+    config: ModelConfig,
+    device: &Device,
+) -> Result<(Model, ModelConfig), ModelError> {
     let mut model = config.init(device);
+    // Not validated by the store, so that `check_applied` lists every problem.
     let mut store = BurnpackStore::from_file(path)
         .auto_extension(false)
-        .allow_partial(true);
+        .allow_partial(true)
+        .validate(false);
     let result = model.load_from(&mut store).map_err(|e| ModelError::Read {
         path: path.to_path_buf(),
         message: e.to_string(),
@@ -250,8 +262,8 @@ pub fn load_checkpoint(
             message: "no such file".into(),
         });
     }
-    if burnpack_config(path)?.is_some() {
-        return load_burnpack(path, device);
+    if let Some(config) = burnpack_config(path)? {
+        return load_burnpack_as(path, config, device);
     }
     let name = pytorch_config.describe();
     // PyTorch keys have no enum variant at the top: load into the concrete network.
