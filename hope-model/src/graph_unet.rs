@@ -202,10 +202,11 @@ impl GraphUNet {
             &self.unpool7,
             &self.unpool6,
         ];
+        let decoder = self.decoder();
         for level in (0..5).rev() {
             h = unpools[level].as_ref().expect("unpooling layer").forward(h);
             let input = Tensor::cat(vec![skips[level].clone(), h], 2);
-            h = self.decoder()[level].forward_normalized(input, laplacians[level].clone());
+            h = decoder[level].forward_normalized(input, laplacians[level].clone());
         }
         h
     }
@@ -224,10 +225,11 @@ impl GraphUNet {
             a = pooled.adjacency;
         }
         h = self.bottleneck(h);
+        let decoder = self.decoder();
         for level in (0..5).rev() {
             let (skip, l, indices) = skips.pop().expect("one skip per level");
             h = GPool::unpool(h, indices, LEVEL_NODES[level]);
-            h = self.decoder()[level].forward_batched(Tensor::cat(vec![skip, h], 2), l);
+            h = decoder[level].forward_batched(Tensor::cat(vec![skip, h], 2), l);
         }
         h
     }

@@ -218,7 +218,7 @@ impl GraphUNetInference {
         h = self.fc2.apply(&self.fc1.apply(&h, 1, true), 1, true);
         for level in (0..5).rev() {
             let n = LEVEL_NODES[level];
-            let f = self.fc_features_below(level);
+            let f = h.len() / LEVEL_NODES[level + 1];
             let up = self.unpools[level].apply(&h, f);
             let skip = &skips[level];
             let fs = skip.len() / n;
@@ -230,15 +230,6 @@ impl GraphUNetInference {
             h = self.decoder[level].apply(&self.laplacians[level], n, &cat);
         }
         h
-    }
-
-    /// Features arriving from below at `level` in the decoder.
-    fn fc_features_below(&self, level: usize) -> usize {
-        if level == 4 {
-            self.fc2.output
-        } else {
-            self.decoder[level + 1].fc.output
-        }
     }
 
     /// A batch: `x` is `[B, 29, in_features]` row-major, the result `[B, 29, out_features]`.

@@ -216,17 +216,12 @@ fn train_graph_unet(npy: &Path, steps: usize, checkpoint: &Path) -> anyhow::Resu
     device.seed(2020);
     let mut net = GraphUNetConfig::new().init(&device);
     let mut opt = AdamConfig::new().with_epsilon(1e-8).init();
-    let mut pick = 0x9e37_79b9_7f4a_7c15u64;
+    let mut pick = crate::fsutil::xorshift(0x9e37_79b9_7f4a_7c15);
     let bar = indicatif::ProgressBar::new(steps as u64);
     let mut losses = Vec::with_capacity(steps);
     for _ in 0..steps {
         let rows: Vec<usize> = (0..BATCH.min(n))
-            .map(|_| {
-                pick ^= pick << 13;
-                pick ^= pick >> 7;
-                pick ^= pick << 17;
-                (pick % n as u64) as usize
-            })
+            .map(|_| (pick() % n as u64) as usize)
             .collect();
         let gather = |values: &[f64], d: usize| -> Vec<f32> {
             rows.iter()

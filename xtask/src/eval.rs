@@ -10,7 +10,7 @@ use hope_eval::pcp::{pcp, PcpConfig};
 use hope_eval::report::{method_json, write_report, MethodResult, ReportInfo};
 use hope_eval::{align, evaluate, Alignment, JointOrder, Keypoints, PckRange};
 
-use crate::predict::{image_paths_of, EncoderArg, ModelArg, PredictArgs, Runner};
+use crate::predict::{image_paths_of, model_config, EncoderArg, ModelArg, Runner};
 use crate::score::Units;
 
 /// Keypoints per frame in a HOPE dataset.
@@ -58,15 +58,10 @@ pub struct EvalArgs {
     pub batch: usize,
 }
 
-/// Mean Euclidean distance in pixels between two `N×29×2` arrays.
-fn mean_px(a: &[f32], b: &[f64]) -> f64 {
-    let n = b.len() / 2;
-    let total: f64 = a
-        .chunks_exact(2)
-        .zip(b.chunks_exact(2))
-        .map(|(p, q)| (f64::from(p[0]) - q[0]).hypot(f64::from(p[1]) - q[1]))
-        .sum();
-    total / n.max(1) as f64
+/// EPE in pixels of a predicted `N×29×2` array against the ground truth.
+fn epe_px(pred: &[f32], gt: &Keypoints) -> anyhow::Result<f64> {
+    let pred = Keypoints::new(pred.iter().map(|&v| f64::from(v)).collect(), gt.shape())?;
+    Ok(hope_eval::distance::mpjpe(&pred, gt, None)?)
 }
 
 /// Runs `eval` and prints the JSON summary.
@@ -100,17 +95,11 @@ pub fn evaluate_checkpoint(args: &EvalArgs) -> anyhow::Result<serde_json::Value>
     let to_mm = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| x * scale).collect() };
     let gt = Keypoints::new(to_mm(&split.points3d), [n, NODES, 3])?;
 
-    let predict_args = PredictArgs {
-        checkpoint: args.checkpoint.clone(),
-        model: args.model,
-        encoder: args.encoder,
-        points2d: None,
-        images: None,
-        image_root: args.image_root.clone(),
-        batch: args.batch,
-        out: args.report.clone(),
-    };
-    let runner = Runner::load(&args.checkpoint, &predict_args.model_config(), args.batch)?;
+    let runner = Runner::load(
+        &args.checkpoint,
+        &model_config(args.model, args.encoder),
+        args.batch,
+    )?;
     let name = runner.config.describe();
     let mut json = serde_json::json!({
         "model": name,
@@ -125,8 +114,9 @@ pub fn evaluate_checkpoint(args: &EvalArgs) -> anyhow::Result<serde_json::Value>
     if runner.is_hopenet() {
         let paths = image_paths_of(&split.images, args.image_root.as_deref());
         let out = runner.images(&paths)?;
-        json["points2d_init_epe_px"] = mean_px(&out.points2d_init, &split.points2d).into();
-        json["points2d_epe_px"] = mean_px(&out.points2d, &split.points2d).into();
+        let gt2d = Keypoints::new(split.points2d.clone(), [n, NODES, 2])?;
+        json["points2d_init_epe_px"] = epe_px(&out.points2d_init, &gt2d)?.into();
+        json["points2d_epe_px"] = epe_px(&out.points2d, &gt2d)?.into();
         predictions.push((format!("{name} from images"), out.points3d));
     } else {
         predictions.push((

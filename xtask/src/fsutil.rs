@@ -62,17 +62,22 @@ pub fn finish_check(errors: &[String], what: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// A deterministic standard-normal generator: Box–Muller on a xorshift stream seeded by `seed`
-/// (any non-zero value).
-pub fn gaussian(seed: u64) -> impl FnMut() -> f64 {
+/// A deterministic xorshift64 stream seeded by `seed` (any non-zero value).
+pub fn xorshift(seed: u64) -> impl FnMut() -> u64 {
     let mut state = seed.max(1);
     move || {
-        let mut u = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    }
+}
+
+/// A deterministic standard-normal generator: Box–Muller on a [`xorshift`] stream.
+pub fn gaussian(seed: u64) -> impl FnMut() -> f64 {
+    let mut next = xorshift(seed);
+    move || {
+        let mut u = || ((next() >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
         let (a, b) = (u(), u());
         (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
     }

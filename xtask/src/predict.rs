@@ -71,19 +71,17 @@ pub struct PredictArgs {
     pub out: PathBuf,
 }
 
-impl PredictArgs {
-    /// The config a PyTorch checkpoint is loaded into.
-    pub fn model_config(&self) -> ModelConfig {
-        let depth = match self.encoder {
-            EncoderArg::Resnet10 => ResNetDepth::ResNet10,
-            EncoderArg::Resnet18 => ResNetDepth::ResNet18,
-            EncoderArg::Resnet50 => ResNetDepth::ResNet50,
-        };
-        match self.model {
-            ModelArg::Hopenet => ModelConfig::HopeNet(HopeNetConfig::with_depth(depth)),
-            ModelArg::Graphunet => ModelConfig::graph_unet(),
-            ModelArg::Graphnet => ModelConfig::graph_net(),
-        }
+/// The config a PyTorch checkpoint is loaded into, from `--model` and `--encoder`.
+pub fn model_config(model: ModelArg, encoder: EncoderArg) -> ModelConfig {
+    let depth = match encoder {
+        EncoderArg::Resnet10 => ResNetDepth::ResNet10,
+        EncoderArg::Resnet18 => ResNetDepth::ResNet18,
+        EncoderArg::Resnet50 => ResNetDepth::ResNet50,
+    };
+    match model {
+        ModelArg::Hopenet => ModelConfig::HopeNet(HopeNetConfig::with_depth(depth)),
+        ModelArg::Graphunet => ModelConfig::graph_unet(),
+        ModelArg::Graphnet => ModelConfig::graph_net(),
     }
 }
 
@@ -241,7 +239,11 @@ pub fn write_points(path: &Path, frames: usize, dim: usize, values: &[f32]) -> a
 
 /// Runs `predict`.
 pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
-    let runner = Runner::load(&args.checkpoint, &args.model_config(), args.batch)?;
+    let runner = Runner::load(
+        &args.checkpoint,
+        &model_config(args.model, args.encoder),
+        args.batch,
+    )?;
     let predictions = match (&args.images, &args.points2d) {
         (Some(list), _) => runner.images(&image_paths(list, args.image_root.as_deref())?)?,
         (None, Some(points)) => {
