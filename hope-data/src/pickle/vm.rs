@@ -10,6 +10,10 @@ use std::borrow::Cow;
 use super::value::{Dtype, NdArray, Value};
 use super::PickleError;
 
+/// Errors inside the VM are boxed: every opcode returns a `Result`, and a one-word error keeps
+/// those results in registers.
+type Fail = Box<PickleError>;
+
 /// Containers nested deeper than this in the result are refused.
 pub const MAX_DEPTH: usize = 256;
 
@@ -77,8 +81,11 @@ impl Callable {
 }
 
 fn resolve(module: &str, name: &str) -> Option<Callable> {
-    let numpy =
-        |m: &str, sub: &str| m == format!("numpy.core.{sub}") || m == format!("numpy._core.{sub}");
+    let numpy = |m: &str, sub: &str| {
+        m.strip_prefix("numpy.core.")
+            .or_else(|| m.strip_prefix("numpy._core."))
+            == Some(sub)
+    };
     Some(match (module, name) {
         (m, "_reconstruct") if numpy(m, "multiarray") => Callable::Reconstruct,
         (m, "scalar") if numpy(m, "multiarray") => Callable::Scalar,
@@ -151,6 +158,9 @@ struct Vm<'a> {
     /// Offset of the opcode being executed (for errors).
     op_at: usize,
     nodes: Vec<Node<'a>>,
+    /// `shared[id]`: the node may be referenced more than once (it was fetched from the memo,
+    /// duplicated, or its items were copied). Nodes referenced once are moved, not copied.
+    shared: Vec<bool>,
     /// Items of all tuples.
     pool: Vec<Id>,
 
@@ -173,11 +183,16 @@ const BYTES_FACTOR: usize = 8;
 
 /// Decodes a pickle.
 pub fn load(data: &[u8]) -> Result<Value, PickleError> {
+    load_boxed(data).map_err(|e| *e)
+}
+
+fn load_boxed(data: &[u8]) -> Result<Value, Fail> {
     let mut vm = Vm {
         data,
         pos: 0,
         op_at: 0,
         nodes: Vec::with_capacity(data.len() / 4),
+        shared: Vec::with_capacity(data.len() / 4),
         pool: Vec::with_capacity(data.len() / 8),
 
         stack: Vec::with_capacity(64),
@@ -192,49 +207,50 @@ pub fn load(data: &[u8]) -> Result<Value, PickleError> {
         EXPANSION_FACTOR * vm.nodes.len() + 1024,
         BYTES_FACTOR * data.len() + (1 << 20),
     ));
-    vm.convert(top, 0)
+    vm.convert(top, 0, true)
 }
 
 impl<'a> Vm<'a> {
-    fn err(&self, message: impl Into<String>) -> PickleError {
-        PickleError::Invalid {
+    #[cold]
+    fn err(&self, message: impl Into<String>) -> Fail {
+        Box::new(PickleError::Invalid {
             offset: self.op_at,
             message: message.into(),
-        }
+        })
     }
 
-    fn take(&mut self, n: u64) -> Result<&'a [u8], PickleError> {
+    fn take(&mut self, n: u64) -> Result<&'a [u8], Fail> {
         let remaining = (self.data.len() - self.pos) as u64;
         if n > remaining {
             return Err(PickleError::Truncated {
                 offset: self.op_at,
                 needed: n,
                 remaining,
-            });
+            }
+            .into());
         }
         let s = &self.data[self.pos..self.pos + n as usize];
         self.pos += n as usize;
         Ok(s)
     }
 
-    fn u8(&mut self) -> Result<u8, PickleError> {
+    fn u8(&mut self) -> Result<u8, Fail> {
         Ok(self.take(1)?[0])
     }
 
-    fn le<const N: usize>(&mut self) -> Result<[u8; N], PickleError> {
+    fn le<const N: usize>(&mut self) -> Result<[u8; N], Fail> {
         Ok(self.take(N as u64)?.try_into().expect("N bytes"))
     }
 
-    fn line(&mut self) -> Result<&'a str, PickleError> {
+    fn line(&mut self) -> Result<&'a str, Fail> {
         let rest = &self.data[self.pos..];
-        let end = rest
-            .iter()
-            .position(|&b| b == b'\n')
-            .ok_or(PickleError::Truncated {
+        let end = rest.iter().position(|&b| b == b'\n').ok_or_else(|| {
+            Box::new(PickleError::Truncated {
                 offset: self.op_at,
                 needed: rest.len() as u64 + 1,
                 remaining: rest.len() as u64,
-            })?;
+            })
+        })?;
         self.pos += end + 1;
         let line = &rest[..end];
         let line = line.strip_suffix(b"\r").unwrap_or(line);
@@ -244,25 +260,26 @@ impl<'a> Vm<'a> {
     fn push(&mut self, node: Node<'a>) -> Id {
         let id = self.nodes.len() as Id;
         self.nodes.push(node);
+        self.shared.push(false);
         self.stack.push(id);
         id
     }
 
-    fn pop(&mut self) -> Result<Id, PickleError> {
+    fn pop(&mut self) -> Result<Id, Fail> {
         if self.marks.last().is_some_and(|&m| m >= self.stack.len()) {
             return Err(self.err("stack underflow: only a mark above"));
         }
         self.stack.pop().ok_or_else(|| self.err("stack underflow"))
     }
 
-    fn top(&self) -> Result<Id, PickleError> {
+    fn top(&self) -> Result<Id, Fail> {
         self.stack
             .last()
             .copied()
             .ok_or_else(|| self.err("stack underflow"))
     }
 
-    fn pop_mark(&mut self) -> Result<Vec<Id>, PickleError> {
+    fn pop_mark(&mut self) -> Result<Vec<Id>, Fail> {
         let mark = self
             .marks
             .pop()
@@ -270,21 +287,24 @@ impl<'a> Vm<'a> {
         Ok(self.stack.split_off(mark))
     }
 
-    fn memo_get(&mut self, index: u64) -> Result<(), PickleError> {
+    fn memo_get(&mut self, index: u64) -> Result<(), Fail> {
         let id = self
             .memo
             .get(index as usize)
             .copied()
             .flatten()
-            .ok_or(PickleError::Memo {
-                offset: self.op_at,
-                index,
+            .ok_or_else(|| {
+                Box::new(PickleError::Memo {
+                    offset: self.op_at,
+                    index,
+                })
             })?;
+        self.shared[id as usize] = true;
         self.stack.push(id);
         Ok(())
     }
 
-    fn memo_put(&mut self, index: u64) -> Result<(), PickleError> {
+    fn memo_put(&mut self, index: u64) -> Result<(), Fail> {
         // Writers number memo entries from 0; an index beyond the file's length cannot come from
         // one (CPython's C unpickler would try to allocate a memo that large).
         if index >= self.data.len() as u64 {
@@ -304,7 +324,7 @@ impl<'a> Vm<'a> {
         Ok(())
     }
 
-    fn global(&mut self, module: &str, name: &str) -> Result<(), PickleError> {
+    fn global(&mut self, module: &str, name: &str) -> Result<(), Fail> {
         match resolve(module, name) {
             Some(c) => {
                 self.push(Node::Global(c));
@@ -313,11 +333,12 @@ impl<'a> Vm<'a> {
             None => Err(PickleError::Refused {
                 offset: self.op_at,
                 name: format!("{module}.{name}"),
-            }),
+            }
+            .into()),
         }
     }
 
-    fn run(&mut self) -> Result<Id, PickleError> {
+    fn run(&mut self) -> Result<Id, Fail> {
         loop {
             self.op_at = self.pos;
             let op = self.u8()?;
@@ -336,7 +357,8 @@ impl<'a> Vm<'a> {
                             offset: self.op_at,
                             needed: n,
                             remaining,
-                        });
+                        }
+                        .into());
                     }
                 }
                 b'.' => {
@@ -356,6 +378,7 @@ impl<'a> Vm<'a> {
                 }
                 b'2' => {
                     let t = self.top()?;
+                    self.shared[t as usize] = true;
                     self.stack.push(t);
                 }
                 b'N' => {
@@ -636,7 +659,8 @@ impl<'a> Vm<'a> {
                     return Err(PickleError::UnknownOpcode {
                         offset: self.op_at,
                         opcode: other,
-                    })
+                    }
+                    .into())
                 }
             }
         }
@@ -660,7 +684,7 @@ impl<'a> Vm<'a> {
         }
     }
 
-    fn tuple_items(&self, id: Id) -> Result<Args, PickleError> {
+    fn tuple_items(&self, id: Id) -> Result<Args, Fail> {
         match &self.nodes[id as usize] {
             Node::Tuple(..) => Args::from_slice(self.items(id).expect("a tuple"))
                 .ok_or_else(|| self.err("more than 16 call arguments")),
@@ -671,7 +695,7 @@ impl<'a> Vm<'a> {
         }
     }
 
-    fn extend(&mut self, target: Id, items: Vec<Id>) -> Result<(), PickleError> {
+    fn extend(&mut self, target: Id, items: Vec<Id>) -> Result<(), Fail> {
         match &mut self.nodes[target as usize] {
             Node::List(v) | Node::Set(v) => {
                 v.extend(items);
@@ -684,7 +708,7 @@ impl<'a> Vm<'a> {
         }
     }
 
-    fn set_items(&mut self, target: Id, items: Vec<Id>) -> Result<(), PickleError> {
+    fn set_items(&mut self, target: Id, items: Vec<Id>) -> Result<(), Fail> {
         match &mut self.nodes[target as usize] {
             Node::Dict(d) => {
                 d.extend(items.chunks_exact(2).map(|c| (c[0], c[1])));
@@ -697,7 +721,7 @@ impl<'a> Vm<'a> {
         }
     }
 
-    fn utf8<'b>(&self, raw: &'b [u8]) -> Result<&'b str, PickleError> {
+    fn utf8<'b>(&self, raw: &'b [u8]) -> Result<&'b str, Fail> {
         std::str::from_utf8(raw).map_err(|_| self.err("unicode string is not UTF-8"))
     }
 
@@ -726,7 +750,7 @@ impl<'a> Vm<'a> {
         }
     }
 
-    fn shape_of(&self, id: Id) -> Result<Vec<usize>, PickleError> {
+    fn shape_of(&self, id: Id) -> Result<Vec<usize>, Fail> {
         let single = [id];
         let items: &[Id] = match &self.nodes[id as usize] {
             Node::Tuple(..) | Node::List(_) => self.items(id).expect("a sequence"),
@@ -750,7 +774,7 @@ impl<'a> Vm<'a> {
         shape: Vec<usize>,
         fortran: bool,
         data: Vec<u8>,
-    ) -> Result<Node<'a>, PickleError> {
+    ) -> Result<Node<'a>, Fail> {
         let expected = shape.iter().try_fold(dtype.size, |a, &d| a.checked_mul(d));
         if expected != Some(data.len()) {
             return Err(self.err(format!(
@@ -767,7 +791,7 @@ impl<'a> Vm<'a> {
         })))
     }
 
-    fn call(&mut self, f: Id, args: &[Id]) -> Result<Node<'a>, PickleError> {
+    fn call(&mut self, f: Id, args: &[Id]) -> Result<Node<'a>, Fail> {
         let Node::Global(callable) = self.nodes[f as usize] else {
             return Err(self.err(format!("cannot call a {}", self.nodes[f as usize].kind())));
         };
@@ -864,9 +888,14 @@ impl<'a> Vm<'a> {
                 let items = match arg(0).map(|a| &self.nodes[a as usize]) {
                     None => Vec::new(),
                     Some(Node::List(_) | Node::Tuple(..) | Node::Set(_) | Node::FrozenSet(_)) => {
-                        self.items(arg(0).expect("matched"))
+                        let items = self
+                            .items(arg(0).expect("matched"))
                             .expect("a sequence")
-                            .to_vec()
+                            .to_vec();
+                        for &i in &items {
+                            self.shared[i as usize] = true;
+                        }
+                        items
                     }
                     Some(other) => {
                         return Err(bad(
@@ -918,7 +947,7 @@ impl<'a> Vm<'a> {
         })
     }
 
-    fn build(&mut self, obj: Id, state: Id) -> Result<(), PickleError> {
+    fn build(&mut self, obj: Id, state: Id) -> Result<(), Fail> {
         let st = match &self.nodes[state as usize] {
             Node::Tuple(..) => self.tuple_items(state)?,
             other => {
@@ -943,7 +972,25 @@ impl<'a> Vm<'a> {
                     .int_of(*fortran)
                     .ok_or_else(|| self.err("ndarray state: expected a bool"))?
                     != 0;
-                let data = match &self.nodes[*data as usize] {
+                let data = *data;
+                // Referenced by this state only: move the bytes instead of copying them.
+                let movable = !self.shared[state as usize]
+                    && !self.shared[data as usize]
+                    && matches!(
+                        self.nodes[data as usize],
+                        Node::Bytes(Cow::Owned(_)) | Node::ByteArray(_)
+                    );
+                if movable {
+                    if let Node::Bytes(Cow::Owned(b)) | Node::ByteArray(b) =
+                        &mut self.nodes[data as usize]
+                    {
+                        let data = std::mem::take(b);
+                        let array = self.array(dtype, shape, fortran, data)?;
+                        self.nodes[obj as usize] = array;
+                        return Ok(());
+                    }
+                }
+                let data = match &self.nodes[data as usize] {
                     Node::Bytes(b) => b.to_vec(),
                     Node::ByteArray(b) => b.clone(),
                     Node::Str(raw) => latin1_from_utf8(raw).ok_or_else(|| self.err("ndarray state: text data is not latin-1"))?,
@@ -975,7 +1022,7 @@ impl<'a> Vm<'a> {
     }
 
     /// Takes one value and `bytes` bytes from the budget.
-    fn spend(&self, bytes: usize) -> Result<(), PickleError> {
+    fn spend(&self, bytes: usize) -> Result<(), Fail> {
         let (values, left) = self.budget.get();
         if values == 0 || left < bytes {
             return Err(self.err("the result would expand far beyond the file (shared references copied over and over)"));
@@ -984,9 +1031,12 @@ impl<'a> Vm<'a> {
         Ok(())
     }
 
-    fn convert(&self, id: Id, depth: usize) -> Result<Value, PickleError> {
+    /// The result value of node `id`. `unique`: every container on the way here was referenced
+    /// once, so a node that is not [`shared`](Vm::shared) is reached only this once and is moved
+    /// out of the arena instead of copied.
+    fn convert(&mut self, id: Id, depth: usize, unique: bool) -> Result<Value, Fail> {
         if depth > MAX_DEPTH {
-            return Err(PickleError::TooDeep { max: MAX_DEPTH });
+            return Err(PickleError::TooDeep { max: MAX_DEPTH }.into());
         }
         let bytes = match &self.nodes[id as usize] {
             Node::Str(s) => s.len(),
@@ -997,28 +1047,48 @@ impl<'a> Vm<'a> {
             _ => 0,
         };
         self.spend(bytes)?;
-        let items = |v: &[Id]| {
-            v.iter()
-                .map(|&i| self.convert(i, depth + 1))
+        let unique = unique && !self.shared[id as usize];
+        let node = match &self.nodes[id as usize] {
+            // Ids and scalars: as cheap to copy as to move.
+            Node::Tuple(..) | Node::None | Node::Bool(_) | Node::Int(_) | Node::Float(_) => {
+                self.nodes[id as usize].clone()
+            }
+            _ if unique => std::mem::replace(&mut self.nodes[id as usize], Node::None),
+            other => other.clone(),
+        };
+        let items = |vm: &mut Self, ids: &[Id]| {
+            ids.iter()
+                .map(|&i| vm.convert(i, depth + 1, unique))
                 .collect::<Result<Vec<_>, _>>()
         };
-        Ok(match &self.nodes[id as usize] {
+        Ok(match node {
             Node::None => Value::None,
-            Node::Bool(b) => Value::Bool(*b),
-            Node::Int(i) => Value::Int(*i),
-            Node::BigInt(b) => Value::BigInt(b.clone()),
-            Node::Float(f) => Value::Float(*f),
-            Node::Str(s) => Value::Str(self.utf8(s)?.to_string()),
-            Node::Bytes(b) => Value::Bytes(b.to_vec()),
-            Node::ByteArray(b) => Value::ByteArray(b.clone()),
-            Node::List(v) => Value::List(items(v)?),
-            Node::Tuple(..) => Value::Tuple(items(self.items(id).expect("a tuple"))?),
-            Node::Set(v) => Value::Set(items(v)?),
-            Node::FrozenSet(v) => Value::FrozenSet(items(v)?),
+            Node::Bool(b) => Value::Bool(b),
+            Node::Int(i) => Value::Int(i),
+            Node::BigInt(b) => Value::BigInt(b),
+            Node::Float(f) => Value::Float(f),
+            Node::Str(Cow::Borrowed(s)) => Value::Str(self.utf8(s)?.to_string()),
+            Node::Str(Cow::Owned(s)) => Value::Str(
+                String::from_utf8(s).map_err(|_| self.err("unicode string is not UTF-8"))?,
+            ),
+            Node::Bytes(b) => Value::Bytes(b.into_owned()),
+            Node::ByteArray(b) => Value::ByteArray(b),
+            Node::List(v) => Value::List(items(self, &v)?),
+            Node::Tuple(start, len) => {
+                let mut out = Vec::with_capacity(len as usize);
+                for k in start..start + len {
+                    let item = self.pool[k as usize];
+                    out.push(self.convert(item, depth + 1, unique)?);
+                }
+                Value::Tuple(out)
+            }
+            Node::Set(v) => Value::Set(items(self, &v)?),
+            Node::FrozenSet(v) => Value::FrozenSet(items(self, &v)?),
             Node::Dict(pairs) => {
                 let mut out: Vec<(Value, Value)> = Vec::with_capacity(pairs.len());
-                for &(k, v) in pairs {
-                    let (k, v) = (self.convert(k, depth + 1)?, self.convert(v, depth + 1)?);
+                for (k, v) in pairs {
+                    let k = self.convert(k, depth + 1, unique)?;
+                    let v = self.convert(v, depth + 1, unique)?;
                     // A repeated key keeps its first position and its last value, as in Python.
                     match out.iter_mut().find(|(ok, _)| *ok == k) {
                         Some(slot) => slot.1 = v,
@@ -1027,8 +1097,8 @@ impl<'a> Vm<'a> {
                 }
                 Value::Dict(out)
             }
-            Node::Array(a) => Value::Array(NdArray::clone(a)),
-            Node::Scalar(s) => Value::Scalar(s.0, s.1.clone()),
+            Node::Array(a) => Value::Array(*a),
+            Node::Scalar(s) => Value::Scalar(s.0, s.1),
             other => {
                 return Err(self.err(format!(
                     "unsupported object in the result: {}",
@@ -1042,35 +1112,58 @@ impl<'a> Vm<'a> {
 /// UTF-8 text whose code points are all ≤ 0xFF → one byte each (protocol 2 stores bytes as
 /// `_codecs.encode(text, 'latin1')`). Decodes and validates in one pass; `None` otherwise.
 fn latin1_from_utf8(raw: &[u8]) -> Option<Vec<u8>> {
-    let mut out = vec![0u8; raw.len()];
-    let (mut i, mut o) = (0, 0);
-    while i < raw.len() {
-        // Eight ASCII bytes at a time.
-        if let Some(chunk) = raw.get(i..i + 8) {
-            let word = u64::from_le_bytes(chunk.try_into().expect("8 bytes"));
-            if word & 0x8080_8080_8080_8080 == 0 {
-                out[o..o + 8].copy_from_slice(chunk);
-                i += 8;
-                o += 8;
-                continue;
-            }
+    let (Some(&first), Some(&last)) = (raw.first(), raw.last()) else {
+        return Some(Vec::new());
+    };
+    let is_cont = |b: u8| b & 0xC0 == 0x80;
+    // Validation, pairwise and without branches (so it vectorises): a continuation byte exactly
+    // after each lead byte, and only the lead bytes C2 and C3 (U+0080..U+00FF).
+    let pairs = raw.iter().zip(&raw[1..]);
+    let bad = pairs.fold(false, |bad, (&a, &b)| {
+        bad | ((a >= 0xC0) != is_cont(b)) | ((a >= 0xC0) & (a & 0xFE != 0xC2))
+    });
+    if bad || is_cont(first) || last >= 0xC0 {
+        return None;
+    }
+    // Decoding: every byte that is not a continuation yields one output byte, ASCII as is, a
+    // lead byte with its continuation. Eight bytes at a time, with bit masks instead of branches
+    // on the data (array bytes are about half above 0x7F: such branches would mispredict).
+    const HIGH: u64 = 0x8080_8080_8080_8080;
+    let mut out = vec![0u8; raw.len() + 8];
+    let mut o = 0;
+    let mut chunks = raw.chunks_exact(8);
+    let mut offset = 0;
+    for chunk in &mut chunks {
+        let w = u64::from_le_bytes(chunk.try_into().expect("8 bytes"));
+        let after = raw.get(offset + 8).copied().unwrap_or(0);
+        offset += 8;
+        // Byte k of `next` is byte k + 1 of the input.
+        let next = (w >> 8) | (u64::from(after) << 56);
+        // Bit 7 of byte k: byte k is 11xx_xxxx (lead) / 10xx_xxxx (continuation).
+        let lead = w & (w << 1) & HIGH;
+        let cont = w & !(w << 1) & HIGH;
+        let lead_bytes = (lead >> 7) * 0xFF;
+        let decoded = ((w & 0x0303_0303_0303_0303) << 6) | (next & 0x3F3F_3F3F_3F3F_3F3F);
+        let value = ((decoded & lead_bytes) | (w & !lead_bytes)).to_le_bytes();
+        if cont == 0 {
+            out[o..o + 8].copy_from_slice(&value);
+            o += 8;
+            continue;
         }
-        let b = raw[i];
-        if b < 0x80 {
-            out[o] = b;
-            i += 1;
-        } else if b & 0xFE == 0xC2 {
-            // U+0080..U+00FF: 110x_xxxx 10xx_xxxx.
-            let c = *raw.get(i + 1)?;
-            if c & 0xC0 != 0x80 {
-                return None;
-            }
-            out[o] = ((b & 0x03) << 6) | (c & 0x3F);
-            i += 2;
+        for (k, &v) in value.iter().enumerate() {
+            out[o] = v;
+            o += usize::from(cont >> (8 * k + 7) & 1 == 0);
+        }
+    }
+    let rest = chunks.remainder();
+    for (k, &a) in rest.iter().enumerate() {
+        let b = rest.get(k + 1).copied().unwrap_or(0);
+        out[o] = if a >= 0xC0 {
+            ((a & 0x03) << 6) | (b & 0x3F)
         } else {
-            return None;
-        }
-        o += 1;
+            a
+        };
+        o += usize::from(!is_cont(a));
     }
     out.truncate(o);
     Some(out)
@@ -1138,6 +1231,33 @@ fn raw_unicode_escape(l: &str) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn latin1_decoding() {
+        // Every code point, with two-byte sequences across each position of the 8-byte chunks.
+        for skip in 0..9 {
+            let all: Vec<u8> = (0..skip)
+                .map(|_| b'a')
+                .chain(0..=255u8)
+                .chain((0..=255u8).rev())
+                .chain([0xE9, 0x41, 0xFF])
+                .collect();
+            let text: String = all.iter().map(|&b| b as char).collect();
+            assert_eq!(latin1_from_utf8(text.as_bytes()), Some(all));
+        }
+        assert_eq!(latin1_from_utf8(b""), Some(vec![]));
+        for bad in [
+            &[0xC2][..],         // lead byte at the end
+            &[0x80],             // continuation without a lead
+            &[0x41, 0xC3],       // truncated after ASCII
+            &[0xC2, 0x41],       // lead byte followed by ASCII
+            &[0xC2, 0x80, 0x80], // two continuations
+            &[0xC4, 0x80],       // U+0100 is not latin-1
+            &[0xE2, 0x82, 0xAC], // a three-byte sequence (€)
+        ] {
+            assert_eq!(latin1_from_utf8(bad), None, "{bad:x?}");
+        }
+    }
 
     #[test]
     fn nodes_stay_small() {
