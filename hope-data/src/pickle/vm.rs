@@ -2,10 +2,13 @@
 //!
 //! Objects live in an arena and refer to each other by index, so the memo shares them the way
 //! Python does (BUILD and APPEND on a memoised object are seen through every reference) and no
-//! input can make the decoder recurse or drop deeply. Every length read from the file is checked
-//! against the bytes that remain before anything is allocated.
+//! input can make the decoder recurse or drop deeply. Strings and bytes are ranges of the file
+//! (or of a heap of the bytes the VM decoded), copied once, into the result. Every length read
+//! from the file is checked against the bytes that remain before anything is allocated, and the
+//! bytes the VM makes are bounded by a multiple of the file's size.
 
 use std::borrow::Cow;
+use std::cell::Cell;
 
 use super::value::{Dtype, NdArray, Value};
 use super::PickleError;
@@ -102,33 +105,58 @@ fn resolve(module: &str, name: &str) -> Option<Callable> {
         _ => return None,
     })
 }
+/// Bytes of a str, bytes, bytearray or long: a range of the file, or of the VM's heap (bytes the
+/// VM made, e.g. protocol 2's latin-1 decoded array data).
+#[derive(Debug, Clone, Copy)]
+struct Buf {
+    heap: bool,
+    start: u32,
+    len: u32,
+}
 
-#[derive(Debug, Clone)]
-enum Node<'a> {
+impl Buf {
+    const EMPTY: Buf = Buf {
+        heap: false,
+        start: 0,
+        len: 0,
+    };
+}
+
+/// An object. Nodes are `Copy` and own nothing: what varies in size lives in the VM's side
+/// tables, so the arena is freed at once instead of node by node.
+#[derive(Debug, Clone, Copy)]
+enum Node {
     None,
     Bool(bool),
     Int(i64),
-    BigInt(Vec<u8>),
+    BigInt(Buf),
     Float(f64),
     /// UTF-8 text as stored (validated when read as text).
-    Str(Cow<'a, [u8]>),
-    Bytes(Cow<'a, [u8]>),
-    ByteArray(Vec<u8>),
-    List(Vec<Id>),
+    Str(Buf),
+    Bytes(Buf),
+    ByteArray(Buf),
+    /// Index in [`Vm::seqs`].
+    List(u32),
     /// `(start, len)` in the VM's tuple pool (tuples are immutable).
     Tuple(u32, u32),
-    Dict(Vec<(Id, Id)>),
-    Set(Vec<Id>),
-    FrozenSet(Vec<Id>),
+    /// Index in [`Vm::dicts`].
+    Dict(u32),
+    /// Index in [`Vm::seqs`].
+    Set(u32),
+    /// Index in [`Vm::seqs`].
+    FrozenSet(u32),
     Global(Callable),
-    Dtype(Dtype),
+    /// Index in [`Vm::dtypes`] (BUILD sets a dtype's byte order in place).
+    Dtype(u32),
     /// `_reconstruct(ndarray, …)` before its BUILD.
     PendingArray,
-    Array(Box<NdArray>),
-    Scalar(Box<(Dtype, Vec<u8>)>),
+    /// Index in [`Vm::arrays`].
+    Array(u32),
+    /// Index in [`Vm::scalars`].
+    Scalar(u32),
 }
 
-impl Node<'_> {
+impl Node {
     fn kind(&self) -> &'static str {
         match self {
             Node::None => "None",
@@ -152,17 +180,36 @@ impl Node<'_> {
     }
 }
 
+/// A built ndarray, before it goes into the result.
+struct ArrayParts {
+    dtype: Dtype,
+    shape: Vec<usize>,
+    fortran: bool,
+    data: Buf,
+}
+
 struct Vm<'a> {
     data: &'a [u8],
     pos: usize,
     /// Offset of the opcode being executed (for errors).
     op_at: usize,
-    nodes: Vec<Node<'a>>,
-    /// `shared[id]`: the node may be referenced more than once (it was fetched from the memo,
-    /// duplicated, or its items were copied). Nodes referenced once are moved, not copied.
+    nodes: Vec<Node>,
+    /// `shared[id]` (false beyond its end): the node may be referenced more than once (it was
+    /// fetched from the memo,
+    /// duplicated, or its items were copied). Containers referenced once are moved into the
+    /// result, not copied.
     shared: Vec<bool>,
     /// Items of all tuples.
     pool: Vec<Id>,
+    /// Items of lists, sets and frozensets.
+    seqs: Vec<Vec<Id>>,
+    dicts: Vec<Vec<(Id, Id)>>,
+    dtypes: Vec<Dtype>,
+    arrays: Vec<ArrayParts>,
+    scalars: Vec<(Dtype, Buf)>,
+    /// Bytes the VM made; at most [`BYTES_FACTOR`] per input byte plus a constant.
+    heap: Vec<u8>,
+    heap_limit: usize,
 
     stack: Vec<Id>,
     marks: Vec<usize>,
@@ -173,13 +220,17 @@ struct Vm<'a> {
     proto: u8,
     /// Values and bytes the result may still hold: shared references are copied into the
     /// owned result, so a small file could otherwise expand exponentially.
-    budget: std::cell::Cell<(usize, usize)>,
+    budget: Cell<(usize, usize)>,
 }
 
 /// The result may hold at most this many values per opcode-made object, plus a constant …
 pub const EXPANSION_FACTOR: usize = 8;
-/// … and this many bytes of strings and array data per input byte, plus a constant.
+/// … and this many bytes of strings and array data per input byte, plus a constant (this also
+/// bounds the bytes the VM makes while it runs).
 const BYTES_FACTOR: usize = 8;
+/// Larger files are refused: offsets are 32-bit, and the heap may grow to `BYTES_FACTOR` times
+/// the file.
+pub const MAX_FILE_BYTES: usize = 256 << 20;
 
 /// Decodes a pickle.
 pub fn load(data: &[u8]) -> Result<Value, PickleError> {
@@ -187,30 +238,102 @@ pub fn load(data: &[u8]) -> Result<Value, PickleError> {
 }
 
 fn load_boxed(data: &[u8]) -> Result<Value, Fail> {
+    if data.len() > MAX_FILE_BYTES {
+        return Err(PickleError::Invalid {
+            offset: 0,
+            message: format!(
+                "the pickle has {} bytes; at most {MAX_FILE_BYTES} are supported",
+                data.len()
+            ),
+        }
+        .into());
+    }
+    let bytes_limit = BYTES_FACTOR * data.len() + (1 << 20);
+    let t = SPARE.with(Cell::take).unwrap_or_default();
     let mut vm = Vm {
         data,
         pos: 0,
         op_at: 0,
-        nodes: Vec::with_capacity(data.len() / 4),
-        shared: Vec::with_capacity(data.len() / 4),
-        pool: Vec::with_capacity(data.len() / 8),
+        nodes: t.nodes,
+        shared: t.shared,
+        pool: t.pool,
+        seqs: t.seqs,
+        dicts: t.dicts,
+        dtypes: t.dtypes,
+        arrays: t.arrays,
+        scalars: t.scalars,
+        heap: t.heap,
+        heap_limit: bytes_limit,
 
-        stack: Vec::with_capacity(64),
-        marks: Vec::new(),
-        memo: Vec::new(),
+        stack: t.stack,
+        marks: t.marks,
+        memo: t.memo,
         memo_len: 0,
         proto: 0,
-        budget: std::cell::Cell::new((0, 0)),
+        budget: Cell::new((0, 0)),
     };
-    let top = vm.run()?;
-    vm.budget.set((
-        EXPANSION_FACTOR * vm.nodes.len() + 1024,
-        BYTES_FACTOR * data.len() + (1 << 20),
-    ));
-    vm.convert(top, 0, true)
+    let result = vm.run().and_then(|top| {
+        vm.budget
+            .set((EXPANSION_FACTOR * vm.nodes.len() + 1024, bytes_limit));
+        vm.convert(top, 0, true)
+    });
+    vm.recycle();
+    result
+}
+
+/// The VM's tables, kept per thread between calls (emptied) so that decoding many small files
+/// does not allocate them again and again.
+#[derive(Default)]
+struct Tables {
+    nodes: Vec<Node>,
+    shared: Vec<bool>,
+    pool: Vec<Id>,
+    seqs: Vec<Vec<Id>>,
+    dicts: Vec<Vec<(Id, Id)>>,
+    dtypes: Vec<Dtype>,
+    arrays: Vec<ArrayParts>,
+    scalars: Vec<(Dtype, Buf)>,
+    heap: Vec<u8>,
+    stack: Vec<Id>,
+    marks: Vec<usize>,
+    memo: Vec<Option<Id>>,
+}
+
+fn clear<T>(mut v: Vec<T>) -> Vec<T> {
+    v.clear();
+    v
+}
+
+/// Tables that grew beyond this many bytes of heap (or nodes) are freed, not kept.
+const SPARE_LIMIT: usize = 1 << 20;
+
+thread_local! {
+    static SPARE: Cell<Option<Tables>> = const { Cell::new(None) };
 }
 
 impl<'a> Vm<'a> {
+    /// Empties the tables and keeps them for the next call on this thread (unless large).
+    fn recycle(self) {
+        if self.heap.capacity() > SPARE_LIMIT || self.nodes.capacity() > SPARE_LIMIT / 16 {
+            return;
+        }
+        let t = Tables {
+            nodes: clear(self.nodes),
+            shared: clear(self.shared),
+            pool: clear(self.pool),
+            seqs: clear(self.seqs),
+            dicts: clear(self.dicts),
+            dtypes: clear(self.dtypes),
+            arrays: clear(self.arrays),
+            scalars: clear(self.scalars),
+            heap: clear(self.heap),
+            stack: clear(self.stack),
+            marks: clear(self.marks),
+            memo: clear(self.memo),
+        };
+        SPARE.with(|s| s.set(Some(t)));
+    }
+
     #[cold]
     fn err(&self, message: impl Into<String>) -> Fail {
         Box::new(PickleError::Invalid {
@@ -219,6 +342,7 @@ impl<'a> Vm<'a> {
         })
     }
 
+    #[inline(always)]
     fn take(&mut self, n: u64) -> Result<&'a [u8], Fail> {
         let remaining = (self.data.len() - self.pos) as u64;
         if n > remaining {
@@ -234,10 +358,24 @@ impl<'a> Vm<'a> {
         Ok(s)
     }
 
+    /// The next `n` bytes of the file, by reference.
+    #[inline(always)]
+    fn take_buf(&mut self, n: u64) -> Result<Buf, Fail> {
+        let start = self.pos as u32;
+        let len = self.take(n)?.len() as u32;
+        Ok(Buf {
+            heap: false,
+            start,
+            len,
+        })
+    }
+
+    #[inline(always)]
     fn u8(&mut self) -> Result<u8, Fail> {
         Ok(self.take(1)?[0])
     }
 
+    #[inline(always)]
     fn le<const N: usize>(&mut self) -> Result<[u8; N], Fail> {
         Ok(self.take(N as u64)?.try_into().expect("N bytes"))
     }
@@ -257,14 +395,77 @@ impl<'a> Vm<'a> {
         std::str::from_utf8(line).map_err(|_| self.err("text argument is not UTF-8"))
     }
 
-    fn push(&mut self, node: Node<'a>) -> Id {
+    fn bytes(&self, b: Buf) -> &[u8] {
+        let src = if b.heap { &self.heap[..] } else { self.data };
+        &src[b.start as usize..][..b.len as usize]
+    }
+
+    /// Bytes the VM made, into the heap (within its limit).
+    fn store(&mut self, bytes: &[u8]) -> Result<Buf, Fail> {
+        self.heap_room(bytes.len())?;
+        let start = self.heap.len() as u32;
+        self.heap.extend_from_slice(bytes);
+        Ok(Buf {
+            heap: true,
+            start,
+            len: bytes.len() as u32,
+        })
+    }
+
+    fn heap_room(&self, n: usize) -> Result<(), Fail> {
+        if self.heap.len() + n > self.heap_limit {
+            return Err(self.err(format!(
+                "the decoded bytes would exceed {} ({BYTES_FACTOR}× the file plus 1 MiB)",
+                self.heap_limit
+            )));
+        }
+        Ok(())
+    }
+
+    /// Protocol 2's bytes: `_codecs.encode(text, 'latin1')`, decoded into the heap.
+    fn latin1(&mut self, text: Buf) -> Option<Buf> {
+        self.heap_room(text.len as usize).ok()?;
+        let start = self.heap.len();
+        let ok = if text.heap {
+            let raw = self.bytes(text).to_vec();
+            latin1_from_utf8(&raw, &mut self.heap)
+        } else {
+            let raw = &self.data[text.start as usize..][..text.len as usize];
+            latin1_from_utf8(raw, &mut self.heap)
+        };
+        ok.then(|| Buf {
+            heap: true,
+            start: start as u32,
+            len: (self.heap.len() - start) as u32,
+        })
+    }
+
+    fn push(&mut self, node: Node) -> Id {
         let id = self.nodes.len() as Id;
         self.nodes.push(node);
-        self.shared.push(false);
         self.stack.push(id);
         id
     }
 
+    fn share(&mut self, id: Id) {
+        let i = id as usize;
+        if i >= self.shared.len() {
+            self.shared.resize(i + 1, false);
+        }
+        self.shared[i] = true;
+    }
+
+    fn new_seq(&mut self, items: Vec<Id>) -> u32 {
+        self.seqs.push(items);
+        (self.seqs.len() - 1) as u32
+    }
+
+    fn new_dict(&mut self, pairs: Vec<(Id, Id)>) -> u32 {
+        self.dicts.push(pairs);
+        (self.dicts.len() - 1) as u32
+    }
+
+    #[inline(always)]
     fn pop(&mut self) -> Result<Id, Fail> {
         if self.marks.last().is_some_and(|&m| m >= self.stack.len()) {
             return Err(self.err("stack underflow: only a mark above"));
@@ -272,6 +473,7 @@ impl<'a> Vm<'a> {
         self.stack.pop().ok_or_else(|| self.err("stack underflow"))
     }
 
+    #[inline(always)]
     fn top(&self) -> Result<Id, Fail> {
         self.stack
             .last()
@@ -287,6 +489,19 @@ impl<'a> Vm<'a> {
         Ok(self.stack.split_off(mark))
     }
 
+    /// The mark popped, and the object below it (what APPENDS and SETITEMS add to).
+    fn pop_mark_target(&mut self) -> Result<(usize, Id), Fail> {
+        let mark = self
+            .marks
+            .pop()
+            .ok_or_else(|| self.err("no mark on the stack"))?;
+        match mark.checked_sub(1) {
+            Some(below) => Ok((mark, self.stack[below])),
+            None => Err(self.err("stack underflow")),
+        }
+    }
+
+    #[inline]
     fn memo_get(&mut self, index: u64) -> Result<(), Fail> {
         let id = self
             .memo
@@ -299,11 +514,12 @@ impl<'a> Vm<'a> {
                     index,
                 })
             })?;
-        self.shared[id as usize] = true;
+        self.share(id);
         self.stack.push(id);
         Ok(())
     }
 
+    #[inline]
     fn memo_put(&mut self, index: u64) -> Result<(), Fail> {
         // Writers number memo entries from 0; an index beyond the file's length cannot come from
         // one (CPython's C unpickler would try to allocate a memo that large).
@@ -315,7 +531,10 @@ impl<'a> Vm<'a> {
         }
         let id = self.top()?;
         let i = index as usize;
-        if i >= self.memo.len() {
+        if i == self.memo.len() {
+            // Writers number memo entries 0, 1, 2, …
+            self.memo.push(None);
+        } else if i > self.memo.len() {
             self.memo.resize(i + 1, None);
         }
         if self.memo[i].replace(id).is_none() {
@@ -378,7 +597,7 @@ impl<'a> Vm<'a> {
                 }
                 b'2' => {
                     let t = self.top()?;
-                    self.shared[t as usize] = true;
+                    self.share(t);
                     self.stack.push(t);
                 }
                 b'N' => {
@@ -408,8 +627,9 @@ impl<'a> Vm<'a> {
                     } else {
                         u64::from(i32::from_le_bytes(self.le()?).max(0) as u32)
                     };
-                    let bytes = self.take(n)?;
-                    self.push(long_node(bytes));
+                    let buf = self.take_buf(n)?;
+                    let node = long_node(self.bytes(buf)).unwrap_or(Node::BigInt(buf));
+                    self.push(node);
                 }
                 b'G' => {
                     let v = f64::from_be_bytes(self.le()?);
@@ -448,12 +668,14 @@ impl<'a> Vm<'a> {
                     let l = self.line()?;
                     let bytes = unquote(l)
                         .ok_or_else(|| self.err(format!("STRING {l} is not a quoted string")))?;
-                    self.push(Node::Bytes(Cow::Owned(bytes)));
+                    let buf = self.store(&bytes)?;
+                    self.push(Node::Bytes(buf));
                 }
                 b'V' => {
                     let l = self.line()?;
                     let s = raw_unicode_escape(l).ok_or_else(|| self.err("bad UNICODE escape"))?;
-                    self.push(Node::Str(Cow::Owned(s.into_bytes())));
+                    let buf = self.store(s.as_bytes())?;
+                    self.push(Node::Str(buf));
                 }
                 b'T' | b'U' => {
                     let n = if op == b'U' {
@@ -461,8 +683,8 @@ impl<'a> Vm<'a> {
                     } else {
                         u64::from(u32::from_le_bytes(self.le()?))
                     };
-                    let b = self.take(n)?;
-                    self.push(Node::Bytes(Cow::Borrowed(b)));
+                    let buf = self.take_buf(n)?;
+                    self.push(Node::Bytes(buf));
                 }
                 b'B' | b'C' | 0x8e | 0x96 => {
                     let n = match op {
@@ -470,11 +692,12 @@ impl<'a> Vm<'a> {
                         b'B' => u64::from(u32::from_le_bytes(self.le()?)),
                         _ => u64::from_le_bytes(self.le()?),
                     };
-                    let b = self.take(n)?;
+                    let buf = self.take_buf(n)?;
+                    // Nothing in a pickle can mutate a bytearray: it may share the file's bytes.
                     self.push(if op == 0x96 {
-                        Node::ByteArray(b.to_vec())
+                        Node::ByteArray(buf)
                     } else {
-                        Node::Bytes(Cow::Borrowed(b))
+                        Node::Bytes(buf)
                     });
                 }
                 b'X' | 0x8c | 0x8d => {
@@ -484,8 +707,8 @@ impl<'a> Vm<'a> {
                         _ => u64::from_le_bytes(self.le()?),
                     };
                     // Validated when read as text (array data only goes through _codecs.encode).
-                    let b = self.take(n)?;
-                    self.push(Node::Str(Cow::Borrowed(b)));
+                    let buf = self.take_buf(n)?;
+                    self.push(Node::Str(buf));
                 }
                 0x98 => {} // READONLY_BUFFER: in-band buffers are plain bytes already.
                 0x97 => return Err(self.err("out-of-band buffers (NEXT_BUFFER) are not supported")),
@@ -510,14 +733,17 @@ impl<'a> Vm<'a> {
                     self.tuple_from_stack(mark);
                 }
                 b']' => {
-                    self.push(Node::List(Vec::new()));
+                    let seq = self.new_seq(Vec::new());
+                    self.push(Node::List(seq));
                 }
                 b'l' => {
                     let items = self.pop_mark()?;
-                    self.push(Node::List(items));
+                    let seq = self.new_seq(items);
+                    self.push(Node::List(seq));
                 }
                 b'}' => {
-                    self.push(Node::Dict(Vec::new()));
+                    let dict = self.new_dict(Vec::new());
+                    self.push(Node::Dict(dict));
                 }
                 b'd' => {
                     let items = self.pop_mark()?;
@@ -525,38 +751,43 @@ impl<'a> Vm<'a> {
                         return Err(self.err("DICT with an odd number of items"));
                     }
                     let pairs = items.chunks_exact(2).map(|c| (c[0], c[1])).collect();
-                    self.push(Node::Dict(pairs));
+                    let dict = self.new_dict(pairs);
+                    self.push(Node::Dict(dict));
                 }
                 0x8f => {
-                    self.push(Node::Set(Vec::new()));
+                    let seq = self.new_seq(Vec::new());
+                    self.push(Node::Set(seq));
                 }
                 0x91 => {
                     let items = self.pop_mark()?;
-                    self.push(Node::FrozenSet(items));
+                    let seq = self.new_seq(items);
+                    self.push(Node::FrozenSet(seq));
                 }
                 b'a' => {
                     let v = self.pop()?;
                     let list = self.top()?;
-                    self.extend(list, vec![v])?;
+                    let at = self.stack.len();
+                    self.stack.push(v);
+                    self.extend_from(list, at)?;
                 }
                 b'e' | 0x90 => {
-                    let items = self.pop_mark()?;
-                    let target = self.top()?;
-                    self.extend(target, items)?;
+                    let (mark, target) = self.pop_mark_target()?;
+                    self.extend_from(target, mark)?;
                 }
                 b's' => {
                     let v = self.pop()?;
                     let k = self.pop()?;
                     let d = self.top()?;
-                    self.set_items(d, vec![k, v])?;
+                    let at = self.stack.len();
+                    self.stack.extend([k, v]);
+                    self.set_items_from(d, at)?;
                 }
                 b'u' => {
-                    let items = self.pop_mark()?;
-                    if items.len() % 2 != 0 {
+                    let (mark, d) = self.pop_mark_target()?;
+                    if (self.stack.len() - mark) % 2 != 0 {
                         return Err(self.err("SETITEMS with an odd number of items"));
                     }
-                    let d = self.top()?;
-                    self.set_items(d, items)?;
+                    self.set_items_from(d, mark)?;
                 }
                 b'q' => {
                     let i = self.u8()?;
@@ -601,10 +832,10 @@ impl<'a> Vm<'a> {
                 0x93 => {
                     let name = self.pop()?;
                     let module = self.pop()?;
-                    match (&self.nodes[module as usize], &self.nodes[name as usize]) {
+                    match (self.nodes[module as usize], self.nodes[name as usize]) {
                         (Node::Str(m), Node::Str(n)) => {
-                            let (m, n) = (m.clone(), n.clone());
-                            let (m, n) = (self.utf8(&m)?.to_string(), self.utf8(&n)?.to_string());
+                            let m = self.utf8(self.bytes(m))?.to_string();
+                            let n = self.utf8(self.bytes(n))?.to_string();
                             self.global(&m, &n)?;
                         }
                         _ => return Err(self.err("STACK_GLOBAL needs two strings")),
@@ -622,7 +853,8 @@ impl<'a> Vm<'a> {
                     let kwargs = self.pop()?;
                     let args = self.pop()?;
                     let cls = self.pop()?;
-                    if !matches!(&self.nodes[kwargs as usize], Node::Dict(d) if d.is_empty()) {
+                    if !matches!(self.nodes[kwargs as usize], Node::Dict(d) if self.dicts[d as usize].is_empty())
+                    {
                         return Err(self.err("NEWOBJ_EX with keyword arguments is not supported"));
                     }
                     let args = self.tuple_items(args)?;
@@ -667,6 +899,7 @@ impl<'a> Vm<'a> {
     }
 
     /// Moves `stack[start..]` into the pool as a tuple.
+    #[inline]
     fn tuple_from_stack(&mut self, start: usize) {
         let pool_start = self.pool.len() as u32;
         self.pool.extend_from_slice(&self.stack[start..]);
@@ -677,13 +910,14 @@ impl<'a> Vm<'a> {
 
     /// The items of a tuple, list, set or frozenset.
     fn items(&self, id: Id) -> Option<&[Id]> {
-        match &self.nodes[id as usize] {
-            Node::Tuple(start, len) => Some(&self.pool[*start as usize..(*start + *len) as usize]),
-            Node::List(v) | Node::Set(v) | Node::FrozenSet(v) => Some(v),
+        match self.nodes[id as usize] {
+            Node::Tuple(start, len) => Some(&self.pool[start as usize..(start + len) as usize]),
+            Node::List(s) | Node::Set(s) | Node::FrozenSet(s) => Some(&self.seqs[s as usize]),
             _ => None,
         }
     }
 
+    #[inline]
     fn tuple_items(&self, id: Id) -> Result<Args, Fail> {
         match &self.nodes[id as usize] {
             Node::Tuple(..) => Args::from_slice(self.items(id).expect("a tuple"))
@@ -695,29 +929,28 @@ impl<'a> Vm<'a> {
         }
     }
 
-    fn extend(&mut self, target: Id, items: Vec<Id>) -> Result<(), Fail> {
-        match &mut self.nodes[target as usize] {
-            Node::List(v) | Node::Set(v) => {
-                v.extend(items);
+    /// Moves `stack[at..]` to the end of list or set `target`.
+    fn extend_from(&mut self, target: Id, at: usize) -> Result<(), Fail> {
+        match self.nodes[target as usize] {
+            Node::List(s) | Node::Set(s) => {
+                self.seqs[s as usize].extend_from_slice(&self.stack[at..]);
+                self.stack.truncate(at);
                 Ok(())
             }
-            other => {
-                let kind = other.kind();
-                Err(self.err(format!("cannot append to a {kind}")))
-            }
+            other => Err(self.err(format!("cannot append to a {}", other.kind()))),
         }
     }
 
-    fn set_items(&mut self, target: Id, items: Vec<Id>) -> Result<(), Fail> {
-        match &mut self.nodes[target as usize] {
+    /// Moves the key-value pairs `stack[at..]` into dict `target`.
+    fn set_items_from(&mut self, target: Id, at: usize) -> Result<(), Fail> {
+        match self.nodes[target as usize] {
             Node::Dict(d) => {
-                d.extend(items.chunks_exact(2).map(|c| (c[0], c[1])));
+                let pairs = self.stack[at..].chunks_exact(2).map(|c| (c[0], c[1]));
+                self.dicts[d as usize].extend(pairs);
+                self.stack.truncate(at);
                 Ok(())
             }
-            other => {
-                let kind = other.kind();
-                Err(self.err(format!("cannot set items on a {kind}")))
-            }
+            other => Err(self.err(format!("cannot set items on a {}", other.kind()))),
         }
     }
 
@@ -725,27 +958,35 @@ impl<'a> Vm<'a> {
         std::str::from_utf8(raw).map_err(|_| self.err("unicode string is not UTF-8"))
     }
 
-    fn bytes_of(&self, id: Id) -> Option<Cow<'a, [u8]>> {
-        match &self.nodes[id as usize] {
-            Node::Bytes(b) => Some(b.clone()),
-            Node::ByteArray(b) => Some(Cow::Owned(b.clone())),
+    fn bytes_of(&self, id: Id) -> Option<Buf> {
+        match self.nodes[id as usize] {
+            Node::Bytes(b) | Node::ByteArray(b) => Some(b),
             _ => None,
         }
     }
 
     /// Text of a str (borrowed) or of latin-1 bytes (Python 2 strings).
     fn text_of(&self, id: Id) -> Option<Cow<'_, str>> {
-        match &self.nodes[id as usize] {
-            Node::Str(s) => std::str::from_utf8(s).ok().map(Cow::Borrowed),
-            Node::Bytes(b) => Some(Cow::Owned(b.iter().map(|&c| c as char).collect())),
+        match self.nodes[id as usize] {
+            Node::Str(s) => std::str::from_utf8(self.bytes(s)).ok().map(Cow::Borrowed),
+            Node::Bytes(b) => Some(Cow::Owned(
+                self.bytes(b).iter().map(|&c| c as char).collect(),
+            )),
+            _ => None,
+        }
+    }
+
+    fn dtype_of(&self, id: Id) -> Option<Dtype> {
+        match self.nodes[id as usize] {
+            Node::Dtype(d) => Some(self.dtypes[d as usize]),
             _ => None,
         }
     }
 
     fn int_of(&self, id: Id) -> Option<i64> {
-        match &self.nodes[id as usize] {
-            Node::Int(i) => Some(*i),
-            Node::Bool(b) => Some(i64::from(*b)),
+        match self.nodes[id as usize] {
+            Node::Int(i) => Some(i),
+            Node::Bool(b) => Some(i64::from(b)),
             _ => None,
         }
     }
@@ -769,29 +1010,30 @@ impl<'a> Vm<'a> {
     }
 
     fn array(
-        &self,
+        &mut self,
         dtype: Dtype,
         shape: Vec<usize>,
         fortran: bool,
-        data: Vec<u8>,
-    ) -> Result<Node<'a>, Fail> {
+        data: Buf,
+    ) -> Result<Node, Fail> {
         let expected = shape.iter().try_fold(dtype.size, |a, &d| a.checked_mul(d));
-        if expected != Some(data.len()) {
+        if expected != Some(data.len as usize) {
             return Err(self.err(format!(
                 "array of shape {shape:?} and dtype {dtype} needs {} bytes, the data has {}",
                 expected.map_or("too many".to_string(), |e| e.to_string()),
-                data.len()
+                data.len
             )));
         }
-        Ok(Node::Array(Box::new(NdArray {
+        self.arrays.push(ArrayParts {
             dtype,
             shape,
             fortran,
             data,
-        })))
+        });
+        Ok(Node::Array((self.arrays.len() - 1) as u32))
     }
 
-    fn call(&mut self, f: Id, args: &[Id]) -> Result<Node<'a>, Fail> {
+    fn call(&mut self, f: Id, args: &[Id]) -> Result<Node, Fail> {
         let Node::Global(callable) = self.nodes[f as usize] else {
             return Err(self.err(format!("cannot call a {}", self.nodes[f as usize].kind())));
         };
@@ -799,93 +1041,91 @@ impl<'a> Vm<'a> {
         let bad = |vm: &Self, what: &str| vm.err(format!("{name}: {what}"));
         let arg = |i: usize| args.get(i).copied();
         Ok(match callable {
-            Callable::Reconstruct => match arg(0).map(|c| &self.nodes[c as usize]) {
+            Callable::Reconstruct => match arg(0).map(|c| self.nodes[c as usize]) {
                 Some(Node::Global(Callable::NdArrayClass)) => Node::PendingArray,
                 _ => return Err(bad(self, "only numpy.ndarray can be reconstructed")),
             },
             // copyreg._reconstructor(cls, base, state) = base.__new__(cls, state).
-            Callable::CopyregReconstructor => {
-                match arg(0).map(|c| self.nodes[c as usize].clone()) {
-                    Some(Node::Global(Callable::NdArrayClass)) => Node::PendingArray,
-                    Some(Node::Global(
-                        Callable::Set | Callable::FrozenSet | Callable::ByteArray | Callable::Bytes,
-                    )) => {
-                        let cls = arg(0).expect("matched");
-                        let state: Vec<Id> = arg(2)
-                            .filter(|&s| !matches!(self.nodes[s as usize], Node::None))
-                            .into_iter()
-                            .collect();
-                        return self.call(cls, &state);
-                    }
-                    _ => {
-                        return Err(bad(
-                            self,
-                            "only numpy.ndarray and builtin sets and bytes can be reconstructed",
-                        ))
-                    }
+            Callable::CopyregReconstructor => match arg(0).map(|c| self.nodes[c as usize]) {
+                Some(Node::Global(Callable::NdArrayClass)) => Node::PendingArray,
+                Some(Node::Global(
+                    Callable::Set | Callable::FrozenSet | Callable::ByteArray | Callable::Bytes,
+                )) => {
+                    let cls = arg(0).expect("matched");
+                    let state: Vec<Id> = arg(2)
+                        .filter(|&s| !matches!(self.nodes[s as usize], Node::None))
+                        .into_iter()
+                        .collect();
+                    return self.call(cls, &state);
                 }
-            }
+                _ => {
+                    return Err(bad(
+                        self,
+                        "only numpy.ndarray and builtin sets and bytes can be reconstructed",
+                    ))
+                }
+            },
             Callable::DtypeClass => {
                 let code = arg(0)
                     .and_then(|a| self.text_of(a))
                     .ok_or_else(|| bad(self, "expected a type code"))?;
-                Node::Dtype(Dtype::parse(&code).ok_or_else(|| {
+                let dtype = Dtype::parse(&code).ok_or_else(|| {
                     bad(
                         self,
                         &format!("unsupported dtype '{code}' (plain numeric dtypes only)"),
                     )
-                })?)
+                })?;
+                self.dtypes.push(dtype);
+                Node::Dtype((self.dtypes.len() - 1) as u32)
             }
             Callable::Scalar => {
-                let dtype = match arg(0).map(|a| &self.nodes[a as usize]) {
-                    Some(Node::Dtype(d)) => *d,
-                    _ => return Err(bad(self, "expected a dtype")),
-                };
+                let dtype = arg(0)
+                    .and_then(|a| self.dtype_of(a))
+                    .ok_or_else(|| bad(self, "expected a dtype"))?;
                 let data = arg(1)
                     .and_then(|a| self.bytes_of(a))
                     .ok_or_else(|| bad(self, "expected the scalar's bytes"))?;
-                if data.len() != dtype.size {
+                if data.len as usize != dtype.size {
                     return Err(bad(
                         self,
                         &format!(
                             "a {dtype} scalar needs {} bytes, got {}",
-                            dtype.size,
-                            data.len()
+                            dtype.size, data.len
                         ),
                     ));
                 }
-                Node::Scalar(Box::new((dtype, data.into_owned())))
+                self.scalars.push((dtype, data));
+                Node::Scalar((self.scalars.len() - 1) as u32)
             }
             Callable::FromBuffer => {
                 let data = arg(0)
                     .and_then(|a| self.bytes_of(a))
                     .ok_or_else(|| bad(self, "expected a buffer"))?;
-                let dtype = match arg(1).map(|a| &self.nodes[a as usize]) {
-                    Some(Node::Dtype(d)) => *d,
-                    _ => return Err(bad(self, "expected a dtype")),
-                };
+                let dtype = arg(1)
+                    .and_then(|a| self.dtype_of(a))
+                    .ok_or_else(|| bad(self, "expected a dtype"))?;
                 let shape = self.shape_of(arg(2).ok_or_else(|| bad(self, "expected a shape"))?)?;
                 let order = arg(3)
                     .and_then(|a| self.text_of(a))
-                    .map_or(false, |o| o == "F");
-                self.array(dtype, shape, order, data.into_owned())?
+                    .is_some_and(|o| o == "F");
+                self.array(dtype, shape, order, data)?
             }
             Callable::CodecsEncode => {
                 let enc = arg(1).and_then(|a| self.text_of(a)).unwrap_or_default();
                 if !matches!(&*enc, "latin1" | "latin-1" | "iso-8859-1") {
                     return Err(bad(self, &format!("only latin1 is supported, got '{enc}'")));
                 }
-                let bytes = match arg(0).map(|a| &self.nodes[a as usize]) {
-                    Some(Node::Str(raw)) => latin1_from_utf8(raw),
-                    Some(Node::Bytes(b)) => Some(b.to_vec()),
+                let bytes = match arg(0).map(|a| self.nodes[a as usize]) {
+                    Some(Node::Str(raw)) => self.latin1(raw),
+                    Some(Node::Bytes(b)) => Some(b),
                     _ => return Err(bad(self, "expected text")),
                 };
                 let bytes = bytes
                     .ok_or_else(|| bad(self, "text is not UTF-8 or has a code point above 0xFF"))?;
-                Node::Bytes(Cow::Owned(bytes))
+                Node::Bytes(bytes)
             }
             Callable::Set | Callable::FrozenSet => {
-                let items = match arg(0).map(|a| &self.nodes[a as usize]) {
+                let items = match arg(0).map(|a| self.nodes[a as usize]) {
                     None => Vec::new(),
                     Some(Node::List(_) | Node::Tuple(..) | Node::Set(_) | Node::FrozenSet(_)) => {
                         let items = self
@@ -893,7 +1133,7 @@ impl<'a> Vm<'a> {
                             .expect("a sequence")
                             .to_vec();
                         for &i in &items {
-                            self.shared[i as usize] = true;
+                            self.share(i);
                         }
                         items
                     }
@@ -904,31 +1144,34 @@ impl<'a> Vm<'a> {
                         ))
                     }
                 };
+                let seq = self.new_seq(items);
                 if callable == Callable::Set {
-                    Node::Set(items)
+                    Node::Set(seq)
                 } else {
-                    Node::FrozenSet(items)
+                    Node::FrozenSet(seq)
                 }
             }
             Callable::ByteArray | Callable::Bytes => {
                 let data = match arg(0) {
-                    None => Vec::new(),
-                    Some(a) => match &self.nodes[a as usize] {
-                        Node::Bytes(b) => b.to_vec(),
-                        Node::ByteArray(b) => b.clone(),
-                        Node::Str(raw) => latin1_from_utf8(raw).ok_or_else(|| {
+                    None => Buf::EMPTY,
+                    Some(a) => match self.nodes[a as usize] {
+                        Node::Bytes(b) | Node::ByteArray(b) => b,
+                        Node::Str(raw) => self.latin1(raw).ok_or_else(|| {
                             bad(self, "text is not UTF-8 or has a code point above 0xFF")
                         })?,
-                        Node::List(_) | Node::Tuple(..) => self
-                            .items(a)
-                            .expect("a sequence")
-                            .iter()
-                            .map(|&i| {
-                                self.int_of(i)
-                                    .and_then(|x| u8::try_from(x).ok())
-                                    .ok_or_else(|| bad(self, "byte values must be 0..=255"))
-                            })
-                            .collect::<Result<_, _>>()?,
+                        Node::List(_) | Node::Tuple(..) => {
+                            let bytes = self
+                                .items(a)
+                                .expect("a sequence")
+                                .iter()
+                                .map(|&i| {
+                                    self.int_of(i)
+                                        .and_then(|x| u8::try_from(x).ok())
+                                        .ok_or_else(|| bad(self, "byte values must be 0..=255"))
+                                })
+                                .collect::<Result<Vec<u8>, _>>()?;
+                            self.store(&bytes)?
+                        }
                         other => {
                             return Err(bad(
                                 self,
@@ -940,7 +1183,7 @@ impl<'a> Vm<'a> {
                 if callable == Callable::ByteArray {
                     Node::ByteArray(data)
                 } else {
-                    Node::Bytes(Cow::Owned(data))
+                    Node::Bytes(data)
                 }
             }
             Callable::NdArrayClass | Callable::Object => return Err(bad(self, "cannot be called")),
@@ -954,52 +1197,39 @@ impl<'a> Vm<'a> {
                 return Err(self.err(format!("BUILD state must be a tuple, got {}", other.kind())))
             }
         };
-        let new = match &self.nodes[obj as usize] {
+        match self.nodes[obj as usize] {
             Node::PendingArray => {
                 // (version, shape, dtype, is_fortran, data) or, from older numpy, without version.
                 let st = if st.len() == 5 { &st[1..] } else { &st[..] };
-                let [shape, dtype, fortran, data] = st else {
+                let [shape, dtype, fortran, data] = *st else {
                     return Err(self.err(format!(
                         "ndarray state needs 4 or 5 items, got {}",
                         st.len()
                     )));
                 };
-                let shape = self.shape_of(*shape)?;
-                let Node::Dtype(dtype) = self.nodes[*dtype as usize] else {
-                    return Err(self.err("ndarray state: expected a dtype"));
-                };
+                let shape = self.shape_of(shape)?;
+                let dtype = self
+                    .dtype_of(dtype)
+                    .ok_or_else(|| self.err("ndarray state: expected a dtype"))?;
                 let fortran = self
-                    .int_of(*fortran)
+                    .int_of(fortran)
                     .ok_or_else(|| self.err("ndarray state: expected a bool"))?
                     != 0;
-                let data = *data;
-                // Referenced by this state only: move the bytes instead of copying them.
-                let movable = !self.shared[state as usize]
-                    && !self.shared[data as usize]
-                    && matches!(
-                        self.nodes[data as usize],
-                        Node::Bytes(Cow::Owned(_)) | Node::ByteArray(_)
-                    );
-                if movable {
-                    if let Node::Bytes(Cow::Owned(b)) | Node::ByteArray(b) =
-                        &mut self.nodes[data as usize]
-                    {
-                        let data = std::mem::take(b);
-                        let array = self.array(dtype, shape, fortran, data)?;
-                        self.nodes[obj as usize] = array;
-                        return Ok(());
+                let data = match self.nodes[data as usize] {
+                    Node::Bytes(b) | Node::ByteArray(b) => b,
+                    Node::Str(raw) => self
+                        .latin1(raw)
+                        .ok_or_else(|| self.err("ndarray state: text data is not latin-1"))?,
+                    other => {
+                        return Err(self.err(format!(
+                        "ndarray state: expected raw bytes, got {} (object arrays are not supported)",
+                        other.kind()
+                    )))
                     }
-                }
-                let data = match &self.nodes[data as usize] {
-                    Node::Bytes(b) => b.to_vec(),
-                    Node::ByteArray(b) => b.clone(),
-                    Node::Str(raw) => latin1_from_utf8(raw).ok_or_else(|| self.err("ndarray state: text data is not latin-1"))?,
-                    other => return Err(self.err(format!("ndarray state: expected raw bytes, got {} (object arrays are not supported)", other.kind()))),
                 };
-                self.array(dtype, shape, fortran, data)?
+                self.nodes[obj as usize] = self.array(dtype, shape, fortran, data)?;
             }
             Node::Dtype(d) => {
-                let mut d = *d;
                 let endian = st
                     .get(1)
                     .and_then(|&e| self.text_of(e))
@@ -1012,12 +1242,12 @@ impl<'a> Vm<'a> {
                 if structured {
                     return Err(self.err("structured dtypes are not supported"));
                 }
-                d.big_endian = endian == ">" && d.size > 1;
-                Node::Dtype(d)
+                let big = endian == ">";
+                let dtype = &mut self.dtypes[d as usize];
+                dtype.big_endian = big && dtype.size > 1;
             }
             other => return Err(self.err(format!("cannot BUILD a {}", other.kind()))),
-        };
-        self.nodes[obj as usize] = new;
+        }
         Ok(())
     }
 
@@ -1032,29 +1262,27 @@ impl<'a> Vm<'a> {
     }
 
     /// The result value of node `id`. `unique`: every container on the way here was referenced
-    /// once, so a node that is not [`shared`](Vm::shared) is reached only this once and is moved
-    /// out of the arena instead of copied.
+    /// once, so a container that is not [`shared`](Vm::shared) is reached only this once and
+    /// its items and shape are moved out of the side tables instead of copied.
     fn convert(&mut self, id: Id, depth: usize, unique: bool) -> Result<Value, Fail> {
         if depth > MAX_DEPTH {
             return Err(PickleError::TooDeep { max: MAX_DEPTH }.into());
         }
-        let bytes = match &self.nodes[id as usize] {
-            Node::Str(s) => s.len(),
-            Node::Bytes(b) => b.len(),
-            Node::ByteArray(b) | Node::BigInt(b) => b.len(),
-            Node::Scalar(s) => s.1.len(),
-            Node::Array(a) => a.data.len(),
+        let node = self.nodes[id as usize];
+        let bytes = match node {
+            Node::Str(b) | Node::Bytes(b) | Node::ByteArray(b) | Node::BigInt(b) => b.len,
+            Node::Scalar(s) => self.scalars[s as usize].1.len,
+            Node::Array(a) => self.arrays[a as usize].data.len,
             _ => 0,
         };
-        self.spend(bytes)?;
-        let unique = unique && !self.shared[id as usize];
-        let node = match &self.nodes[id as usize] {
-            // Ids and scalars: as cheap to copy as to move.
-            Node::Tuple(..) | Node::None | Node::Bool(_) | Node::Int(_) | Node::Float(_) => {
-                self.nodes[id as usize].clone()
+        self.spend(bytes as usize)?;
+        let unique = unique && !self.shared.get(id as usize).copied().unwrap_or(false);
+        let seq = |vm: &mut Self, s: u32| {
+            if unique {
+                std::mem::take(&mut vm.seqs[s as usize])
+            } else {
+                vm.seqs[s as usize].clone()
             }
-            _ if unique => std::mem::replace(&mut self.nodes[id as usize], Node::None),
-            other => other.clone(),
         };
         let items = |vm: &mut Self, ids: &[Id]| {
             ids.iter()
@@ -1065,15 +1293,23 @@ impl<'a> Vm<'a> {
             Node::None => Value::None,
             Node::Bool(b) => Value::Bool(b),
             Node::Int(i) => Value::Int(i),
-            Node::BigInt(b) => Value::BigInt(b),
+            Node::BigInt(b) => Value::BigInt(self.bytes(b).to_vec()),
             Node::Float(f) => Value::Float(f),
-            Node::Str(Cow::Borrowed(s)) => Value::Str(self.utf8(s)?.to_string()),
-            Node::Str(Cow::Owned(s)) => Value::Str(
-                String::from_utf8(s).map_err(|_| self.err("unicode string is not UTF-8"))?,
-            ),
-            Node::Bytes(b) => Value::Bytes(b.into_owned()),
-            Node::ByteArray(b) => Value::ByteArray(b),
-            Node::List(v) => Value::List(items(self, &v)?),
+            Node::Str(s) => Value::Str(self.utf8(self.bytes(s))?.to_string()),
+            Node::Bytes(b) => Value::Bytes(self.bytes(b).to_vec()),
+            Node::ByteArray(b) => Value::ByteArray(self.bytes(b).to_vec()),
+            Node::List(s) => {
+                let ids = seq(self, s);
+                Value::List(items(self, &ids)?)
+            }
+            Node::Set(s) => {
+                let ids = seq(self, s);
+                Value::Set(items(self, &ids)?)
+            }
+            Node::FrozenSet(s) => {
+                let ids = seq(self, s);
+                Value::FrozenSet(items(self, &ids)?)
+            }
             Node::Tuple(start, len) => {
                 let mut out = Vec::with_capacity(len as usize);
                 for k in start..start + len {
@@ -1082,9 +1318,12 @@ impl<'a> Vm<'a> {
                 }
                 Value::Tuple(out)
             }
-            Node::Set(v) => Value::Set(items(self, &v)?),
-            Node::FrozenSet(v) => Value::FrozenSet(items(self, &v)?),
-            Node::Dict(pairs) => {
+            Node::Dict(d) => {
+                let pairs = if unique {
+                    std::mem::take(&mut self.dicts[d as usize])
+                } else {
+                    self.dicts[d as usize].clone()
+                };
                 let mut out: Vec<(Value, Value)> = Vec::with_capacity(pairs.len());
                 for (k, v) in pairs {
                     let k = self.convert(k, depth + 1, unique)?;
@@ -1097,8 +1336,25 @@ impl<'a> Vm<'a> {
                 }
                 Value::Dict(out)
             }
-            Node::Array(a) => Value::Array(*a),
-            Node::Scalar(s) => Value::Scalar(s.0, s.1),
+            Node::Array(a) => {
+                let parts = &mut self.arrays[a as usize];
+                let shape = if unique {
+                    std::mem::take(&mut parts.shape)
+                } else {
+                    parts.shape.clone()
+                };
+                let (dtype, fortran, data) = (parts.dtype, parts.fortran, parts.data);
+                Value::Array(NdArray {
+                    dtype,
+                    shape,
+                    fortran,
+                    data: self.bytes(data).to_vec(),
+                })
+            }
+            Node::Scalar(s) => {
+                let (dtype, data) = self.scalars[s as usize];
+                Value::Scalar(dtype, self.bytes(data).to_vec())
+            }
             other => {
                 return Err(self.err(format!(
                     "unsupported object in the result: {}",
@@ -1110,10 +1366,11 @@ impl<'a> Vm<'a> {
 }
 
 /// UTF-8 text whose code points are all ≤ 0xFF → one byte each (protocol 2 stores bytes as
-/// `_codecs.encode(text, 'latin1')`). Decodes and validates in one pass; `None` otherwise.
-fn latin1_from_utf8(raw: &[u8]) -> Option<Vec<u8>> {
+/// `_codecs.encode(text, 'latin1')`), appended to `out`. Decodes and validates in one pass;
+/// `false` (and `out` unchanged) otherwise.
+fn latin1_from_utf8(raw: &[u8], out: &mut Vec<u8>) -> bool {
     let (Some(&first), Some(&last)) = (raw.first(), raw.last()) else {
-        return Some(Vec::new());
+        return true;
     };
     let is_cont = |b: u8| b & 0xC0 == 0x80;
     // Validation, pairwise and without branches (so it vectorises): a continuation byte exactly
@@ -1123,13 +1380,15 @@ fn latin1_from_utf8(raw: &[u8]) -> Option<Vec<u8>> {
         bad | ((a >= 0xC0) != is_cont(b)) | ((a >= 0xC0) & (a & 0xFE != 0xC2))
     });
     if bad || is_cont(first) || last >= 0xC0 {
-        return None;
+        return false;
     }
     // Decoding: every byte that is not a continuation yields one output byte, ASCII as is, a
     // lead byte with its continuation. Eight bytes at a time, with bit masks instead of branches
     // on the data (array bytes are about half above 0x7F: such branches would mispredict).
     const HIGH: u64 = 0x8080_8080_8080_8080;
-    let mut out = vec![0u8; raw.len() + 8];
+    let base = out.len();
+    out.resize(base + raw.len() + 8, 0);
+    let out_bytes = &mut out[base..];
     let mut o = 0;
     let mut chunks = raw.chunks_exact(8);
     let mut offset = 0;
@@ -1146,39 +1405,42 @@ fn latin1_from_utf8(raw: &[u8]) -> Option<Vec<u8>> {
         let decoded = ((w & 0x0303_0303_0303_0303) << 6) | (next & 0x3F3F_3F3F_3F3F_3F3F);
         let value = ((decoded & lead_bytes) | (w & !lead_bytes)).to_le_bytes();
         if cont == 0 {
-            out[o..o + 8].copy_from_slice(&value);
+            out_bytes[o..o + 8].copy_from_slice(&value);
             o += 8;
             continue;
         }
+        // Compaction: byte k goes to j = the bytes kept before it (≤ k ≤ 7, so `j & 7` = j and
+        // needs no bounds check).
+        let dst = &mut out_bytes[o..o + 8];
+        let mut j = 0;
         for (k, &v) in value.iter().enumerate() {
-            out[o] = v;
-            o += usize::from(cont >> (8 * k + 7) & 1 == 0);
+            dst[j & 7] = v;
+            j += usize::from(cont >> (8 * k + 7) & 1 == 0);
         }
+        o += j;
     }
     let rest = chunks.remainder();
     for (k, &a) in rest.iter().enumerate() {
         let b = rest.get(k + 1).copied().unwrap_or(0);
-        out[o] = if a >= 0xC0 {
+        out_bytes[o] = if a >= 0xC0 {
             ((a & 0x03) << 6) | (b & 0x3F)
         } else {
             a
         };
         o += usize::from(!is_cont(a));
     }
-    out.truncate(o);
-    Some(out)
+    out.truncate(base + o);
+    true
 }
 
-/// LONG1/LONG4 payload: little-endian two's complement.
-fn long_node(bytes: &[u8]) -> Node<'static> {
-    if bytes.len() <= 8 {
+/// LONG1/LONG4 payload (little-endian two's complement), if it fits in an i64.
+fn long_node(bytes: &[u8]) -> Option<Node> {
+    (bytes.len() <= 8).then(|| {
         let negative = bytes.last().is_some_and(|b| b & 0x80 != 0);
         let mut buf = [if negative { 0xff } else { 0 }; 8];
         buf[..bytes.len()].copy_from_slice(bytes);
         Node::Int(i64::from_le_bytes(buf))
-    } else {
-        Node::BigInt(bytes.to_vec())
-    }
+    })
 }
 
 /// A protocol-0 `STRING` argument: a Python repr in single or double quotes.
@@ -1232,6 +1494,16 @@ fn raw_unicode_escape(l: &str) -> Option<String> {
 mod tests {
     use super::*;
 
+    fn latin1(raw: &[u8]) -> Option<Vec<u8>> {
+        let mut out = b"kept".to_vec();
+        let ok = latin1_from_utf8(raw, &mut out);
+        assert!(out.starts_with(b"kept"));
+        if !ok {
+            assert_eq!(out, b"kept", "nothing appended on failure");
+        }
+        ok.then(|| out[4..].to_vec())
+    }
+
     #[test]
     fn latin1_decoding() {
         // Every code point, with two-byte sequences across each position of the 8-byte chunks.
@@ -1243,9 +1515,9 @@ mod tests {
                 .chain([0xE9, 0x41, 0xFF])
                 .collect();
             let text: String = all.iter().map(|&b| b as char).collect();
-            assert_eq!(latin1_from_utf8(text.as_bytes()), Some(all));
+            assert_eq!(latin1(text.as_bytes()), Some(all));
         }
-        assert_eq!(latin1_from_utf8(b""), Some(vec![]));
+        assert_eq!(latin1(b""), Some(vec![]));
         for bad in [
             &[0xC2][..],         // lead byte at the end
             &[0x80],             // continuation without a lead
@@ -1255,15 +1527,17 @@ mod tests {
             &[0xC4, 0x80],       // U+0100 is not latin-1
             &[0xE2, 0x82, 0xAC], // a three-byte sequence (€)
         ] {
-            assert_eq!(latin1_from_utf8(bad), None, "{bad:x?}");
+            assert_eq!(latin1(bad), None, "{bad:x?}");
         }
     }
 
     #[test]
     fn nodes_stay_small() {
-        // Nodes are copied on every push: keep them two words plus a tag.
+        // Nodes are copied on every push and own nothing: two words, and `Copy`.
+        fn copy<T: Copy>() {}
+        copy::<Node>();
         assert!(
-            std::mem::size_of::<Node>() <= 32,
+            std::mem::size_of::<Node>() <= 16,
             "Node is {} bytes",
             std::mem::size_of::<Node>()
         );
