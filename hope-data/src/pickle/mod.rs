@@ -10,6 +10,7 @@
 //! data disagrees with their shape, stack and memo misuse are errors; nothing is allocated from
 //! a declared size before it is checked against the bytes that remain; nesting is bounded.
 
+mod dict;
 mod value;
 mod vm;
 mod writer;

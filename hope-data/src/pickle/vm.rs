@@ -10,6 +10,7 @@
 use std::borrow::Cow;
 use std::cell::Cell;
 
+use super::dict::DictBuilder;
 use super::value::{Dtype, NdArray, Value};
 use super::PickleError;
 
@@ -1324,17 +1325,13 @@ impl<'a> Vm<'a> {
                 } else {
                     self.dicts[d as usize].clone()
                 };
-                let mut out: Vec<(Value, Value)> = Vec::with_capacity(pairs.len());
+                let mut out = DictBuilder::with_capacity(pairs.len());
                 for (k, v) in pairs {
                     let k = self.convert(k, depth + 1, unique)?;
                     let v = self.convert(v, depth + 1, unique)?;
-                    // A repeated key keeps its first position and its last value, as in Python.
-                    match out.iter_mut().find(|(ok, _)| *ok == k) {
-                        Some(slot) => slot.1 = v,
-                        None => out.push((k, v)),
-                    }
+                    out.insert(k, v);
                 }
-                Value::Dict(out)
+                Value::Dict(out.finish())
             }
             Node::Array(a) => {
                 let parts = &mut self.arrays[a as usize];
