@@ -1,7 +1,7 @@
 //! Criterion benchmarks for the shapes on Burn's flex CPU backend: GraphUNet forward at
 //! batch 1 and 512, one Adam training step at batch 64, and HOPE-Net (ResNet10) forward at batch 1
-//! with and without BatchNorm folded into the convolutions. The Graph U-Net is also timed in the
-//! plain-Rust inference engine (`hope_model::inference`).
+//! with and without BatchNorm folded into the convolutions. Both networks are also timed in the
+//! plain-Rust inference engines (`hope_model::inference`).
 
 use std::time::Duration;
 
@@ -12,7 +12,7 @@ use burn::tensor::Distribution;
 use criterion::{criterion_group, criterion_main, Criterion};
 use hope_model::graph_unet::GraphUNetConfig;
 use hope_model::hopenet::HopeNetConfig;
-use hope_model::inference::GraphUNetInference;
+use hope_model::inference::{GraphUNetInference, HopeNetInference};
 use hope_model::resnet::ResNetDepth;
 
 fn sync<const D: usize>(t: Tensor<D>) {
@@ -61,6 +61,11 @@ fn hopenet(c: &mut Criterion) {
     g.sample_size(30).measurement_time(Duration::from_secs(8));
     g.bench_function("forward_b1", |b| {
         b.iter(|| sync(net.forward(images.clone()).points3d))
+    });
+    let engine = HopeNetInference::new(&net).unwrap();
+    let pixels = images.clone().into_data().try_to_vec::<f32>().unwrap();
+    g.bench_function("inference_engine_b1", |b| {
+        b.iter(|| std::hint::black_box(engine.forward(&pixels, 224, 224)))
     });
     let folded = net.fold_batch_norm();
     g.bench_function("forward_b1_folded_bn", |b| {

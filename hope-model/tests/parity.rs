@@ -11,7 +11,7 @@ use hope_model::checkpoint::{load_checkpoint, load_pytorch, Model, ModelConfig};
 use hope_model::graph_net::GraphNetConfig;
 use hope_model::graph_unet::GraphUNetConfig;
 use hope_model::hopenet::HopeNetConfig;
-use hope_model::inference::GraphUNetInference;
+use hope_model::inference::{GraphUNetInference, HopeNetInference};
 use hope_model::lifter::Lifter;
 use hope_model::resnet::ResNetDepth;
 use hope_model::ModelError;
@@ -36,9 +36,18 @@ fn tensor<const D: usize>(name: &str, dev: &Device) -> Tensor<D> {
 
 /// `max |got − want| / max |want|`.
 fn assert_close<const D: usize>(got: Tensor<D>, want_file: &str, what: &str) {
-    let (want, shape) = npy(want_file);
+    let (_, shape) = npy(want_file);
     assert_eq!(got.dims().to_vec(), shape, "{what}: shape");
-    let got = got.into_data().try_to_vec::<f32>().unwrap();
+    assert_values_close(
+        &got.into_data().try_to_vec::<f32>().unwrap(),
+        want_file,
+        what,
+    );
+}
+
+fn assert_values_close(got: &[f32], want_file: &str, what: &str) {
+    let (want, _) = npy(want_file);
+    assert_eq!(got.len(), want.len(), "{what}: length");
     let scale = want.iter().fold(0.0f32, |m, v| m.max(v.abs()));
     let err = got
         .iter()
@@ -76,7 +85,7 @@ fn graph_net_loads_data_parallel_keys_and_matches() {
 }
 
 #[test]
-fn hopenet_resnet10_matches_pytorch_with_and_without_folded_batch_norm() {
+fn hopenet_resnet10_matches_pytorch_with_and_without_folded_batch_norm_and_in_the_engine() {
     let dev = Device::flex();
     let config = ModelConfig::HopeNet(HopeNetConfig::with_depth(ResNetDepth::ResNet10));
     let (model, _) = load_checkpoint(fixture("hopenet10.pt"), &config, &dev).unwrap();
@@ -92,6 +101,15 @@ fn hopenet_resnet10_matches_pytorch_with_and_without_folded_batch_norm() {
     );
     assert_close(out.points2d, "hopenet10_out_points2d.npy", "points2d");
     assert_close(out.points3d, "hopenet10_out_points3d.npy", "points3d");
+    let engine = HopeNetInference::new(&net).unwrap();
+    let fast = engine.forward_tensor(images.clone());
+    for (got, file) in [
+        (&fast.points2d_init, "hopenet10_out_points2d_init.npy"),
+        (&fast.points2d, "hopenet10_out_points2d.npy"),
+        (&fast.points3d, "hopenet10_out_points3d.npy"),
+    ] {
+        assert_values_close(got, file, &format!("plain-Rust engine, {file}"));
+    }
     let folded = net.fold_batch_norm().forward(images);
     assert_close(
         folded.points2d_init,

@@ -1,4 +1,4 @@
-//! A plain-Rust inference engine for the Graph U-Net.
+//! The Graph U-Net as plain loops.
 //!
 //! The network is ~99 kFLOP per sample: a tensor framework spends far more time dispatching its
 //! ~200 small operations than computing them. [`GraphUNetInference`] copies the weights (and each
@@ -9,135 +9,24 @@
 use burn::prelude::*;
 use rayon::prelude::*;
 
-use crate::graph_conv::{normalize_adjacency, GraphConv};
+use super::dense::{values, Dense, GraphConvOp, NodeMap};
+use crate::graph_conv::normalize_adjacency;
 use crate::graph_unet::{GraphUNet, LEVEL_NODES};
-use crate::node_pool::NodeLinear;
 use crate::ModelError;
 
 /// Samples per parallel work item.
 const SAMPLES_PER_TASK: usize = 16;
 
-fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
-    t.into_data()
-        .convert::<f32>()
-        .try_to_vec::<f32>()
-        .expect("f32 after convert")
-}
-
-/// `y = x W + b` over `rows` rows, `W` stored `[input, output]` (Burn's layout).
-#[derive(Debug, Clone)]
-struct Dense {
-    w: Vec<f32>,
-    b: Vec<f32>,
-    input: usize,
-    output: usize,
-}
-
-impl Dense {
-    fn from_linear(fc: &burn::nn::Linear) -> Self {
-        let [input, output] = fc.weight.dims();
-        Self {
-            w: values(fc.weight.val()),
-            b: fc
-                .bias
-                .as_ref()
-                .map_or_else(|| vec![0.0; output], |b| values(b.val())),
-            input,
-            output,
-        }
-    }
-
-    fn apply(&self, x: &[f32], rows: usize, relu: bool) -> Vec<f32> {
-        let (i_n, o_n) = (self.input, self.output);
-        let mut y = Vec::with_capacity(rows * o_n);
-        for r in 0..rows {
-            let mut acc = self.b.clone();
-            for (i, &xv) in x[r * i_n..(r + 1) * i_n].iter().enumerate() {
-                for (a, &w) in acc.iter_mut().zip(&self.w[i * o_n..(i + 1) * o_n]) {
-                    *a += xv * w;
-                }
-            }
-            if relu {
-                acc.iter_mut().for_each(|v| *v = v.max(0.0));
-            }
-            y.extend_from_slice(&acc);
-        }
-        y
-    }
-}
-
-/// A graph convolution with its level's normalised adjacency.
-#[derive(Debug, Clone)]
-struct Conv {
-    fc: Dense,
-    relu: bool,
-}
-
-impl Conv {
-    fn new(c: &GraphConv) -> Self {
-        Self {
-            fc: Dense::from_linear(&c.fc),
-            relu: c.activation,
-        }
-    }
-
-    /// `relu((L X) W + b)` for one sample, `x`: `[n, input]`.
-    fn apply(&self, l: &[f32], n: usize, x: &[f32]) -> Vec<f32> {
-        let f = self.fc.input;
-        let mut lx = vec![0.0f32; n * f];
-        for i in 0..n {
-            let row = &mut lx[i * f..(i + 1) * f];
-            for j in 0..n {
-                let lij = l[i * n + j];
-                if lij != 0.0 {
-                    for (r, &xv) in row.iter_mut().zip(&x[j * f..(j + 1) * f]) {
-                        *r += lij * xv;
-                    }
-                }
-            }
-        }
-        self.fc.apply(&lx, n, self.relu)
-    }
-}
-
-/// Pooling/unpooling over nodes: `Y[o, :] = Σ_i W[i, o] X[i, :] + b[o]`.
-#[derive(Debug, Clone)]
-struct NodeMap(Dense);
-
-impl NodeMap {
-    fn new(p: &Option<NodeLinear>) -> Result<Self, ModelError> {
-        p.as_ref()
-            .map(|p| Self(Dense::from_linear(&p.fc)))
-            .ok_or_else(|| ModelError::Config("the plain-Rust engine has no gPool".into()))
-    }
-
-    fn apply(&self, x: &[f32], features: usize) -> Vec<f32> {
-        let d = &self.0;
-        let mut y = Vec::with_capacity(d.output * features);
-        for o in 0..d.output {
-            let mut acc = vec![d.b[o]; features];
-            for i in 0..d.input {
-                let w = d.w[i * d.output + o];
-                for (a, &xv) in acc.iter_mut().zip(&x[i * features..(i + 1) * features]) {
-                    *a += w * xv;
-                }
-            }
-            y.extend_from_slice(&acc);
-        }
-        y
-    }
-}
-
 /// The Graph U-Net as plain loops (trainable or fixed pooling; gPool is not supported).
 #[derive(Debug, Clone)]
 pub struct GraphUNetInference {
     laplacians: Vec<Vec<f32>>,
-    encoder: Vec<Conv>,
+    encoder: Vec<GraphConvOp>,
     pools: Vec<NodeMap>,
     fc1: Dense,
     fc2: Dense,
     /// Indexed by level (`gconv10` first).
-    decoder: Vec<Conv>,
+    decoder: Vec<GraphConvOp>,
     /// Indexed by level (`unpool10` first).
     unpools: Vec<NodeMap>,
     in_features: usize,
@@ -181,14 +70,14 @@ impl GraphUNetInference {
         ];
         Ok(Self {
             laplacians,
-            encoder: enc.iter().map(|c| Conv::new(c)).collect(),
+            encoder: enc.iter().map(|c| GraphConvOp::new(c)).collect(),
             pools: pools
                 .iter()
                 .map(|p| NodeMap::new(p))
                 .collect::<Result<_, _>>()?,
             fc1: Dense::from_linear(&net.fc1),
             fc2: Dense::from_linear(&net.fc2),
-            decoder: dec.iter().map(|c| Conv::new(c)).collect(),
+            decoder: dec.iter().map(|c| GraphConvOp::new(c)).collect(),
             unpools: unpools
                 .iter()
                 .map(|p| NodeMap::new(p))

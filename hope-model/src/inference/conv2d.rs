@@ -1,0 +1,445 @@
+//! 2D convolution as im2col + one matrix product (the `gemm` crate, on all rayon threads), with
+//! the BatchNorm already folded into its weights and bias; and 2D max pooling.
+
+use burn::nn::conv::Conv2d;
+use burn::nn::pool::MaxPool2d;
+use burn::nn::PaddingConfig2d;
+use rayon::prelude::*;
+
+use super::dense::values;
+use crate::ModelError;
+
+/// Products smaller than this many multiply-adds run on one thread.
+const PARALLEL_MACS: usize = 1 << 20;
+/// Floats in one block of the im2col matrix (256 KiB: it stays in a core's L2 cache).
+const COLS_BLOCK: usize = 1 << 16;
+/// Output positions per block, at least.
+const MIN_BLOCK: usize = 32;
+
+/// One image, channels first: `data[(c · h + y) · w + x]`.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Image {
+    pub c: usize,
+    pub h: usize,
+    pub w: usize,
+    pub data: Vec<f32>,
+}
+
+impl Image {
+    fn plane(&self, c: usize) -> &[f32] {
+        &self.data[c * self.h * self.w..(c + 1) * self.h * self.w]
+    }
+}
+
+/// Buffers kept between layers and between calls (activations no longer needed), so that layers
+/// do not allocate, zero and page-fault megabytes afresh.
+#[derive(Debug, Default)]
+pub(crate) struct Workspace {
+    free: Vec<Vec<f32>>,
+}
+
+impl Workspace {
+    /// A zeroed buffer of `len` values.
+    fn take(&mut self, len: usize) -> Vec<f32> {
+        let fits = self.free.iter().position(|v| v.capacity() >= len);
+        let mut v = match fits {
+            Some(i) => self.free.swap_remove(i),
+            None => self.free.pop().unwrap_or_default(),
+        };
+        v.clear();
+        v.resize(len, 0.0);
+        v
+    }
+
+    /// Returns an image's buffer for reuse.
+    pub fn give(&mut self, image: Image) {
+        self.free.push(image.data);
+    }
+}
+
+/// `c = a · b` for row-major `a` (`m×k`), `b` (`k×n`) and `c` (`m×n`).
+/// `parallel`: on all rayon threads (when large enough).
+pub(crate) fn matmul(
+    a: &[f32],
+    b: &[f32],
+    c: &mut [f32],
+    m: usize,
+    k: usize,
+    n: usize,
+    parallel: bool,
+) {
+    assert!(a.len() == m * k && b.len() == k * n && c.len() == m * n);
+    let parallelism = if parallel && m * n * k >= PARALLEL_MACS {
+        gemm::Parallelism::Rayon(rayon::current_num_threads())
+    } else {
+        gemm::Parallelism::None
+    };
+    // SAFETY: the assert above keeps every element gemm touches in bounds: `a` is read at
+    // `i·k + p`, `b` at `p·n + j` and `c` written at `i·n + j` for i < m, j < n, p < k (column
+    // stride 1, row strides k and n); `c` does not alias `a` or `b` (it is borrowed mutably).
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            c.as_mut_ptr(),
+            1,
+            n as isize,
+            false,
+            a.as_ptr(),
+            1,
+            k as isize,
+            b.as_ptr(),
+            1,
+            n as isize,
+            0.0,
+            1.0,
+            false,
+            false,
+            false,
+            parallelism,
+        );
+    }
+}
+
+/// Symmetric padding `(rows, columns)` of an explicit Burn padding.
+fn padding(p: &PaddingConfig2d) -> Result<[usize; 2], ModelError> {
+    match *p {
+        PaddingConfig2d::Valid => Ok([0, 0]),
+        PaddingConfig2d::Explicit(top, left, bottom, right) if top == bottom && left == right => {
+            Ok([top, left])
+        }
+        ref other => Err(ModelError::Config(format!(
+            "the plain-Rust engine needs symmetric explicit padding, got {other:?}"
+        ))),
+    }
+}
+
+/// A convolution with bias (BatchNorm folded in): weights `[out, in · kh · kw]` row-major.
+#[derive(Debug, Clone)]
+pub(crate) struct ConvLayer {
+    out_c: usize,
+    in_c: usize,
+    kernel: [usize; 2],
+    stride: [usize; 2],
+    pad: [usize; 2],
+    weight: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+impl ConvLayer {
+    /// Copies a (folded) Burn convolution; groups and dilation must be 1.
+    pub fn new(conv: &Conv2d) -> Result<Self, ModelError> {
+        if conv.groups != 1 || conv.dilation != [1, 1] {
+            return Err(ModelError::Config(
+                "the plain-Rust engine has no grouped or dilated convolution".into(),
+            ));
+        }
+        let [out_c, in_c, kh, kw] = conv.weight.dims();
+        Ok(Self {
+            out_c,
+            in_c,
+            kernel: [kh, kw],
+            stride: conv.stride,
+            pad: padding(&conv.padding)?,
+            weight: values(conv.weight.val()),
+            bias: conv
+                .bias
+                .as_ref()
+                .map_or_else(|| vec![0.0; out_c], |b| values(b.val())),
+        })
+    }
+
+    fn out_size(&self, h: usize, w: usize) -> [usize; 2] {
+        let o =
+            |size: usize, i: usize| (size + 2 * self.pad[i] - self.kernel[i]) / self.stride[i] + 1;
+        [o(h, 0), o(w, 1)]
+    }
+
+    /// `relu?(conv(x) + bias + residual?)`, with buffers from `ws`.
+    ///
+    /// # Shapes
+    /// - `x`: `[in, H, W]` → `[out, H', W']`; `residual`, if any: `[out, H', W']`
+    pub fn forward(
+        &self,
+        x: &Image,
+        residual: Option<&Image>,
+        relu: bool,
+        ws: &mut Workspace,
+    ) -> Image {
+        let k = self.in_c * self.kernel[0] * self.kernel[1];
+        self.forward_blocks(x, residual, relu, ws, (COLS_BLOCK / k).max(MIN_BLOCK))
+    }
+
+    /// [`forward`](Self::forward) with `width` output positions per im2col block.
+    fn forward_blocks(
+        &self,
+        x: &Image,
+        residual: Option<&Image>,
+        relu: bool,
+        ws: &mut Workspace,
+        width: usize,
+    ) -> Image {
+        assert_eq!(x.c, self.in_c, "input channels");
+        let [oh, ow] = self.out_size(x.h, x.w);
+        let (m, k, n) = (
+            self.out_c,
+            self.in_c * self.kernel[0] * self.kernel[1],
+            oh * ow,
+        );
+        let mut data = ws.take(m * n);
+        // bias (+ residual), then ReLU, over row `c` of the output.
+        let epilogue = |c: usize, row: &mut [f32], columns: std::ops::Range<usize>| {
+            let b = self.bias[c];
+            match residual {
+                Some(r) => {
+                    let r = &r.data[c * n + columns.start..c * n + columns.end];
+                    row.iter_mut().zip(r).for_each(|(v, &r)| *v += b + r);
+                }
+                None => row.iter_mut().for_each(|v| *v += b),
+            }
+            if relu {
+                row.iter_mut().for_each(|v| *v = v.max(0.0));
+            }
+        };
+        if self.kernel == [1, 1] && self.stride == [1, 1] && self.pad == [0, 0] {
+            // The input is its own im2col matrix.
+            matmul(&self.weight, &x.data, &mut data, m, k, n, true);
+            data.par_chunks_mut(n)
+                .enumerate()
+                .for_each(|(c, row)| epilogue(c, row, 0..n));
+        } else {
+            // Blocks of output positions, each im2col'd into a buffer that stays in cache and
+            // multiplied on one thread, the blocks in parallel.
+            let width = width.clamp(1, n);
+            let starts: Vec<usize> = (0..n).step_by(width).collect();
+            let blocks: Vec<Vec<f32>> = starts
+                .par_iter()
+                .map_init(Vec::new, |cols, &start| {
+                    let nb = width.min(n - start);
+                    cols.resize(k * nb, 0.0);
+                    self.im2col(x, ow, start, &mut cols[..k * nb]);
+                    let mut out = vec![0.0f32; m * nb];
+                    matmul(&self.weight, &cols[..k * nb], &mut out, m, k, nb, false);
+                    out
+                })
+                .collect();
+            data.par_chunks_mut(n).enumerate().for_each(|(c, row)| {
+                for (&start, block) in starts.iter().zip(&blocks) {
+                    let nb = block.len() / m;
+                    let dst = &mut row[start..start + nb];
+                    dst.copy_from_slice(&block[c * nb..(c + 1) * nb]);
+                    epilogue(c, dst, start..start + nb);
+                }
+            });
+        }
+        Image {
+            c: self.out_c,
+            h: oh,
+            w: ow,
+            data,
+        }
+    }
+
+    /// The im2col matrix for output positions `start..start + nb` (`nb = cols.len() / k`):
+    /// row `(c · kh + ky) · kw + kx` is input plane `c` shifted by `(ky, kx)` and sampled with
+    /// the stride, zero outside the image, so that `weight · cols` is the convolution.
+    fn im2col(&self, x: &Image, ow: usize, start: usize, cols: &mut [f32]) {
+        let [kh, kw] = self.kernel;
+        let [sy, sx] = self.stride;
+        let [py, px] = self.pad;
+        let nb = cols.len() / (self.in_c * kh * kw);
+        for (row, out) in cols.chunks_mut(nb).enumerate() {
+            let (c, ky, kx) = (row / (kh * kw), (row / kw) % kh, row % kw);
+            let plane = x.plane(c);
+            // Output positions p = oy · ow + ox, a row segment at a time.
+            let mut p = start;
+            let mut out = &mut out[..];
+            while !out.is_empty() {
+                let (oy, ox0) = (p / ow, p % ow);
+                let len = (ow - ox0).min(out.len());
+                let (dst, rest) = out.split_at_mut(len);
+                out = rest;
+                p += len;
+                let iy = (oy * sy + ky).wrapping_sub(py);
+                if iy >= x.h {
+                    dst.fill(0.0);
+                    continue;
+                }
+                let src = &plane[iy * x.w..(iy + 1) * x.w];
+                // ix = ox · sx + kx − px is inside the row for ox in lo..hi.
+                let lo = px.saturating_sub(kx).div_ceil(sx).clamp(ox0, ox0 + len);
+                let hi = (x.w + px)
+                    .saturating_sub(kx)
+                    .div_ceil(sx)
+                    .clamp(lo, ox0 + len);
+                let (l, h) = (lo - ox0, hi - ox0);
+                dst[..l].fill(0.0);
+                dst[h..].fill(0.0);
+                if l == h {
+                    continue;
+                }
+                let first = lo * sx + kx - px;
+                if sx == 1 {
+                    dst[l..h].copy_from_slice(&src[first..first + h - l]);
+                } else {
+                    let taken = src[first..].iter().step_by(sx);
+                    dst[l..h].iter_mut().zip(taken).for_each(|(d, &v)| *d = v);
+                }
+            }
+        }
+    }
+}
+
+/// Max pooling (padding counts as −∞, as in PyTorch).
+#[derive(Debug, Clone)]
+pub(crate) struct MaxPool {
+    kernel: [usize; 2],
+    stride: [usize; 2],
+    pad: [usize; 2],
+}
+
+impl MaxPool {
+    pub fn new(pool: &MaxPool2d) -> Result<Self, ModelError> {
+        if pool.dilation != [1, 1] || pool.ceil_mode {
+            return Err(ModelError::Config(
+                "the plain-Rust engine has no dilated or ceil-mode pooling".into(),
+            ));
+        }
+        Ok(Self {
+            kernel: pool.kernel_size,
+            stride: pool.stride,
+            pad: padding(&pool.padding)?,
+        })
+    }
+
+    /// # Shapes
+    /// - `x`: `[C, H, W]` → `[C, H', W']`
+    pub fn forward(&self, x: &Image, ws: &mut Workspace) -> Image {
+        let o =
+            |size: usize, i: usize| (size + 2 * self.pad[i] - self.kernel[i]) / self.stride[i] + 1;
+        let (oh, ow) = (o(x.h, 0), o(x.w, 1));
+        let mut data = ws.take(x.c * oh * ow);
+        // Separable: the maximum over the window's rows (whole rows at once), then over each
+        // window's columns of that.
+        let window = |o: usize, i: usize, size: usize| {
+            let start = (o * self.stride[i]).saturating_sub(self.pad[i]);
+            let end = (o * self.stride[i] + self.kernel[i]).saturating_sub(self.pad[i]);
+            start.min(size)..end.min(size)
+        };
+        data.par_chunks_mut(oh * ow)
+            .enumerate()
+            .for_each(|(c, out)| {
+                let plane = x.plane(c);
+                let mut rows = vec![f32::NEG_INFINITY; x.w];
+                for (oy, out) in out.chunks_mut(ow).enumerate() {
+                    rows.fill(f32::NEG_INFINITY);
+                    for iy in window(oy, 0, x.h) {
+                        let src = &plane[iy * x.w..(iy + 1) * x.w];
+                        rows.iter_mut().zip(src).for_each(|(r, &v)| *r = r.max(v));
+                    }
+                    for (ox, o) in out.iter_mut().enumerate() {
+                        *o = rows[window(ox, 1, x.w)]
+                            .iter()
+                            .fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+                    }
+                }
+            });
+        Image {
+            c: x.c,
+            h: oh,
+            w: ow,
+            data,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::nn::conv::Conv2dConfig;
+    use burn::nn::pool::MaxPool2dConfig;
+    use burn::prelude::*;
+    use burn::tensor::Distribution;
+
+    fn image(c: usize, h: usize, w: usize, dev: &Device) -> (Image, Tensor<4>) {
+        let t = Tensor::<4>::random([1, c, h, w], Distribution::Normal(0.0, 1.0), dev);
+        let data = values(t.clone());
+        (Image { c, h, w, data }, t)
+    }
+
+    fn max_err(a: &[f32], b: &[f32]) -> f32 {
+        assert_eq!(a.len(), b.len());
+        a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
+    }
+
+    #[test]
+    fn convolutions_equal_burn() {
+        let dev = Device::flex();
+        dev.seed(3);
+        // (in, out, kernel, stride, padding) as in ResNet: stem, 3×3, strided 3×3, 1×1 (plain and
+        // strided); odd sizes exercise the borders.
+        for (cin, cout, k, s, p, h, w) in [
+            (3, 8, 7, 2, 3, 23, 19),
+            (5, 6, 3, 1, 1, 9, 11),
+            (5, 6, 3, 2, 1, 9, 12),
+            (4, 7, 1, 1, 0, 6, 5),
+            (4, 7, 1, 2, 0, 7, 6),
+        ] {
+            let conv = Conv2dConfig::new([cin, cout], [k, k])
+                .with_stride([s, s])
+                .with_padding(PaddingConfig2d::Explicit(p, p, p, p))
+                .init(&dev);
+            let (x, xt) = image(cin, h, w, &dev);
+            let (r, rt) = {
+                let o = (h + 2 * p - k) / s + 1;
+                let ow = (w + 2 * p - k) / s + 1;
+                image(cout, o, ow, &dev)
+            };
+            let want = values(burn::tensor::activation::relu(conv.forward(xt) + rt));
+            let layer = ConvLayer::new(&conv).unwrap();
+            let mut ws = Workspace::default();
+            let got = layer.forward(&x, Some(&r), true, &mut ws);
+            assert_eq!((got.c, got.h, got.w), (cout, r.h, r.w));
+            let err = max_err(&got.data, &want);
+            assert!(err < 1e-4, "k{k} s{s} p{p}: {err}");
+            // Blocks that end mid-row, inside the left and right padding.
+            for width in [1, 2, 3, 5, 7, 64] {
+                let blocked = layer.forward_blocks(&x, Some(&r), true, &mut ws, width);
+                let err = max_err(&blocked.data, &want);
+                assert!(err < 1e-4, "k{k} s{s} p{p}, {width} per block: {err}");
+            }
+        }
+    }
+
+    #[test]
+    fn max_pool_equals_burn() {
+        let dev = Device::flex();
+        let pool = MaxPool2dConfig::new([3, 3])
+            .with_strides([2, 2])
+            .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
+            .init();
+        let (x, xt) = image(3, 11, 8, &dev);
+        let want = values(pool.forward(xt));
+        let got = MaxPool::new(&pool)
+            .unwrap()
+            .forward(&x, &mut Workspace::default());
+        assert_eq!(max_err(&got.data, &want), 0.0);
+    }
+
+    #[test]
+    fn matmul_is_row_major() {
+        // [[1, 2], [3, 4], [5, 6]] · [[1, 0, 2], [0, 1, 3]]
+        let mut c = vec![0.0; 9];
+        matmul(
+            &[1., 2., 3., 4., 5., 6.],
+            &[1., 0., 2., 0., 1., 3.],
+            &mut c,
+            3,
+            2,
+            3,
+            false,
+        );
+        assert_eq!(c, vec![1., 2., 8., 3., 4., 18., 5., 6., 28.]);
+    }
+}

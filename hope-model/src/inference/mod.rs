@@ -1,0 +1,20 @@
+//! Plain-Rust inference engines: the same functions as the Burn modules (to float rounding; see
+//! the tests), with the weights copied once into flat `f32` arrays. They cannot be trained.
+//!
+//! - [`GraphUNetInference`]: the Graph U-Net as loops, samples in parallel (a tensor framework
+//!   spends far more time dispatching its ~200 small operations than computing them).
+//! - [`HopeNetInference`]: HOPE-Net with the ResNet's BatchNorms folded into its convolutions,
+//!   each convolution im2col + one matrix product (`gemm`), then GraphNet and the Graph U-Net
+//!   as loops.
+
+mod conv2d;
+mod dense;
+mod graph_net;
+mod graph_unet;
+mod hopenet;
+mod resnet;
+
+pub use graph_net::GraphNetInference;
+pub use graph_unet::GraphUNetInference;
+pub use hopenet::{HopeNetInference, HopeNetPrediction};
+pub use resnet::ResNetInference;
