@@ -9,7 +9,7 @@ use hope_data::npy::{f64_array_bytes, read_strings, write_atomic};
 use hope_model::burn::prelude::*;
 use hope_model::checkpoint::{load_checkpoint, Model, ModelConfig};
 use hope_model::hopenet::HopeNetConfig;
-use hope_model::inference::GraphUNetInference;
+use hope_model::inference::{GraphUNetInference, HopeNetInference};
 use hope_model::lifter::Lifter;
 use hope_model::resnet::ResNetDepth;
 
@@ -98,14 +98,16 @@ pub struct Predictions {
     pub points3d: Vec<f32>,
 }
 
-/// A loaded checkpoint ready for inference, the Graph U-Net (alone or HOPE-Net's last stage) on
-/// the plain-Rust engine. BatchNorm is not folded: on flex that measured no faster
-/// (`cargo bench -p hope-model`, `hopenet_resnet10`).
+/// A loaded checkpoint ready for inference on the plain-Rust engines of
+/// `hope_model::inference`: HOPE-Net with its BatchNorms folded and each convolution one matrix
+/// product, and the Graph U-Net (alone or HOPE-Net's last stage) as loops. Networks the engines
+/// do not cover (gPool, the other lifters) run on Burn.
 pub struct Runner {
     model: Model,
     /// What was loaded.
     pub config: ModelConfig,
     lift_engine: Option<GraphUNetInference>,
+    image_engine: Option<HopeNetInference>,
     device: Device,
     batch: usize,
 }
@@ -121,10 +123,15 @@ impl Runner {
             Model::Lifter(_) => None,
         };
         let lift_engine = unet.and_then(|m| GraphUNetInference::new(m).ok());
+        let image_engine = match &model {
+            Model::HopeNet(m) => HopeNetInference::new(m).ok(),
+            Model::Lifter(_) => None,
+        };
         Ok(Self {
             model,
             config,
             lift_engine,
+            image_engine,
             device,
             batch: batch.max(1),
         })
@@ -149,6 +156,15 @@ impl Runner {
             ..Default::default()
         };
         for chunk in paths.chunks(self.batch) {
+            if let Some(engine) = &self.image_engine {
+                let s = IMAGE_SIZE as usize;
+                let o = engine.forward(&image_pixels(chunk)?, s, s);
+                out.points2d_init.extend(o.points2d_init);
+                out.points2d.extend(o.points2d);
+                out.points3d.extend(o.points3d);
+                bar.inc(chunk.len() as u64);
+                continue;
+            }
             let o = net.forward(image_batch(chunk, &self.device)?);
             out.points2d_init.extend(values(o.points2d_init)?);
             out.points2d.extend(values(o.points2d)?);
@@ -207,15 +223,21 @@ pub fn image_paths_of(paths: &[String], root: Option<&Path>) -> Vec<PathBuf> {
         .collect()
 }
 
+/// A batch of images as `[B, 3, 224, 224]` row-major values, decoded in parallel.
+pub fn image_pixels(paths: &[PathBuf]) -> anyhow::Result<Vec<f32>> {
+    use rayon::prelude::*;
+    let images = paths
+        .par_iter()
+        .map(|p| network_input(p, IMAGE_SIZE))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(images.concat())
+}
+
 /// A batch of images as `[B, 3, 224, 224]`.
 pub fn image_batch(paths: &[PathBuf], device: &Device) -> anyhow::Result<Tensor<4>> {
-    let mut data = Vec::with_capacity(paths.len() * 3 * (IMAGE_SIZE * IMAGE_SIZE) as usize);
-    for p in paths {
-        data.extend(network_input(p, IMAGE_SIZE)?);
-    }
     let s = IMAGE_SIZE as usize;
     Ok(Tensor::from_data(
-        TensorData::new(data, [paths.len(), 3, s, s]),
+        TensorData::new(image_pixels(paths)?, [paths.len(), 3, s, s]),
         device,
     ))
 }
