@@ -42,6 +42,13 @@ fn graph_unet(c: &mut Criterion) {
     let mut opt = AdamConfig::new().with_epsilon(1e-8).init();
     let x = Tensor::<3>::random([64, 29, 2], Distribution::Default, &ad);
     let y = Tensor::<3>::random([64, 29, 3], Distribution::Default, &ad);
+    c.bench_function("graphunet_forward_backward_b64", |b| {
+        b.iter(|| {
+            let loss = MseLoss::new().forward(net.forward(x.clone()), y.clone(), Reduction::Mean);
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            std::hint::black_box(grads);
+        })
+    });
     c.bench_function("graphunet_train_step_adam_b64", |b| {
         b.iter(|| {
             let loss = MseLoss::new().forward(net.forward(x.clone()), y.clone(), Reduction::Mean);

@@ -95,6 +95,21 @@ impl GraphConv {
         self.activate(self.fc.forward(lx))
     }
 
+    /// [`forward_normalized`](Self::forward_normalized) on node-major activations, the layout
+    /// [`GraphUNet`](crate::graph_unet::GraphUNet) keeps between its layers: `L X` and the
+    /// Linear are then one GEMM each, with no transposed copy.
+    ///
+    /// # Shapes
+    /// - `h`: `[N, B, in_features]`, `l`: `[N, N]` → `[N, B, out_features]`
+    pub fn forward_node_major(&self, h: Tensor<3>, l: Tensor<2>) -> Tensor<3> {
+        let [n, b, f] = h.dims();
+        let lh = l.matmul(h.reshape([n, b * f])).reshape([n * b, f]);
+        let y = self.fc.forward(lh);
+        let out = y.dims()[1];
+        let y = y.reshape([n, b, out]);
+        self.activate(y)
+    }
+
     /// Convolve with a batch of normalised adjacencies.
     ///
     /// # Shapes

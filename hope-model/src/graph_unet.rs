@@ -187,12 +187,17 @@ impl GraphUNet {
             &self.pool4,
             &self.pool5,
         ];
+        // Node-major ([N, B, F]) between layers: every graph convolution and (un)pooling is then
+        // one GEMM with no transposed copy.
         let mut skips = Vec::with_capacity(5);
-        let mut h = x;
+        let mut h = x.swap_dims(0, 1);
         for (level, conv) in self.encoder().into_iter().enumerate() {
-            h = conv.forward_normalized(h, laplacians[level].clone());
+            h = conv.forward_node_major(h, laplacians[level].clone());
             skips.push(h.clone());
-            h = pools[level].as_ref().expect("pooling layer").forward(h);
+            h = pools[level]
+                .as_ref()
+                .expect("pooling layer")
+                .forward_node_major(h);
         }
         h = self.bottleneck(h);
         let unpools = [
@@ -204,11 +209,14 @@ impl GraphUNet {
         ];
         let decoder = self.decoder();
         for level in (0..5).rev() {
-            h = unpools[level].as_ref().expect("unpooling layer").forward(h);
+            h = unpools[level]
+                .as_ref()
+                .expect("unpooling layer")
+                .forward_node_major(h);
             let input = Tensor::cat(vec![skips[level].clone(), h], 2);
-            h = decoder[level].forward_normalized(input, laplacians[level].clone());
+            h = decoder[level].forward_node_major(input, laplacians[level].clone());
         }
-        h
+        h.swap_dims(0, 1)
     }
 
     fn forward_gpool(&self, x: Tensor<3>) -> Tensor<3> {

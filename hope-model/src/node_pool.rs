@@ -94,6 +94,24 @@ impl NodeLinear {
     }
 }
 
+impl NodeLinear {
+    /// [`forward`](Self::forward) on node-major activations: one GEMM.
+    ///
+    /// # Shapes
+    /// - `h`: `[in_nodes, B, F]` → `[out_nodes, B, F]`
+    pub fn forward_node_major(&self, h: Tensor<3>) -> Tensor<3> {
+        let [n, b, f] = h.dims();
+        let w = self.fc.weight.val().transpose(); // [out, in]
+        let out = w.dims()[0];
+        let y = w.matmul(h.reshape([n, b * f]));
+        let y = match &self.fc.bias {
+            Some(bias) => y + bias.val().reshape([out, 1]),
+            None => y,
+        };
+        y.reshape([out, b, f])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
