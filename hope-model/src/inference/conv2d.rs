@@ -39,14 +39,15 @@ pub(crate) struct Workspace {
 }
 
 impl Workspace {
-    /// A zeroed buffer of `len` values.
+    /// A buffer of `len` values for a layer that writes every one of them: a reused buffer
+    /// keeps its old values (only growth is zeroed), which saves a pass over memory per layer.
     fn take(&mut self, len: usize) -> Vec<f32> {
         let fits = self.free.iter().position(|v| v.capacity() >= len);
         let mut v = match fits {
             Some(i) => self.free.swap_remove(i),
             None => self.free.pop().unwrap_or_default(),
         };
-        v.clear();
+        v.truncate(len);
         v.resize(len, 0.0);
         v
     }
