@@ -98,6 +98,9 @@ pub struct Predictions {
     pub points3d: Vec<f32>,
 }
 
+/// Frames from which lifting runs on Burn, and its batch size there.
+pub const LIFT_BATCH: usize = 512;
+
 /// A loaded checkpoint ready for inference on the plain-Rust engines of
 /// `hope_model::inference`: HOPE-Net with its BatchNorms folded and each convolution one matrix
 /// product, and the Graph U-Net (alone or HOPE-Net's last stage) as loops. Networks the engines
@@ -175,17 +178,21 @@ impl Runner {
         Ok(out)
     }
 
-    /// The 2D → 3D network (a lifter, or HOPE-Net's Graph U-Net stage) over `N×29×2` keypoints.
+    /// The 2D → 3D network (a lifter, or HOPE-Net's Graph U-Net stage) over `N×29×2` keypoints:
+    /// on the plain-Rust engine below [`LIFT_BATCH`] frames, on Burn in batches of at least that
+    /// many above (`cargo bench -p hope-model`: at batch 512 Burn's node-major GEMMs take
+    /// 3.5 ms, the engine's per-sample loops 6.9 ms; at batch 1, 124 µs against 27 µs).
     pub fn lift(&self, points2d: &[f64]) -> anyhow::Result<Vec<f32>> {
         let frames = points2d.len() / (NODES * 2);
-        if let Some(engine) = &self.lift_engine {
+        if let Some(engine) = self.lift_engine.as_ref().filter(|_| frames < LIFT_BATCH) {
             let x: Vec<f32> = points2d.iter().map(|&v| v as f32).collect();
             return Ok(engine.forward(&x));
         }
         let bar = crate::fsutil::frames_bar(frames)?;
         let mut out = Vec::with_capacity(frames * NODES * 3);
-        for start in (0..frames).step_by(self.batch) {
-            let range = start..(start + self.batch).min(frames);
+        let batch = self.batch.max(LIFT_BATCH);
+        for start in (0..frames).step_by(batch) {
+            let range = start..(start + batch).min(frames);
             let n = range.len();
             let x = points_batch(points2d, range, &self.device);
             let y = match &self.model {
@@ -308,4 +315,35 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lifting_gives_the_same_points_on_the_engine_and_on_burn() {
+        let checkpoint = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../hope-model/tests/fixtures/parity/graphunet.pt");
+        let runner = Runner::load(
+            &checkpoint,
+            &model_config(ModelArg::Graphunet, EncoderArg::Resnet10),
+            16,
+        )
+        .unwrap();
+        // Enough frames for the Burn path; the first few again on the engine.
+        let frames = LIFT_BATCH + 37;
+        let mut noise = crate::fsutil::gaussian(7);
+        let points: Vec<f64> = (0..frames * NODES * 2).map(|_| noise() * 100.0).collect();
+        let burn = runner.lift(&points).unwrap();
+        let few = 40;
+        let engine = runner.lift(&points[..few * NODES * 2]).unwrap();
+        assert_eq!(burn.len(), frames * NODES * 3);
+        let scale = engine.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        let err = engine
+            .iter()
+            .zip(&burn)
+            .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        assert!(scale > 0.0 && err <= 1e-5 * scale, "{err} vs {scale}");
+    }
 }
