@@ -522,6 +522,18 @@ impl<'a> Vm<'a> {
 
     #[inline]
     fn memo_put(&mut self, index: u64) -> Result<(), Fail> {
+        let id = self.top()?;
+        if index == self.memo.len() as u64 && index < self.data.len() as u64 {
+            // Writers number memo entries 0, 1, 2, …
+            self.memo.push(Some(id));
+            self.memo_len += 1;
+            return Ok(());
+        }
+        self.memo_put_at(index, id)
+    }
+
+    #[cold]
+    fn memo_put_at(&mut self, index: u64, id: Id) -> Result<(), Fail> {
         // Writers number memo entries from 0; an index beyond the file's length cannot come from
         // one (CPython's C unpickler would try to allocate a memo that large).
         if index >= self.data.len() as u64 {
@@ -530,12 +542,8 @@ impl<'a> Vm<'a> {
                 self.data.len()
             )));
         }
-        let id = self.top()?;
         let i = index as usize;
-        if i == self.memo.len() {
-            // Writers number memo entries 0, 1, 2, …
-            self.memo.push(None);
-        } else if i > self.memo.len() {
+        if i >= self.memo.len() {
             self.memo.resize(i + 1, None);
         }
         if self.memo[i].replace(id).is_none() {
