@@ -974,6 +974,15 @@ impl<'a> Vm<'a> {
         }
     }
 
+    /// The stored bytes of a str (UTF-8, not validated) or of bytes (Python 2 strings): for
+    /// comparing with ASCII names.
+    fn raw_text(&self, id: Id) -> Option<&[u8]> {
+        match self.nodes[id as usize] {
+            Node::Str(b) | Node::Bytes(b) => Some(self.bytes(b)),
+            _ => None,
+        }
+    }
+
     /// Text of a str (borrowed) or of latin-1 bytes (Python 2 strings).
     fn text_of(&self, id: Id) -> Option<Cow<'_, str>> {
         match self.nodes[id as usize] {
@@ -1115,13 +1124,15 @@ impl<'a> Vm<'a> {
                     .ok_or_else(|| bad(self, "expected a dtype"))?;
                 let shape = self.shape_of(arg(2).ok_or_else(|| bad(self, "expected a shape"))?)?;
                 let order = arg(3)
-                    .and_then(|a| self.text_of(a))
-                    .is_some_and(|o| o == "F");
+                    .and_then(|a| self.raw_text(a))
+                    .is_some_and(|o| o == b"F");
                 self.array(dtype, shape, order, data)?
             }
             Callable::CodecsEncode => {
-                let enc = arg(1).and_then(|a| self.text_of(a)).unwrap_or_default();
-                if !matches!(&*enc, "latin1" | "latin-1" | "iso-8859-1") {
+                // ASCII names: the raw bytes of a str (or Python 2 str) compare as text.
+                let enc = arg(1).and_then(|a| self.raw_text(a)).unwrap_or_default();
+                if !matches!(enc, b"latin1" | b"latin-1" | b"iso-8859-1") {
+                    let enc = String::from_utf8_lossy(enc);
                     return Err(bad(self, &format!("only latin1 is supported, got '{enc}'")));
                 }
                 let bytes = match arg(0).map(|a| self.nodes[a as usize]) {
@@ -1241,7 +1252,7 @@ impl<'a> Vm<'a> {
             Node::Dtype(d) => {
                 let endian = st
                     .get(1)
-                    .and_then(|&e| self.text_of(e))
+                    .and_then(|&e| self.raw_text(e))
                     .ok_or_else(|| self.err("dtype state: expected a byte order"))?;
                 let structured = st
                     .iter()
@@ -1251,7 +1262,7 @@ impl<'a> Vm<'a> {
                 if structured {
                     return Err(self.err("structured dtypes are not supported"));
                 }
-                let big = endian == ">";
+                let big = endian == b">";
                 let dtype = &mut self.dtypes[d as usize];
                 dtype.big_endian = big && dtype.size > 1;
             }
