@@ -194,28 +194,10 @@ struct Vm<'a> {
     pos: usize,
     /// Offset of the opcode being executed (for errors).
     op_at: usize,
-    nodes: Vec<Node>,
-    /// `shared[id]` (false beyond its end): the node may be referenced more than once (it was
-    /// fetched from the memo,
-    /// duplicated, or its items were copied). Containers referenced once are moved into the
-    /// result, not copied.
-    shared: Vec<bool>,
-    /// Items of all tuples.
-    pool: Vec<Id>,
-    /// Items of lists, sets and frozensets.
-    seqs: Vec<Vec<Id>>,
-    dicts: Vec<Vec<(Id, Id)>>,
-    dtypes: Vec<Dtype>,
-    arrays: Vec<ArrayParts>,
-    scalars: Vec<(Dtype, Buf)>,
-    /// Bytes the VM made; at most [`BYTES_FACTOR`] per input byte plus a constant.
-    heap: Vec<u8>,
+    /// The arena and the VM's other tables.
+    t: Tables,
+    /// Bytes the heap may hold.
     heap_limit: usize,
-
-    stack: Vec<Id>,
-    marks: Vec<usize>,
-    /// Memo slots (indices are bounded by the file length).
-    memo: Vec<Option<Id>>,
     /// Filled memo slots (MEMOIZE stores at this index).
     memo_len: usize,
     proto: u8,
@@ -250,32 +232,19 @@ fn load_boxed(data: &[u8]) -> Result<Value, Fail> {
         .into());
     }
     let bytes_limit = BYTES_FACTOR * data.len() + (1 << 20);
-    let t = SPARE.with(Cell::take).unwrap_or_default();
     let mut vm = Vm {
         data,
         pos: 0,
         op_at: 0,
-        nodes: t.nodes,
-        shared: t.shared,
-        pool: t.pool,
-        seqs: t.seqs,
-        dicts: t.dicts,
-        dtypes: t.dtypes,
-        arrays: t.arrays,
-        scalars: t.scalars,
-        heap: t.heap,
+        t: SPARE.with(Cell::take).unwrap_or_default(),
         heap_limit: bytes_limit,
-
-        stack: t.stack,
-        marks: t.marks,
-        memo: t.memo,
         memo_len: 0,
         proto: 0,
         budget: Cell::new((0, 0)),
     };
     let result = vm.run().and_then(|top| {
         vm.budget
-            .set((EXPANSION_FACTOR * vm.nodes.len() + 1024, bytes_limit));
+            .set((EXPANSION_FACTOR * vm.t.nodes.len() + 1024, bytes_limit));
         vm.convert(top, 0, true)
     });
     vm.recycle();
@@ -287,22 +256,41 @@ fn load_boxed(data: &[u8]) -> Result<Value, Fail> {
 #[derive(Default)]
 struct Tables {
     nodes: Vec<Node>,
+    /// `shared[id]` (false beyond its end): the node may be referenced more than once (it was
+    /// fetched from the memo, duplicated, or its items were copied). Containers referenced once
+    /// are moved into the result, not copied.
     shared: Vec<bool>,
+    /// Items of all tuples.
     pool: Vec<Id>,
+    /// Items of lists, sets and frozensets.
     seqs: Vec<Vec<Id>>,
     dicts: Vec<Vec<(Id, Id)>>,
     dtypes: Vec<Dtype>,
     arrays: Vec<ArrayParts>,
     scalars: Vec<(Dtype, Buf)>,
+    /// Bytes the VM made; at most [`BYTES_FACTOR`] per input byte plus a constant.
     heap: Vec<u8>,
     stack: Vec<Id>,
     marks: Vec<usize>,
+    /// Memo slots (indices are bounded by the file length).
     memo: Vec<Option<Id>>,
 }
 
-fn clear<T>(mut v: Vec<T>) -> Vec<T> {
-    v.clear();
-    v
+impl Tables {
+    fn clear(&mut self) {
+        self.nodes.clear();
+        self.shared.clear();
+        self.pool.clear();
+        self.seqs.clear();
+        self.dicts.clear();
+        self.dtypes.clear();
+        self.arrays.clear();
+        self.scalars.clear();
+        self.heap.clear();
+        self.stack.clear();
+        self.marks.clear();
+        self.memo.clear();
+    }
 }
 
 /// Tables that grew beyond this many bytes of heap (or nodes) are freed, not kept.
@@ -315,23 +303,11 @@ thread_local! {
 impl<'a> Vm<'a> {
     /// Empties the tables and keeps them for the next call on this thread (unless large).
     fn recycle(self) {
-        if self.heap.capacity() > SPARE_LIMIT || self.nodes.capacity() > SPARE_LIMIT / 16 {
+        let mut t = self.t;
+        if t.heap.capacity() > SPARE_LIMIT || t.nodes.capacity() > SPARE_LIMIT / 16 {
             return;
         }
-        let t = Tables {
-            nodes: clear(self.nodes),
-            shared: clear(self.shared),
-            pool: clear(self.pool),
-            seqs: clear(self.seqs),
-            dicts: clear(self.dicts),
-            dtypes: clear(self.dtypes),
-            arrays: clear(self.arrays),
-            scalars: clear(self.scalars),
-            heap: clear(self.heap),
-            stack: clear(self.stack),
-            marks: clear(self.marks),
-            memo: clear(self.memo),
-        };
+        t.clear();
         SPARE.with(|s| s.set(Some(t)));
     }
 
@@ -397,15 +373,15 @@ impl<'a> Vm<'a> {
     }
 
     fn bytes(&self, b: Buf) -> &[u8] {
-        let src = if b.heap { &self.heap[..] } else { self.data };
+        let src = if b.heap { &self.t.heap[..] } else { self.data };
         &src[b.start as usize..][..b.len as usize]
     }
 
     /// Bytes the VM made, into the heap (within its limit).
     fn store(&mut self, bytes: &[u8]) -> Result<Buf, Fail> {
         self.heap_room(bytes.len())?;
-        let start = self.heap.len() as u32;
-        self.heap.extend_from_slice(bytes);
+        let start = self.t.heap.len() as u32;
+        self.t.heap.extend_from_slice(bytes);
         Ok(Buf {
             heap: true,
             start,
@@ -414,7 +390,7 @@ impl<'a> Vm<'a> {
     }
 
     fn heap_room(&self, n: usize) -> Result<(), Fail> {
-        if self.heap.len() + n > self.heap_limit {
+        if self.t.heap.len() + n > self.heap_limit {
             return Err(self.err(format!(
                 "the decoded bytes would exceed {} ({BYTES_FACTOR}× the file plus 1 MiB)",
                 self.heap_limit
@@ -426,57 +402,66 @@ impl<'a> Vm<'a> {
     /// Protocol 2's bytes: `_codecs.encode(text, 'latin1')`, decoded into the heap.
     fn latin1(&mut self, text: Buf) -> Option<Buf> {
         self.heap_room(text.len as usize).ok()?;
-        let start = self.heap.len();
+        let start = self.t.heap.len();
         let ok = if text.heap {
             let raw = self.bytes(text).to_vec();
-            latin1_from_utf8(&raw, &mut self.heap)
+            latin1_from_utf8(&raw, &mut self.t.heap)
         } else {
             let raw = &self.data[text.start as usize..][..text.len as usize];
-            latin1_from_utf8(raw, &mut self.heap)
+            latin1_from_utf8(raw, &mut self.t.heap)
         };
         ok.then(|| Buf {
             heap: true,
             start: start as u32,
-            len: (self.heap.len() - start) as u32,
+            len: (self.t.heap.len() - start) as u32,
         })
     }
 
     fn push(&mut self, node: Node) -> Id {
-        let id = self.nodes.len() as Id;
-        self.nodes.push(node);
-        self.stack.push(id);
+        let id = self.t.nodes.len() as Id;
+        self.t.nodes.push(node);
+        self.t.stack.push(id);
         id
     }
 
     fn share(&mut self, id: Id) {
         let i = id as usize;
-        if i >= self.shared.len() {
-            self.shared.resize(i + 1, false);
+        if i >= self.t.shared.len() {
+            self.t.shared.resize(i + 1, false);
         }
-        self.shared[i] = true;
+        self.t.shared[i] = true;
     }
 
     fn new_seq(&mut self, items: Vec<Id>) -> u32 {
-        self.seqs.push(items);
-        (self.seqs.len() - 1) as u32
+        self.t.seqs.push(items);
+        (self.t.seqs.len() - 1) as u32
     }
 
     fn new_dict(&mut self, pairs: Vec<(Id, Id)>) -> u32 {
-        self.dicts.push(pairs);
-        (self.dicts.len() - 1) as u32
+        self.t.dicts.push(pairs);
+        (self.t.dicts.len() - 1) as u32
     }
 
     #[inline(always)]
     fn pop(&mut self) -> Result<Id, Fail> {
-        if self.marks.last().is_some_and(|&m| m >= self.stack.len()) {
+        if self
+            .t
+            .marks
+            .last()
+            .is_some_and(|&m| m >= self.t.stack.len())
+        {
             return Err(self.err("stack underflow: only a mark above"));
         }
-        self.stack.pop().ok_or_else(|| self.err("stack underflow"))
+        self.t
+            .stack
+            .pop()
+            .ok_or_else(|| self.err("stack underflow"))
     }
 
     #[inline(always)]
     fn top(&self) -> Result<Id, Fail> {
-        self.stack
+        self.t
+            .stack
             .last()
             .copied()
             .ok_or_else(|| self.err("stack underflow"))
@@ -484,20 +469,22 @@ impl<'a> Vm<'a> {
 
     fn pop_mark(&mut self) -> Result<Vec<Id>, Fail> {
         let mark = self
+            .t
             .marks
             .pop()
             .ok_or_else(|| self.err("no mark on the stack"))?;
-        Ok(self.stack.split_off(mark))
+        Ok(self.t.stack.split_off(mark))
     }
 
     /// The mark popped, and the object below it (what APPENDS and SETITEMS add to).
     fn pop_mark_target(&mut self) -> Result<(usize, Id), Fail> {
         let mark = self
+            .t
             .marks
             .pop()
             .ok_or_else(|| self.err("no mark on the stack"))?;
         match mark.checked_sub(1) {
-            Some(below) => Ok((mark, self.stack[below])),
+            Some(below) => Ok((mark, self.t.stack[below])),
             None => Err(self.err("stack underflow")),
         }
     }
@@ -505,6 +492,7 @@ impl<'a> Vm<'a> {
     #[inline]
     fn memo_get(&mut self, index: u64) -> Result<(), Fail> {
         let id = self
+            .t
             .memo
             .get(index as usize)
             .copied()
@@ -516,16 +504,16 @@ impl<'a> Vm<'a> {
                 })
             })?;
         self.share(id);
-        self.stack.push(id);
+        self.t.stack.push(id);
         Ok(())
     }
 
     #[inline]
     fn memo_put(&mut self, index: u64) -> Result<(), Fail> {
         let id = self.top()?;
-        if index == self.memo.len() as u64 && index < self.data.len() as u64 {
+        if index == self.t.memo.len() as u64 && index < self.data.len() as u64 {
             // Writers number memo entries 0, 1, 2, …
-            self.memo.push(Some(id));
+            self.t.memo.push(Some(id));
             self.memo_len += 1;
             return Ok(());
         }
@@ -543,10 +531,10 @@ impl<'a> Vm<'a> {
             )));
         }
         let i = index as usize;
-        if i >= self.memo.len() {
-            self.memo.resize(i + 1, None);
+        if i >= self.t.memo.len() {
+            self.t.memo.resize(i + 1, None);
         }
-        if self.memo[i].replace(id).is_none() {
+        if self.t.memo[i].replace(id).is_none() {
             self.memo_len += 1;
         }
         Ok(())
@@ -593,10 +581,10 @@ impl<'a> Vm<'a> {
                     let top = self.pop()?;
                     return Ok(top);
                 }
-                b'(' => self.marks.push(self.stack.len()),
+                b'(' => self.t.marks.push(self.t.stack.len()),
                 b'0' => {
-                    if self.marks.last() == Some(&self.stack.len()) {
-                        self.marks.pop();
+                    if self.t.marks.last() == Some(&self.t.stack.len()) {
+                        self.t.marks.pop();
                     } else {
                         self.pop()?;
                     }
@@ -607,7 +595,7 @@ impl<'a> Vm<'a> {
                 b'2' => {
                     let t = self.top()?;
                     self.share(t);
-                    self.stack.push(t);
+                    self.t.stack.push(t);
                 }
                 b'N' => {
                     self.push(Node::None);
@@ -722,20 +710,25 @@ impl<'a> Vm<'a> {
                 0x98 => {} // READONLY_BUFFER: in-band buffers are plain bytes already.
                 0x97 => return Err(self.err("out-of-band buffers (NEXT_BUFFER) are not supported")),
                 b')' => {
-                    self.push(Node::Tuple(self.pool.len() as u32, 0));
+                    self.push(Node::Tuple(self.t.pool.len() as u32, 0));
                 }
                 0x85..=0x87 => {
                     let n = (op - 0x84) as usize;
-                    if self.stack.len() < n
-                        || self.marks.last().is_some_and(|&m| m > self.stack.len() - n)
+                    if self.t.stack.len() < n
+                        || self
+                            .t
+                            .marks
+                            .last()
+                            .is_some_and(|&m| m > self.t.stack.len() - n)
                     {
                         return Err(self.err("stack underflow"));
                     }
-                    let start = self.stack.len() - n;
+                    let start = self.t.stack.len() - n;
                     self.tuple_from_stack(start);
                 }
                 b't' => {
                     let mark = self
+                        .t
                         .marks
                         .pop()
                         .ok_or_else(|| self.err("no mark on the stack"))?;
@@ -775,8 +768,8 @@ impl<'a> Vm<'a> {
                 b'a' => {
                     let v = self.pop()?;
                     let list = self.top()?;
-                    let at = self.stack.len();
-                    self.stack.push(v);
+                    let at = self.t.stack.len();
+                    self.t.stack.push(v);
                     self.extend_from(list, at)?;
                 }
                 b'e' | 0x90 => {
@@ -787,13 +780,13 @@ impl<'a> Vm<'a> {
                     let v = self.pop()?;
                     let k = self.pop()?;
                     let d = self.top()?;
-                    let at = self.stack.len();
-                    self.stack.extend([k, v]);
+                    let at = self.t.stack.len();
+                    self.t.stack.extend([k, v]);
                     self.set_items_from(d, at)?;
                 }
                 b'u' => {
                     let (mark, d) = self.pop_mark_target()?;
-                    if (self.stack.len() - mark) % 2 != 0 {
+                    if (self.t.stack.len() - mark) % 2 != 0 {
                         return Err(self.err("SETITEMS with an odd number of items"));
                     }
                     self.set_items_from(d, mark)?;
@@ -841,7 +834,7 @@ impl<'a> Vm<'a> {
                 0x93 => {
                     let name = self.pop()?;
                     let module = self.pop()?;
-                    match (self.nodes[module as usize], self.nodes[name as usize]) {
+                    match (self.t.nodes[module as usize], self.t.nodes[name as usize]) {
                         (Node::Str(m), Node::Str(n)) => {
                             let m = self.utf8(self.bytes(m))?.to_string();
                             let n = self.utf8(self.bytes(n))?.to_string();
@@ -862,7 +855,7 @@ impl<'a> Vm<'a> {
                     let kwargs = self.pop()?;
                     let args = self.pop()?;
                     let cls = self.pop()?;
-                    if !matches!(self.nodes[kwargs as usize], Node::Dict(d) if self.dicts[d as usize].is_empty())
+                    if !matches!(self.t.nodes[kwargs as usize], Node::Dict(d) if self.t.dicts[d as usize].is_empty())
                     {
                         return Err(self.err("NEWOBJ_EX with keyword arguments is not supported"));
                     }
@@ -910,25 +903,25 @@ impl<'a> Vm<'a> {
     /// Moves `stack[start..]` into the pool as a tuple.
     #[inline]
     fn tuple_from_stack(&mut self, start: usize) {
-        let pool_start = self.pool.len() as u32;
-        self.pool.extend_from_slice(&self.stack[start..]);
-        let len = (self.stack.len() - start) as u32;
-        self.stack.truncate(start);
+        let pool_start = self.t.pool.len() as u32;
+        self.t.pool.extend_from_slice(&self.t.stack[start..]);
+        let len = (self.t.stack.len() - start) as u32;
+        self.t.stack.truncate(start);
         self.push(Node::Tuple(pool_start, len));
     }
 
     /// The items of a tuple, list, set or frozenset.
     fn items(&self, id: Id) -> Option<&[Id]> {
-        match self.nodes[id as usize] {
-            Node::Tuple(start, len) => Some(&self.pool[start as usize..(start + len) as usize]),
-            Node::List(s) | Node::Set(s) | Node::FrozenSet(s) => Some(&self.seqs[s as usize]),
+        match self.t.nodes[id as usize] {
+            Node::Tuple(start, len) => Some(&self.t.pool[start as usize..(start + len) as usize]),
+            Node::List(s) | Node::Set(s) | Node::FrozenSet(s) => Some(&self.t.seqs[s as usize]),
             _ => None,
         }
     }
 
     #[inline]
     fn tuple_items(&self, id: Id) -> Result<Args, Fail> {
-        match &self.nodes[id as usize] {
+        match &self.t.nodes[id as usize] {
             Node::Tuple(..) => Args::from_slice(self.items(id).expect("a tuple"))
                 .ok_or_else(|| self.err("more than 16 call arguments")),
             other => Err(self.err(format!(
@@ -940,10 +933,10 @@ impl<'a> Vm<'a> {
 
     /// Moves `stack[at..]` to the end of list or set `target`.
     fn extend_from(&mut self, target: Id, at: usize) -> Result<(), Fail> {
-        match self.nodes[target as usize] {
+        match self.t.nodes[target as usize] {
             Node::List(s) | Node::Set(s) => {
-                self.seqs[s as usize].extend_from_slice(&self.stack[at..]);
-                self.stack.truncate(at);
+                self.t.seqs[s as usize].extend_from_slice(&self.t.stack[at..]);
+                self.t.stack.truncate(at);
                 Ok(())
             }
             other => Err(self.err(format!("cannot append to a {}", other.kind()))),
@@ -952,11 +945,11 @@ impl<'a> Vm<'a> {
 
     /// Moves the key-value pairs `stack[at..]` into dict `target`.
     fn set_items_from(&mut self, target: Id, at: usize) -> Result<(), Fail> {
-        match self.nodes[target as usize] {
+        match self.t.nodes[target as usize] {
             Node::Dict(d) => {
-                let pairs = self.stack[at..].chunks_exact(2).map(|c| (c[0], c[1]));
-                self.dicts[d as usize].extend(pairs);
-                self.stack.truncate(at);
+                let pairs = self.t.stack[at..].chunks_exact(2).map(|c| (c[0], c[1]));
+                self.t.dicts[d as usize].extend(pairs);
+                self.t.stack.truncate(at);
                 Ok(())
             }
             other => Err(self.err(format!("cannot set items on a {}", other.kind()))),
@@ -968,7 +961,7 @@ impl<'a> Vm<'a> {
     }
 
     fn bytes_of(&self, id: Id) -> Option<Buf> {
-        match self.nodes[id as usize] {
+        match self.t.nodes[id as usize] {
             Node::Bytes(b) | Node::ByteArray(b) => Some(b),
             _ => None,
         }
@@ -977,7 +970,7 @@ impl<'a> Vm<'a> {
     /// The stored bytes of a str (UTF-8, not validated) or of bytes (Python 2 strings): for
     /// comparing with ASCII names.
     fn raw_text(&self, id: Id) -> Option<&[u8]> {
-        match self.nodes[id as usize] {
+        match self.t.nodes[id as usize] {
             Node::Str(b) | Node::Bytes(b) => Some(self.bytes(b)),
             _ => None,
         }
@@ -985,7 +978,7 @@ impl<'a> Vm<'a> {
 
     /// Text of a str (borrowed) or of latin-1 bytes (Python 2 strings).
     fn text_of(&self, id: Id) -> Option<Cow<'_, str>> {
-        match self.nodes[id as usize] {
+        match self.t.nodes[id as usize] {
             Node::Str(s) => std::str::from_utf8(self.bytes(s)).ok().map(Cow::Borrowed),
             Node::Bytes(b) => Some(Cow::Owned(
                 self.bytes(b).iter().map(|&c| c as char).collect(),
@@ -995,14 +988,14 @@ impl<'a> Vm<'a> {
     }
 
     fn dtype_of(&self, id: Id) -> Option<Dtype> {
-        match self.nodes[id as usize] {
-            Node::Dtype(d) => Some(self.dtypes[d as usize]),
+        match self.t.nodes[id as usize] {
+            Node::Dtype(d) => Some(self.t.dtypes[d as usize]),
             _ => None,
         }
     }
 
     fn int_of(&self, id: Id) -> Option<i64> {
-        match self.nodes[id as usize] {
+        match self.t.nodes[id as usize] {
             Node::Int(i) => Some(i),
             Node::Bool(b) => Some(i64::from(b)),
             _ => None,
@@ -1011,7 +1004,7 @@ impl<'a> Vm<'a> {
 
     fn shape_of(&self, id: Id) -> Result<Vec<usize>, Fail> {
         let single = [id];
-        let items: &[Id] = match &self.nodes[id as usize] {
+        let items: &[Id] = match &self.t.nodes[id as usize] {
             Node::Tuple(..) | Node::List(_) => self.items(id).expect("a sequence"),
             Node::Int(_) => &single,
             other => {
@@ -1042,36 +1035,36 @@ impl<'a> Vm<'a> {
                 data.len
             )));
         }
-        self.arrays.push(ArrayParts {
+        self.t.arrays.push(ArrayParts {
             dtype,
             shape,
             fortran,
             data,
         });
-        Ok(Node::Array((self.arrays.len() - 1) as u32))
+        Ok(Node::Array((self.t.arrays.len() - 1) as u32))
     }
 
     fn call(&mut self, f: Id, args: &[Id]) -> Result<Node, Fail> {
-        let Node::Global(callable) = self.nodes[f as usize] else {
-            return Err(self.err(format!("cannot call a {}", self.nodes[f as usize].kind())));
+        let Node::Global(callable) = self.t.nodes[f as usize] else {
+            return Err(self.err(format!("cannot call a {}", self.t.nodes[f as usize].kind())));
         };
         let name = callable.name();
         let bad = |vm: &Self, what: &str| vm.err(format!("{name}: {what}"));
         let arg = |i: usize| args.get(i).copied();
         Ok(match callable {
-            Callable::Reconstruct => match arg(0).map(|c| self.nodes[c as usize]) {
+            Callable::Reconstruct => match arg(0).map(|c| self.t.nodes[c as usize]) {
                 Some(Node::Global(Callable::NdArrayClass)) => Node::PendingArray,
                 _ => return Err(bad(self, "only numpy.ndarray can be reconstructed")),
             },
             // copyreg._reconstructor(cls, base, state) = base.__new__(cls, state).
-            Callable::CopyregReconstructor => match arg(0).map(|c| self.nodes[c as usize]) {
+            Callable::CopyregReconstructor => match arg(0).map(|c| self.t.nodes[c as usize]) {
                 Some(Node::Global(Callable::NdArrayClass)) => Node::PendingArray,
                 Some(Node::Global(
                     Callable::Set | Callable::FrozenSet | Callable::ByteArray | Callable::Bytes,
                 )) => {
                     let cls = arg(0).expect("matched");
                     let state: Vec<Id> = arg(2)
-                        .filter(|&s| !matches!(self.nodes[s as usize], Node::None))
+                        .filter(|&s| !matches!(self.t.nodes[s as usize], Node::None))
                         .into_iter()
                         .collect();
                     return self.call(cls, &state);
@@ -1093,8 +1086,8 @@ impl<'a> Vm<'a> {
                         &format!("unsupported dtype '{code}' (plain numeric dtypes only)"),
                     )
                 })?;
-                self.dtypes.push(dtype);
-                Node::Dtype((self.dtypes.len() - 1) as u32)
+                self.t.dtypes.push(dtype);
+                Node::Dtype((self.t.dtypes.len() - 1) as u32)
             }
             Callable::Scalar => {
                 let dtype = arg(0)
@@ -1112,8 +1105,8 @@ impl<'a> Vm<'a> {
                         ),
                     ));
                 }
-                self.scalars.push((dtype, data));
-                Node::Scalar((self.scalars.len() - 1) as u32)
+                self.t.scalars.push((dtype, data));
+                Node::Scalar((self.t.scalars.len() - 1) as u32)
             }
             Callable::FromBuffer => {
                 let data = arg(0)
@@ -1135,7 +1128,7 @@ impl<'a> Vm<'a> {
                     let enc = String::from_utf8_lossy(enc);
                     return Err(bad(self, &format!("only latin1 is supported, got '{enc}'")));
                 }
-                let bytes = match arg(0).map(|a| self.nodes[a as usize]) {
+                let bytes = match arg(0).map(|a| self.t.nodes[a as usize]) {
                     Some(Node::Str(raw)) => self.latin1(raw),
                     Some(Node::Bytes(b)) => Some(b),
                     _ => return Err(bad(self, "expected text")),
@@ -1145,7 +1138,7 @@ impl<'a> Vm<'a> {
                 Node::Bytes(bytes)
             }
             Callable::Set | Callable::FrozenSet => {
-                let items = match arg(0).map(|a| self.nodes[a as usize]) {
+                let items = match arg(0).map(|a| self.t.nodes[a as usize]) {
                     None => Vec::new(),
                     Some(Node::List(_) | Node::Tuple(..) | Node::Set(_) | Node::FrozenSet(_)) => {
                         let items = self
@@ -1174,7 +1167,7 @@ impl<'a> Vm<'a> {
             Callable::ByteArray | Callable::Bytes => {
                 let data = match arg(0) {
                     None => Buf::EMPTY,
-                    Some(a) => match self.nodes[a as usize] {
+                    Some(a) => match self.t.nodes[a as usize] {
                         Node::Bytes(b) | Node::ByteArray(b) => b,
                         Node::Str(raw) => self.latin1(raw).ok_or_else(|| {
                             bad(self, "text is not UTF-8 or has a code point above 0xFF")
@@ -1211,13 +1204,13 @@ impl<'a> Vm<'a> {
     }
 
     fn build(&mut self, obj: Id, state: Id) -> Result<(), Fail> {
-        let st = match &self.nodes[state as usize] {
+        let st = match &self.t.nodes[state as usize] {
             Node::Tuple(..) => self.tuple_items(state)?,
             other => {
                 return Err(self.err(format!("BUILD state must be a tuple, got {}", other.kind())))
             }
         };
-        match self.nodes[obj as usize] {
+        match self.t.nodes[obj as usize] {
             Node::PendingArray => {
                 // (version, shape, dtype, is_fortran, data) or, from older numpy, without version.
                 let st = if st.len() == 5 { &st[1..] } else { &st[..] };
@@ -1235,7 +1228,7 @@ impl<'a> Vm<'a> {
                     .int_of(fortran)
                     .ok_or_else(|| self.err("ndarray state: expected a bool"))?
                     != 0;
-                let data = match self.nodes[data as usize] {
+                let data = match self.t.nodes[data as usize] {
                     Node::Bytes(b) | Node::ByteArray(b) => b,
                     Node::Str(raw) => self
                         .latin1(raw)
@@ -1247,7 +1240,7 @@ impl<'a> Vm<'a> {
                     )))
                     }
                 };
-                self.nodes[obj as usize] = self.array(dtype, shape, fortran, data)?;
+                self.t.nodes[obj as usize] = self.array(dtype, shape, fortran, data)?;
             }
             Node::Dtype(d) => {
                 let endian = st
@@ -1258,12 +1251,12 @@ impl<'a> Vm<'a> {
                     .iter()
                     .skip(2)
                     .take(3)
-                    .any(|&x| !matches!(self.nodes[x as usize], Node::None));
+                    .any(|&x| !matches!(self.t.nodes[x as usize], Node::None));
                 if structured {
                     return Err(self.err("structured dtypes are not supported"));
                 }
                 let big = endian == b">";
-                let dtype = &mut self.dtypes[d as usize];
+                let dtype = &mut self.t.dtypes[d as usize];
                 dtype.big_endian = big && dtype.size > 1;
             }
             other => return Err(self.err(format!("cannot BUILD a {}", other.kind()))),
@@ -1288,20 +1281,20 @@ impl<'a> Vm<'a> {
         if depth > MAX_DEPTH {
             return Err(PickleError::TooDeep { max: MAX_DEPTH }.into());
         }
-        let node = self.nodes[id as usize];
+        let node = self.t.nodes[id as usize];
         let bytes = match node {
             Node::Str(b) | Node::Bytes(b) | Node::ByteArray(b) | Node::BigInt(b) => b.len,
-            Node::Scalar(s) => self.scalars[s as usize].1.len,
-            Node::Array(a) => self.arrays[a as usize].data.len,
+            Node::Scalar(s) => self.t.scalars[s as usize].1.len,
+            Node::Array(a) => self.t.arrays[a as usize].data.len,
             _ => 0,
         };
         self.spend(bytes as usize)?;
-        let unique = unique && !self.shared.get(id as usize).copied().unwrap_or(false);
+        let unique = unique && !self.t.shared.get(id as usize).copied().unwrap_or(false);
         let seq = |vm: &mut Self, s: u32| {
             if unique {
-                std::mem::take(&mut vm.seqs[s as usize])
+                std::mem::take(&mut vm.t.seqs[s as usize])
             } else {
-                vm.seqs[s as usize].clone()
+                vm.t.seqs[s as usize].clone()
             }
         };
         let items = |vm: &mut Self, ids: &[Id]| {
@@ -1333,16 +1326,16 @@ impl<'a> Vm<'a> {
             Node::Tuple(start, len) => {
                 let mut out = Vec::with_capacity(len as usize);
                 for k in start..start + len {
-                    let item = self.pool[k as usize];
+                    let item = self.t.pool[k as usize];
                     out.push(self.convert(item, depth + 1, unique)?);
                 }
                 Value::Tuple(out)
             }
             Node::Dict(d) => {
                 let pairs = if unique {
-                    std::mem::take(&mut self.dicts[d as usize])
+                    std::mem::take(&mut self.t.dicts[d as usize])
                 } else {
-                    self.dicts[d as usize].clone()
+                    self.t.dicts[d as usize].clone()
                 };
                 let mut out = DictBuilder::with_capacity(pairs.len());
                 for (k, v) in pairs {
@@ -1353,7 +1346,7 @@ impl<'a> Vm<'a> {
                 Value::Dict(out.finish())
             }
             Node::Array(a) => {
-                let parts = &mut self.arrays[a as usize];
+                let parts = &mut self.t.arrays[a as usize];
                 let shape = if unique {
                     std::mem::take(&mut parts.shape)
                 } else {
@@ -1368,7 +1361,7 @@ impl<'a> Vm<'a> {
                 })
             }
             Node::Scalar(s) => {
-                let (dtype, data) = self.scalars[s as usize];
+                let (dtype, data) = self.t.scalars[s as usize];
                 Value::Scalar(dtype, self.bytes(data).to_vec())
             }
             other => {

@@ -370,8 +370,7 @@ mod tests {
     }
 
     fn max_err(a: &[f32], b: &[f32]) -> f32 {
-        assert_eq!(a.len(), b.len());
-        a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
+        crate::inference::max_error(a, b).0
     }
 
     #[test]

@@ -101,20 +101,13 @@ mod tests {
             .collect();
         let want = engine.forward_one(&concat);
         let got = engine.forward_shared(&own, &shared);
-        let scale = want.iter().fold(0.0f32, |m, v| m.max(v.abs()));
-        let err = got
-            .iter()
-            .zip(&want)
-            .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        let (err, scale) = crate::inference::max_error(&got, &want);
         assert!(err <= 1e-5 * scale, "{err} vs {scale}");
         let burn = values(net.forward(Tensor::from_data(
             TensorData::new(concat, [1, 29, 42]),
             &dev,
         )));
-        let err = got
-            .iter()
-            .zip(&burn)
-            .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        let (err, _) = crate::inference::max_error(&got, &burn);
         assert!(err <= 1e-5 * scale, "against Burn: {err} vs {scale}");
     }
 }

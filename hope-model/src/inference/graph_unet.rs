@@ -168,11 +168,7 @@ mod tests {
             let x = Tensor::<3>::random([37, 29, 2], Distribution::Normal(0.0, 50.0), &dev);
             let want = values(net.forward(x.clone()));
             let got = values(GraphUNetInference::new(&net).unwrap().forward_tensor(x));
-            let scale = want.iter().fold(0.0f32, |m, v| m.max(v.abs()));
-            let err = got
-                .iter()
-                .zip(&want)
-                .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+            let (err, scale) = crate::inference::max_error(&got, &want);
             assert!(err <= 1e-5 * scale, "{pooling:?}: {err} vs {scale}");
         }
         let gpool = GraphUNetConfig::new()

@@ -18,3 +18,14 @@ pub use graph_net::GraphNetInference;
 pub use graph_unet::GraphUNetInference;
 pub use hopenet::{HopeNetInference, HopeNetPrediction};
 pub use resnet::ResNetInference;
+
+/// `(max |a − b|, max |b|)`: the engines' tests compare against Burn with these.
+#[cfg(test)]
+pub(crate) fn max_error(a: &[f32], b: &[f32]) -> (f32, f32) {
+    assert_eq!(a.len(), b.len(), "lengths");
+    let err = a
+        .iter()
+        .zip(b)
+        .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+    (err, b.iter().fold(0.0f32, |m, v| m.max(v.abs())))
+}
