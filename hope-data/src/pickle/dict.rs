@@ -15,11 +15,10 @@ use super::value::Value;
 pub const INDEXED_FROM: usize = 32;
 
 /// A dict being filled in insertion order.
-#[derive(Default)]
 pub struct DictBuilder {
     entries: Vec<(Value, Value)>,
-    /// Cheap hash of each entry's key (while not indexed).
-    hashes: Vec<u64>,
+    /// Cheap hash of each entry's key (while not indexed), inline: no allocation.
+    hashes: [u64; INDEXED_FROM],
     /// Keyed hash → entries with that hash (once indexed).
     index: Option<(RandomState, HashMap<u64, Vec<usize>>)>,
 }
@@ -29,7 +28,7 @@ impl DictBuilder {
     pub fn with_capacity(n: usize) -> DictBuilder {
         DictBuilder {
             entries: Vec::with_capacity(n),
-            hashes: Vec::with_capacity(n.min(INDEXED_FROM)),
+            hashes: [0; INDEXED_FROM],
             index: None,
         }
     }
@@ -54,7 +53,7 @@ impl DictBuilder {
                 match found {
                     Some(i) => self.entries[i].1 = value,
                     None => {
-                        self.hashes.push(h);
+                        self.hashes[self.entries.len()] = h;
                         self.entries.push((key, value));
                     }
                 }
