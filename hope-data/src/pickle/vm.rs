@@ -204,6 +204,9 @@ struct Vm<'a> {
     /// Values and bytes the result may still hold: shared references are copied into the
     /// owned result, so a small file could otherwise expand exponentially.
     budget: Cell<(usize, usize)>,
+    /// Items the VM may still copy while it runs (a set made of a list, an array's shape):
+    /// a memoised sequence copied over and over could otherwise fill memory from a small file.
+    copies: Cell<usize>,
 }
 
 /// The result may hold at most this many values per opcode-made object, plus a constant …
@@ -241,6 +244,7 @@ fn load_boxed(data: &[u8]) -> Result<Value, Fail> {
         memo_len: 0,
         proto: 0,
         budget: Cell::new((0, 0)),
+        copies: Cell::new(EXPANSION_FACTOR * data.len() + (1 << 20)),
     };
     let result = vm.run().and_then(|top| {
         vm.budget
@@ -1002,6 +1006,18 @@ impl<'a> Vm<'a> {
         }
     }
 
+    /// Takes `n` items from the [`copies`](Vm::copies) budget.
+    fn copy_items(&self, n: usize) -> Result<(), Fail> {
+        let left = self.copies.get();
+        if n > left {
+            return Err(self.err(format!(
+                "the pickle copies more items than {EXPANSION_FACTOR}× its size allows (a shared sequence copied over and over)"
+            )));
+        }
+        self.copies.set(left - n);
+        Ok(())
+    }
+
     fn shape_of(&self, id: Id) -> Result<Vec<usize>, Fail> {
         let single = [id];
         let items: &[Id] = match &self.t.nodes[id as usize] {
@@ -1011,6 +1027,7 @@ impl<'a> Vm<'a> {
                 return Err(self.err(format!("array shape must be a tuple, got {}", other.kind())))
             }
         };
+        self.copy_items(items.len())?;
         items
             .iter()
             .map(|&d| match self.int_of(d) {
@@ -1141,10 +1158,9 @@ impl<'a> Vm<'a> {
                 let items = match arg(0).map(|a| self.t.nodes[a as usize]) {
                     None => Vec::new(),
                     Some(Node::List(_) | Node::Tuple(..) | Node::Set(_) | Node::FrozenSet(_)) => {
-                        let items = self
-                            .items(arg(0).expect("matched"))
-                            .expect("a sequence")
-                            .to_vec();
+                        let items = self.items(arg(0).expect("matched")).expect("a sequence");
+                        self.copy_items(items.len())?;
+                        let items = items.to_vec();
                         for &i in &items {
                             self.share(i);
                         }
@@ -1538,6 +1554,32 @@ mod tests {
         ] {
             assert_eq!(latin1(bad), None, "{bad:x?}");
         }
+    }
+
+    #[test]
+    fn copying_a_memoised_list_again_and_again_is_bounded() {
+        // [0, 1, …, 999] memoised, then set(that list) over and over: each call is 7 bytes of
+        // file and copies 1,000 items.
+        let mut p = vec![0x80, 2, b'('];
+        for i in 0..1000u32 {
+            p.extend([b'K', (i % 256) as u8]);
+        }
+        p.extend([b'l', b'q', 0]);
+        p.extend(b"cbuiltins\nset\nq\x010");
+        let calls = 2000;
+        for _ in 0..calls {
+            p.extend([b'h', 1, b'h', 0, 0x85, b'R', b'0']);
+        }
+        p.push(b'.');
+        let err = load(&p).unwrap_err().to_string();
+        assert!(err.contains("copies more items"), "{err}");
+        // A few copies are fine.
+        let few: Vec<u8> = p[..p.len() - 1 - 7 * (calls - 3)]
+            .iter()
+            .copied()
+            .chain([b'.'])
+            .collect();
+        assert!(load(&few).is_ok());
     }
 
     #[test]
