@@ -116,6 +116,16 @@ fn padding(p: &PaddingConfig2d) -> Result<[usize; 2], ModelError> {
     }
 }
 
+/// Output `[rows, columns]` of a sliding window (convolution or pooling) over `input`.
+fn output_size(
+    input: [usize; 2],
+    kernel: [usize; 2],
+    stride: [usize; 2],
+    pad: [usize; 2],
+) -> [usize; 2] {
+    [0, 1].map(|i| (input[i] + 2 * pad[i] - kernel[i]) / stride[i] + 1)
+}
+
 /// A convolution with bias (BatchNorm folded in): weights `[out, in · kh · kw]` row-major.
 #[derive(Debug, Clone)]
 pub(crate) struct ConvLayer {
@@ -151,12 +161,6 @@ impl ConvLayer {
         })
     }
 
-    fn out_size(&self, h: usize, w: usize) -> [usize; 2] {
-        let o =
-            |size: usize, i: usize| (size + 2 * self.pad[i] - self.kernel[i]) / self.stride[i] + 1;
-        [o(h, 0), o(w, 1)]
-    }
-
     /// `relu?(conv(x) + bias + residual?)`, with buffers from `ws`.
     ///
     /// # Shapes
@@ -182,7 +186,7 @@ impl ConvLayer {
         width: usize,
     ) -> Image {
         assert_eq!(x.c, self.in_c, "input channels");
-        let [oh, ow] = self.out_size(x.h, x.w);
+        let [oh, ow] = output_size([x.h, x.w], self.kernel, self.stride, self.pad);
         let (m, k, n) = (
             self.out_c,
             self.in_c * self.kernel[0] * self.kernel[1],
@@ -317,9 +321,7 @@ impl MaxPool {
     /// # Shapes
     /// - `x`: `[C, H, W]` → `[C, H', W']`
     pub fn forward(&self, x: &Image, ws: &mut Workspace) -> Image {
-        let o =
-            |size: usize, i: usize| (size + 2 * self.pad[i] - self.kernel[i]) / self.stride[i] + 1;
-        let (oh, ow) = (o(x.h, 0), o(x.w, 1));
+        let [oh, ow] = output_size([x.h, x.w], self.kernel, self.stride, self.pad);
         let mut data = ws.take(x.c * oh * ow);
         // Separable: the maximum over the window's rows (whole rows at once), then over each
         // window's columns of that.

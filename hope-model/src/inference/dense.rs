@@ -72,21 +72,26 @@ impl GraphConvOp {
 
     /// `relu((L X) W + b)` for one sample, `x`: `[n, input]`.
     pub(crate) fn apply(&self, l: &[f32], n: usize, x: &[f32]) -> Vec<f32> {
-        let f = self.fc.input;
-        let mut lx = vec![0.0f32; n * f];
-        for i in 0..n {
-            let row = &mut lx[i * f..(i + 1) * f];
-            for j in 0..n {
-                let lij = l[i * n + j];
-                if lij != 0.0 {
-                    for (r, &xv) in row.iter_mut().zip(&x[j * f..(j + 1) * f]) {
-                        *r += lij * xv;
-                    }
+        self.fc.apply(&propagate(l, n, x), n, self.relu)
+    }
+}
+
+/// `L X` for an `n×n` matrix `l` and `x`: `[n, f]` (`f = x.len() / n`), both row-major.
+pub(crate) fn propagate(l: &[f32], n: usize, x: &[f32]) -> Vec<f32> {
+    let f = x.len() / n;
+    let mut lx = vec![0.0f32; n * f];
+    for i in 0..n {
+        let row = &mut lx[i * f..(i + 1) * f];
+        for j in 0..n {
+            let lij = l[i * n + j];
+            if lij != 0.0 {
+                for (r, &xv) in row.iter_mut().zip(&x[j * f..(j + 1) * f]) {
+                    *r += lij * xv;
                 }
             }
         }
-        self.fc.apply(&lx, n, self.relu)
     }
+    lx
 }
 
 /// Pooling/unpooling over nodes: `Y[o, :] = Σ_i W[i, o] X[i, :] + b[o]`.

@@ -1,6 +1,6 @@
 //! GraphNet (three adaptive graph convolutions over one adjacency) as loops.
 
-use super::dense::{values, GraphConvOp};
+use super::dense::{propagate, values, GraphConvOp};
 use crate::graph_conv::normalize_adjacency;
 use crate::graph_net::GraphNet;
 
@@ -46,14 +46,7 @@ impl GraphNetInference {
         let (fc, p) = (&first.fc, own.len() / n);
         assert_eq!(p + shared.len(), fc.input, "input width");
         let (l, out) = (&self.laplacian, fc.output);
-        let mut lp = vec![0.0f32; n * p];
-        for i in 0..n {
-            for j in 0..n {
-                for q in 0..p {
-                    lp[i * p + q] += l[i * n + j] * own[j * p + q];
-                }
-            }
-        }
+        let lp = propagate(l, n, own);
         let mut g = vec![0.0f32; out];
         for (j, &v) in shared.iter().enumerate() {
             let w = &fc.w[(p + j) * out..(p + j + 1) * out];
