@@ -9,7 +9,7 @@ use hope_data::npy::{f64_array_bytes, read_strings, write_atomic};
 use hope_model::burn::prelude::*;
 use hope_model::checkpoint::{load_checkpoint, Model, ModelConfig};
 use hope_model::hopenet::HopeNetConfig;
-use hope_model::inference::{GraphUNetInference, HopeNetInference};
+use hope_model::inference::{GraphUNetInference, HopeNetInference, HopeNetPrediction};
 use hope_model::lifter::Lifter;
 use hope_model::resnet::ResNetDepth;
 
@@ -159,19 +159,23 @@ impl Runner {
             ..Default::default()
         };
         for chunk in paths.chunks(self.batch) {
-            if let Some(engine) = &self.image_engine {
-                let s = IMAGE_SIZE as usize;
-                let o = engine.forward(&image_pixels(chunk)?, s, s);
-                out.points2d_init.extend(o.points2d_init);
-                out.points2d.extend(o.points2d);
-                out.points3d.extend(o.points3d);
-                bar.inc(chunk.len() as u64);
-                continue;
-            }
-            let o = net.forward(image_batch(chunk, &self.device)?);
-            out.points2d_init.extend(values(o.points2d_init)?);
-            out.points2d.extend(values(o.points2d)?);
-            out.points3d.extend(values(o.points3d)?);
+            let o = match &self.image_engine {
+                Some(engine) => {
+                    let s = IMAGE_SIZE as usize;
+                    engine.forward(&image_pixels(chunk)?, s, s)
+                }
+                None => {
+                    let o = net.forward(image_batch(chunk, &self.device)?);
+                    HopeNetPrediction {
+                        points2d_init: values(o.points2d_init)?,
+                        points2d: values(o.points2d)?,
+                        points3d: values(o.points3d)?,
+                    }
+                }
+            };
+            out.points2d_init.extend(o.points2d_init);
+            out.points2d.extend(o.points2d);
+            out.points3d.extend(o.points3d);
             bar.inc(chunk.len() as u64);
         }
         bar.finish_and_clear();
