@@ -471,22 +471,22 @@ impl<'a> Vm<'a> {
             .ok_or_else(|| self.err("stack underflow"))
     }
 
-    fn pop_mark(&mut self) -> Result<Vec<Id>, Fail> {
-        let mark = self
-            .t
+    /// The stack length at the innermost mark, which is removed.
+    fn mark(&mut self) -> Result<usize, Fail> {
+        self.t
             .marks
             .pop()
-            .ok_or_else(|| self.err("no mark on the stack"))?;
+            .ok_or_else(|| self.err("no mark on the stack"))
+    }
+
+    fn pop_mark(&mut self) -> Result<Vec<Id>, Fail> {
+        let mark = self.mark()?;
         Ok(self.t.stack.split_off(mark))
     }
 
     /// The mark popped, and the object below it (what APPENDS and SETITEMS add to).
     fn pop_mark_target(&mut self) -> Result<(usize, Id), Fail> {
-        let mark = self
-            .t
-            .marks
-            .pop()
-            .ok_or_else(|| self.err("no mark on the stack"))?;
+        let mark = self.mark()?;
         match mark.checked_sub(1) {
             Some(below) => Ok((mark, self.t.stack[below])),
             None => Err(self.err("stack underflow")),
@@ -731,11 +731,7 @@ impl<'a> Vm<'a> {
                     self.tuple_from_stack(start);
                 }
                 b't' => {
-                    let mark = self
-                        .t
-                        .marks
-                        .pop()
-                        .ok_or_else(|| self.err("no mark on the stack"))?;
+                    let mark = self.mark()?;
                     self.tuple_from_stack(mark);
                 }
                 b']' => {
