@@ -11,6 +11,7 @@
 //! a declared size before it is checked against the bytes that remain; nesting is bounded.
 
 mod dict;
+mod latin1;
 mod value;
 mod vm;
 mod writer;

@@ -11,6 +11,7 @@ use std::borrow::Cow;
 use std::cell::Cell;
 
 use super::dict::DictBuilder;
+use super::latin1::latin1_from_utf8;
 use super::value::{Dtype, NdArray, Value};
 use super::PickleError;
 
@@ -428,6 +429,27 @@ impl<'a> Vm<'a> {
         id
     }
 
+    /// Most pushes are followed by BINPUT (or MEMOIZE). Handling it in the handler of the
+    /// opcode that pushed, where the branch is predictable per opcode, saves a trip through the
+    /// dispatch's indirect jump (the VM's most mispredicted branch).
+    #[inline(always)]
+    fn memo_next(&mut self) -> Result<(), Fail> {
+        match self.data.get(self.pos) {
+            Some(&b'q') if self.pos + 1 < self.data.len() => {
+                self.op_at = self.pos;
+                let i = self.data[self.pos + 1];
+                self.pos += 2;
+                self.memo_put(i.into())
+            }
+            Some(&0x94) => {
+                self.op_at = self.pos;
+                self.pos += 1;
+                self.memo_put(self.memo_len as u64)
+            }
+            _ => Ok(()),
+        }
+    }
+
     fn share(&mut self, id: Id) {
         let i = id as usize;
         if i >= self.t.shared.len() {
@@ -710,6 +732,7 @@ impl<'a> Vm<'a> {
                     // Validated when read as text (array data only goes through _codecs.encode).
                     let buf = self.take_buf(n)?;
                     self.push(Node::Str(buf));
+                    self.memo_next()?;
                 }
                 0x98 => {} // READONLY_BUFFER: in-band buffers are plain bytes already.
                 0x97 => return Err(self.err("out-of-band buffers (NEXT_BUFFER) are not supported")),
@@ -729,10 +752,12 @@ impl<'a> Vm<'a> {
                     }
                     let start = self.t.stack.len() - n;
                     self.tuple_from_stack(start);
+                    self.memo_next()?;
                 }
                 b't' => {
                     let mark = self.mark()?;
                     self.tuple_from_stack(mark);
+                    self.memo_next()?;
                 }
                 b']' => {
                     let seq = self.new_seq(Vec::new());
@@ -830,6 +855,7 @@ impl<'a> Vm<'a> {
                     let module = self.line()?;
                     let name = self.line()?;
                     self.global(module, name)?;
+                    self.memo_next()?;
                 }
                 0x93 => {
                     let name = self.pop()?;
@@ -839,6 +865,7 @@ impl<'a> Vm<'a> {
                             let m = self.utf8(self.bytes(m))?.to_string();
                             let n = self.utf8(self.bytes(n))?.to_string();
                             self.global(&m, &n)?;
+                            self.memo_next()?;
                         }
                         _ => return Err(self.err("STACK_GLOBAL needs two strings")),
                     }
@@ -850,6 +877,7 @@ impl<'a> Vm<'a> {
                     let args = self.tuple_items(args)?;
                     let out = self.call(f, &args)?;
                     self.push(out);
+                    self.memo_next()?;
                 }
                 0x92 => {
                     let kwargs = self.pop()?;
@@ -1386,74 +1414,6 @@ impl<'a> Vm<'a> {
     }
 }
 
-/// UTF-8 text whose code points are all ≤ 0xFF → one byte each (protocol 2 stores bytes as
-/// `_codecs.encode(text, 'latin1')`), appended to `out`. Decodes and validates in one pass;
-/// `false` (and `out` unchanged) otherwise.
-fn latin1_from_utf8(raw: &[u8], out: &mut Vec<u8>) -> bool {
-    let (Some(&first), Some(&last)) = (raw.first(), raw.last()) else {
-        return true;
-    };
-    let is_cont = |b: u8| b & 0xC0 == 0x80;
-    // Validation, pairwise and without branches (so it vectorises): a continuation byte exactly
-    // after each lead byte, and only the lead bytes C2 and C3 (U+0080..U+00FF).
-    let pairs = raw.iter().zip(&raw[1..]);
-    let bad = pairs.fold(false, |bad, (&a, &b)| {
-        bad | ((a >= 0xC0) != is_cont(b)) | ((a >= 0xC0) & (a & 0xFE != 0xC2))
-    });
-    if bad || is_cont(first) || last >= 0xC0 {
-        return false;
-    }
-    // Decoding: every byte that is not a continuation yields one output byte, ASCII as is, a
-    // lead byte with its continuation. Eight bytes at a time, with bit masks instead of branches
-    // on the data (array bytes are about half above 0x7F: such branches would mispredict).
-    const HIGH: u64 = 0x8080_8080_8080_8080;
-    let base = out.len();
-    out.resize(base + raw.len() + 8, 0);
-    let out_bytes = &mut out[base..];
-    let mut o = 0;
-    let mut chunks = raw.chunks_exact(8);
-    let mut offset = 0;
-    for chunk in &mut chunks {
-        let w = u64::from_le_bytes(chunk.try_into().expect("8 bytes"));
-        let after = raw.get(offset + 8).copied().unwrap_or(0);
-        offset += 8;
-        // Byte k of `next` is byte k + 1 of the input.
-        let next = (w >> 8) | (u64::from(after) << 56);
-        // Bit 7 of byte k: byte k is 11xx_xxxx (lead) / 10xx_xxxx (continuation).
-        let lead = w & (w << 1) & HIGH;
-        let cont = w & !(w << 1) & HIGH;
-        let lead_bytes = (lead >> 7) * 0xFF;
-        let decoded = ((w & 0x0303_0303_0303_0303) << 6) | (next & 0x3F3F_3F3F_3F3F_3F3F);
-        let value = ((decoded & lead_bytes) | (w & !lead_bytes)).to_le_bytes();
-        if cont == 0 {
-            out_bytes[o..o + 8].copy_from_slice(&value);
-            o += 8;
-            continue;
-        }
-        // Compaction: byte k goes to j = the bytes kept before it (≤ k ≤ 7, so `j & 7` = j and
-        // needs no bounds check).
-        let dst = &mut out_bytes[o..o + 8];
-        let mut j = 0;
-        for (k, &v) in value.iter().enumerate() {
-            dst[j & 7] = v;
-            j += usize::from(cont >> (8 * k + 7) & 1 == 0);
-        }
-        o += j;
-    }
-    let rest = chunks.remainder();
-    for (k, &a) in rest.iter().enumerate() {
-        let b = rest.get(k + 1).copied().unwrap_or(0);
-        out_bytes[o] = if a >= 0xC0 {
-            ((a & 0x03) << 6) | (b & 0x3F)
-        } else {
-            a
-        };
-        o += usize::from(!is_cont(a));
-    }
-    out.truncate(base + o);
-    true
-}
-
 /// LONG1/LONG4 payload (little-endian two's complement), if it fits in an i64.
 fn long_node(bytes: &[u8]) -> Option<Node> {
     (bytes.len() <= 8).then(|| {
@@ -1514,43 +1474,6 @@ fn raw_unicode_escape(l: &str) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn latin1(raw: &[u8]) -> Option<Vec<u8>> {
-        let mut out = b"kept".to_vec();
-        let ok = latin1_from_utf8(raw, &mut out);
-        assert!(out.starts_with(b"kept"));
-        if !ok {
-            assert_eq!(out, b"kept", "nothing appended on failure");
-        }
-        ok.then(|| out[4..].to_vec())
-    }
-
-    #[test]
-    fn latin1_decoding() {
-        // Every code point, with two-byte sequences across each position of the 8-byte chunks.
-        for skip in 0..9 {
-            let all: Vec<u8> = (0..skip)
-                .map(|_| b'a')
-                .chain(0..=255u8)
-                .chain((0..=255u8).rev())
-                .chain([0xE9, 0x41, 0xFF])
-                .collect();
-            let text: String = all.iter().map(|&b| b as char).collect();
-            assert_eq!(latin1(text.as_bytes()), Some(all));
-        }
-        assert_eq!(latin1(b""), Some(vec![]));
-        for bad in [
-            &[0xC2][..],         // lead byte at the end
-            &[0x80],             // continuation without a lead
-            &[0x41, 0xC3],       // truncated after ASCII
-            &[0xC2, 0x41],       // lead byte followed by ASCII
-            &[0xC2, 0x80, 0x80], // two continuations
-            &[0xC4, 0x80],       // U+0100 is not latin-1
-            &[0xE2, 0x82, 0xAC], // a three-byte sequence (€)
-        ] {
-            assert_eq!(latin1(bad), None, "{bad:x?}");
-        }
-    }
 
     #[test]
     fn copying_a_memoised_list_again_and_again_is_bounded() {
