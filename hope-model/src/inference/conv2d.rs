@@ -1,5 +1,6 @@
-//! 2D convolution as im2col + one matrix product (the `gemm` crate, on all rayon threads), with
-//! the BatchNorm already folded into its weights and bias; and 2D max pooling.
+//! 2D convolution as im2col + one matrix product (the `gemm` crate, on all rayon threads), or for
+//! 3×3 stride-1 layers Winograd's F(2×2, 3×3) ([`super::winograd`]), with the BatchNorm already
+//! folded into its weights and bias; and 2D max pooling.
 
 use burn::nn::conv::Conv2d;
 use burn::nn::pool::MaxPool2d;
@@ -7,6 +8,7 @@ use burn::nn::PaddingConfig2d;
 use rayon::prelude::*;
 
 use super::dense::values;
+use super::winograd::Winograd;
 use crate::ModelError;
 
 /// Products smaller than this many multiply-adds run on one thread.
@@ -41,7 +43,7 @@ pub(crate) struct Workspace {
 impl Workspace {
     /// A buffer of `len` values for a layer that writes every one of them: a reused buffer
     /// keeps its old values (only growth is zeroed), which saves a pass over memory per layer.
-    fn take(&mut self, len: usize) -> Vec<f32> {
+    pub fn take(&mut self, len: usize) -> Vec<f32> {
         let fits = self.free.iter().position(|v| v.capacity() >= len);
         let mut v = match fits {
             Some(i) => self.free.swap_remove(i),
@@ -54,7 +56,12 @@ impl Workspace {
 
     /// Returns an image's buffer for reuse.
     pub fn give(&mut self, image: Image) {
-        self.free.push(image.data);
+        self.give_buffer(image.data);
+    }
+
+    /// Returns a buffer for reuse.
+    pub fn give_buffer(&mut self, buffer: Vec<f32>) {
+        self.free.push(buffer);
     }
 }
 
@@ -136,6 +143,11 @@ pub(crate) struct ConvLayer {
     pad: [usize; 2],
     weight: Vec<f32>,
     bias: Vec<f32>,
+    /// The transformed filters, for a 3×3 convolution with stride 1 and padding 1: such layers
+    /// use Winograd's F(2×2, 3×3) at every size (at 224×224 input, ResNet10 took 32.6 ms
+    /// without it, 29.5 ms with it on the 56², 28² and 14² stages, 28.1 ms on all four;
+    /// `cargo bench -p hope-model --bench model`).
+    winograd: Option<Winograd>,
 }
 
 impl ConvLayer {
@@ -147,17 +159,22 @@ impl ConvLayer {
             ));
         }
         let [out_c, in_c, kh, kw] = conv.weight.dims();
+        let pad = padding(&conv.padding)?;
+        let weight = values(conv.weight.val());
+        let winograd = ([kh, kw] == [3, 3] && conv.stride == [1, 1] && pad == [1, 1])
+            .then(|| Winograd::new(&weight, out_c, in_c));
         Ok(Self {
             out_c,
             in_c,
             kernel: [kh, kw],
             stride: conv.stride,
-            pad: padding(&conv.padding)?,
-            weight: values(conv.weight.val()),
+            pad,
+            weight,
             bias: conv
                 .bias
                 .as_ref()
                 .map_or_else(|| vec![0.0; out_c], |b| values(b.val())),
+            winograd,
         })
     }
 
@@ -172,6 +189,9 @@ impl ConvLayer {
         relu: bool,
         ws: &mut Workspace,
     ) -> Image {
+        if let Some(winograd) = &self.winograd {
+            return winograd.forward(x, &self.bias, residual, relu, ws);
+        }
         let k = self.in_c * self.kernel[0] * self.kernel[1];
         self.forward_blocks(x, residual, relu, ws, (COLS_BLOCK / k).max(MIN_BLOCK))
     }
@@ -410,6 +430,48 @@ mod tests {
                 let blocked = layer.forward_blocks(&x, Some(&r), true, &mut ws, width);
                 let err = max_err(&blocked.data, &want);
                 assert!(err < 1e-4, "k{k} s{s} p{p}, {width} per block: {err}");
+            }
+        }
+    }
+
+    #[test]
+    fn winograd_equals_burn_on_every_size_parity() {
+        let dev = Device::flex();
+        dev.seed(5);
+        for (h, w) in [
+            (1, 1),
+            (1, 2),
+            (2, 3),
+            (3, 3),
+            (4, 4),
+            (5, 8),
+            (7, 7),
+            (8, 5),
+        ] {
+            let (cin, cout) = (3, 5);
+            let conv = Conv2dConfig::new([cin, cout], [3, 3])
+                .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
+                .init(&dev);
+            let layer = ConvLayer::new(&conv).unwrap();
+            assert!(layer.winograd.is_some(), "a 3×3 stride-1 convolution");
+            let (x, xt) = image(cin, h, w, &dev);
+            let (r, rt) = image(cout, h, w, &dev);
+            let mut ws = Workspace::default();
+            let winograd = layer.winograd.as_ref().unwrap();
+            // Without residual and ReLU, then with both; twice, reusing the workspace.
+            for _ in 0..2 {
+                let want = values(conv.forward(xt.clone()));
+                let got = winograd.forward(&x, &layer.bias, None, false, &mut ws);
+                assert_eq!((got.c, got.h, got.w), (cout, h, w));
+                let err = max_err(&got.data, &want);
+                assert!(err < 1e-4, "{h}×{w}: {err}");
+                let want = values(burn::tensor::activation::relu(
+                    conv.forward(xt.clone()) + rt.clone(),
+                ));
+                let got = winograd.forward(&x, &layer.bias, Some(&r), true, &mut ws);
+                let err = max_err(&got.data, &want);
+                assert!(err < 1e-4, "{h}×{w} with residual: {err}");
+                ws.give(got);
             }
         }
     }

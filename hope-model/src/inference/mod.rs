@@ -4,8 +4,8 @@
 //! - [`GraphUNetInference`]: the Graph U-Net as loops, samples in parallel (a tensor framework
 //!   spends far more time dispatching its ~200 small operations than computing them).
 //! - [`HopeNetInference`]: HOPE-Net with the ResNet's BatchNorms folded into its convolutions,
-//!   each convolution im2col + one matrix product (`gemm`), then GraphNet and the Graph U-Net
-//!   as loops.
+//!   3×3 stride-1 convolutions by Winograd's F(2×2, 3×3), the others im2col + one matrix
+//!   product (`gemm`), then GraphNet and the Graph U-Net as loops.
 
 mod conv2d;
 mod dense;
@@ -13,6 +13,7 @@ mod graph_net;
 mod graph_unet;
 mod hopenet;
 mod resnet;
+mod winograd;
 
 pub use graph_net::GraphNetInference;
 pub use graph_unet::GraphUNetInference;
