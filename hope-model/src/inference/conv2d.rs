@@ -144,8 +144,8 @@ pub(crate) struct ConvLayer {
     weight: Vec<f32>,
     bias: Vec<f32>,
     /// The transformed filters, for a 3×3 convolution with stride 1 and padding 1: such layers
-    /// use Winograd's F(2×2, 3×3) at every size (at 224×224 input, ResNet10 took 32.6 ms
-    /// without it, 29.5 ms with it on the 56², 28² and 14² stages, 28.1 ms on all four;
+    /// use Winograd's F(2×2, 3×3) at every size (at 224×224 input, the first version took
+    /// ResNet10 from 32.6 ms to 29.5 ms on the 56², 28² and 14² stages, to 28.1 ms on all four;
     /// `cargo bench -p hope-model --bench model`).
     winograd: Option<Winograd>,
 }

@@ -117,13 +117,18 @@ impl Winograd {
                     }
                     // … then · B on each tile's four columns.
                     for (a, sa) in s.iter().enumerate() {
+                        let [o0, o1, o2, o3, ..] = &mut out[4 * a..] else {
+                            unreachable!("16 rows")
+                        };
+                        let row = ty * tw..(ty + 1) * tw;
+                        let (o0, o1) = (&mut o0[row.clone()], &mut o1[row.clone()]);
+                        let (o2, o3) = (&mut o2[row.clone()], &mut o3[row]);
                         for tx in 0..tw {
-                            let t = ty * tw + tx;
                             let q = &sa[2 * tx..2 * tx + 4];
-                            out[4 * a][t] = q[0] - q[2];
-                            out[4 * a + 1][t] = q[1] + q[2];
-                            out[4 * a + 2][t] = q[2] - q[1];
-                            out[4 * a + 3][t] = q[1] - q[3];
+                            o0[tx] = q[0] - q[2];
+                            o1[tx] = q[1] + q[2];
+                            o2[tx] = q[2] - q[1];
+                            o3[tx] = q[1] - q[3];
                         }
                     }
                 }
@@ -136,44 +141,51 @@ impl Winograd {
             .zip(v.par_chunks(ic * tiles))
             .zip(self.u.par_chunks(oc * ic))
             .for_each(|((m, v), u)| matmul(u, v, m, oc, ic, tiles, false));
-        // Y = Aᵀ M A per tile, then bias, residual and ReLU, channel by channel.
+        // Y = Aᵀ M A per tile, a row of tiles at a time (M's rows are contiguous over the
+        // tiles of a row), into two output rows; then bias, residual and ReLU on whole rows.
         let mut data = ws.take(oc * h * w);
-        data.par_chunks_mut(h * w).enumerate().for_each(|(o, out)| {
-            let at = |xi: usize, t: usize| m[xi * oc * tiles + o * tiles + t];
-            let res = residual.map(|r| &r.data[o * h * w..(o + 1) * h * w]);
-            let b = bias[o];
-            for ty in 0..th {
-                for tx in 0..tw {
-                    let t = ty * tw + tx;
-                    let mm: [f32; 16] = std::array::from_fn(|xi| at(xi, t));
-                    // Z = Aᵀ M (2×4), then Y = Z A (2×2).
-                    let z0: [f32; 4] = std::array::from_fn(|j| mm[j] + mm[4 + j] + mm[8 + j]);
-                    let z1: [f32; 4] = std::array::from_fn(|j| mm[4 + j] - mm[8 + j] - mm[12 + j]);
-                    let y = [
-                        [z0[0] + z0[1] + z0[2], z0[1] - z0[2] - z0[3]],
-                        [z1[0] + z1[1] + z1[2], z1[1] - z1[2] - z1[3]],
-                    ];
-                    for (i, yi) in y.iter().enumerate() {
+        data.par_chunks_mut(h * w).enumerate().for_each_init(
+            || [vec![0.0f32; 2 * tw], vec![0.0f32; 2 * tw]],
+            |rows, (o, out)| {
+                let b = bias[o];
+                for ty in 0..th {
+                    let mx: [&[f32]; XI] =
+                        std::array::from_fn(|xi| &m[xi * oc * tiles + o * tiles + ty * tw..][..tw]);
+                    let [r0, r1] = rows;
+                    for tx in 0..tw {
+                        // Z = Aᵀ M (2×4), then Y = Z A (2×2).
+                        let z0: [f32; 4] =
+                            std::array::from_fn(|j| mx[j][tx] + mx[4 + j][tx] + mx[8 + j][tx]);
+                        let z1: [f32; 4] =
+                            std::array::from_fn(|j| mx[4 + j][tx] - mx[8 + j][tx] - mx[12 + j][tx]);
+                        r0[2 * tx] = z0[0] + z0[1] + z0[2];
+                        r0[2 * tx + 1] = z0[1] - z0[2] - z0[3];
+                        r1[2 * tx] = z1[0] + z1[1] + z1[2];
+                        r1[2 * tx + 1] = z1[1] - z1[2] - z1[3];
+                    }
+                    for (i, row) in [&*r0, &*r1].into_iter().enumerate() {
                         let oy = 2 * ty + i;
                         if oy >= h {
-                            continue;
+                            break;
                         }
-                        for (j, &val) in yi.iter().enumerate() {
-                            let ox = 2 * tx + j;
-                            if ox >= w {
-                                continue;
+                        let dst = &mut out[oy * w..(oy + 1) * w];
+                        let src = &row[..w];
+                        match residual {
+                            Some(r) => {
+                                let res = &r.data[o * h * w + oy * w..][..w];
+                                for ((d, &v), &r) in dst.iter_mut().zip(src).zip(res) {
+                                    *d = v + b + r;
+                                }
                             }
-                            let p = oy * w + ox;
-                            let mut val = val + b + res.map_or(0.0, |r| r[p]);
-                            if relu {
-                                val = val.max(0.0);
-                            }
-                            out[p] = val;
+                            None => dst.iter_mut().zip(src).for_each(|(d, &v)| *d = v + b),
+                        }
+                        if relu {
+                            dst.iter_mut().for_each(|v| *v = v.max(0.0));
                         }
                     }
                 }
-            }
-        });
+            },
+        );
         for buffer in [padded, v, m] {
             ws.give_buffer(buffer);
         }
