@@ -110,6 +110,18 @@ pub(crate) fn matmul(
     }
 }
 
+/// `relu?(row + bias + residual?)` in place: a convolution's epilogue on a run of one output
+/// channel.
+pub(crate) fn bias_residual_relu(row: &mut [f32], bias: f32, residual: Option<&[f32]>, relu: bool) {
+    match residual {
+        Some(r) => row.iter_mut().zip(r).for_each(|(v, &r)| *v += bias + r),
+        None => row.iter_mut().for_each(|v| *v += bias),
+    }
+    if relu {
+        row.iter_mut().for_each(|v| *v = v.max(0.0));
+    }
+}
+
 /// Symmetric padding `(rows, columns)` of an explicit Burn padding.
 fn padding(p: &PaddingConfig2d) -> Result<[usize; 2], ModelError> {
     match *p {
@@ -213,19 +225,10 @@ impl ConvLayer {
             oh * ow,
         );
         let mut data = ws.take(m * n);
-        // bias (+ residual), then ReLU, over row `c` of the output.
+        // Over `columns` of the output's row `c`.
         let epilogue = |c: usize, row: &mut [f32], columns: std::ops::Range<usize>| {
-            let b = self.bias[c];
-            match residual {
-                Some(r) => {
-                    let r = &r.data[c * n + columns.start..c * n + columns.end];
-                    row.iter_mut().zip(r).for_each(|(v, &r)| *v += b + r);
-                }
-                None => row.iter_mut().for_each(|v| *v += b),
-            }
-            if relu {
-                row.iter_mut().for_each(|v| *v = v.max(0.0));
-            }
+            let r = residual.map(|r| &r.data[c * n + columns.start..c * n + columns.end]);
+            bias_residual_relu(row, self.bias[c], r, relu);
         };
         if self.kernel == [1, 1] && self.stride == [1, 1] && self.pad == [0, 0] {
             // The input is its own im2col matrix.

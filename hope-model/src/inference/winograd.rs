@@ -11,10 +11,33 @@
 
 use rayon::prelude::*;
 
-use super::conv2d::{matmul, Image, Workspace};
+use super::conv2d::{bias_residual_relu, matmul, Image, Workspace};
 
 /// Positions in a transformed tile.
 const XI: usize = 16;
+
+/// `Bᵀ d` for a column `d` of 4 (applied to the rows, then to the columns, of an input tile).
+#[inline(always)]
+fn bt(d: [f32; 4]) -> [f32; 4] {
+    [d[0] - d[2], d[1] + d[2], d[2] - d[1], d[1] - d[3]]
+}
+
+/// `G g` for a column `g` of 3 (the filter's rows, then its columns).
+#[inline(always)]
+fn g(g: [f32; 3]) -> [f32; 4] {
+    [
+        g[0],
+        0.5 * (g[0] + g[1] + g[2]),
+        0.5 * (g[0] - g[1] + g[2]),
+        g[2],
+    ]
+}
+
+/// `Aᵀ m` for a column `m` of 4 (a transformed tile's rows, then its columns).
+#[inline(always)]
+fn at(m: [f32; 4]) -> [f32; 2] {
+    [m[0] + m[1] + m[2], m[1] - m[2] - m[3]]
+}
 
 /// The transformed filters of one 3×3 convolution (stride 1, padding 1).
 #[derive(Debug, Clone)]
@@ -30,25 +53,12 @@ impl Winograd {
     pub fn new(weight: &[f32], out_c: usize, in_c: usize) -> Self {
         assert_eq!(weight.len(), out_c * in_c * 9, "3×3 weights");
         let mut u = vec![0.0; XI * out_c * in_c];
-        for (oi, g) in weight.chunks_exact(9).enumerate() {
-            // G g: 4×3, rows g0, (g0 + g1 + g2)/2, (g0 − g1 + g2)/2, g2 (g's rows).
-            let row = |r: usize| [g[3 * r], g[3 * r + 1], g[3 * r + 2]];
-            let (r0, r1, r2) = (row(0), row(1), row(2));
-            let gg: [[f32; 3]; 4] = [
-                r0,
-                [0, 1, 2].map(|j| 0.5 * (r0[j] + r1[j] + r2[j])),
-                [0, 1, 2].map(|j| 0.5 * (r0[j] - r1[j] + r2[j])),
-                r2,
-            ];
-            // (G g) Gᵀ: the same on the columns.
-            for (a, t) in gg.iter().enumerate() {
-                let cols = [
-                    t[0],
-                    0.5 * (t[0] + t[1] + t[2]),
-                    0.5 * (t[0] - t[1] + t[2]),
-                    t[2],
-                ];
-                for (b, &v) in cols.iter().enumerate() {
+        for (oi, f) in weight.chunks_exact(9).enumerate() {
+            // G f (4×3): `g` on each of the filter's columns; then (G f) Gᵀ: `g` on each row.
+            let columns: [[f32; 4]; 3] = std::array::from_fn(|j| g([f[j], f[3 + j], f[6 + j]]));
+            for a in 0..4 {
+                let row = g([columns[0][a], columns[1][a], columns[2][a]]);
+                for (b, &v) in row.iter().enumerate() {
                     u[(4 * a + b) * out_c * in_c + oi] = v;
                 }
             }
@@ -88,11 +98,9 @@ impl Winograd {
         // V[ξ] = (Bᵀ d B)[ξ] for every channel and tile: `v[ξ · in · tiles + c · tiles + t]`.
         let mut v = ws.take(XI * self.in_c * tiles);
         {
-            let per_xi = self.in_c * tiles;
-            let mut planes: Vec<&mut [f32]> = v.chunks_mut(per_xi).collect();
             // Channel by channel in parallel: split each ξ plane into per-channel rows.
             let mut rows: Vec<Vec<&mut [f32]>> = (0..self.in_c).map(|_| Vec::new()).collect();
-            for plane in planes.iter_mut() {
+            for plane in v.chunks_mut(self.in_c * tiles) {
                 for (c, row) in plane.chunks_mut(tiles).enumerate() {
                     rows[c].push(row);
                 }
@@ -110,10 +118,8 @@ impl Winograd {
                     let r = |k: usize| &img[(2 * ty + k) * pw..(2 * ty + k + 1) * pw];
                     let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
                     for j in 0..pw {
-                        s[0][j] = r0[j] - r2[j];
-                        s[1][j] = r1[j] + r2[j];
-                        s[2][j] = r2[j] - r1[j];
-                        s[3][j] = r1[j] - r3[j];
+                        let t = bt([r0[j], r1[j], r2[j], r3[j]]);
+                        (s[0][j], s[1][j], s[2][j], s[3][j]) = (t[0], t[1], t[2], t[3]);
                     }
                     // … then · B on each tile's four columns.
                     for (a, sa) in s.iter().enumerate() {
@@ -125,10 +131,8 @@ impl Winograd {
                         let (o2, o3) = (&mut o2[row.clone()], &mut o3[row]);
                         for tx in 0..tw {
                             let q = &sa[2 * tx..2 * tx + 4];
-                            o0[tx] = q[0] - q[2];
-                            o1[tx] = q[1] + q[2];
-                            o2[tx] = q[2] - q[1];
-                            o3[tx] = q[1] - q[3];
+                            let t = bt([q[0], q[1], q[2], q[3]]);
+                            (o0[tx], o1[tx], o2[tx], o3[tx]) = (t[0], t[1], t[2], t[3]);
                         }
                     }
                 }
@@ -153,15 +157,14 @@ impl Winograd {
                         std::array::from_fn(|xi| &m[xi * oc * tiles + o * tiles + ty * tw..][..tw]);
                     let [r0, r1] = rows;
                     for tx in 0..tw {
-                        // Z = Aᵀ M (2×4), then Y = Z A (2×2).
-                        let z0: [f32; 4] =
-                            std::array::from_fn(|j| mx[j][tx] + mx[4 + j][tx] + mx[8 + j][tx]);
-                        let z1: [f32; 4] =
-                            std::array::from_fn(|j| mx[4 + j][tx] - mx[8 + j][tx] - mx[12 + j][tx]);
-                        r0[2 * tx] = z0[0] + z0[1] + z0[2];
-                        r0[2 * tx + 1] = z0[1] - z0[2] - z0[3];
-                        r1[2 * tx] = z1[0] + z1[1] + z1[2];
-                        r1[2 * tx + 1] = z1[1] - z1[2] - z1[3];
+                        // Z = Aᵀ M (2×4): `at` on each column; then Y = Z A (2×2): on each row.
+                        let z: [[f32; 2]; 4] = std::array::from_fn(|j| {
+                            at([mx[j][tx], mx[4 + j][tx], mx[8 + j][tx], mx[12 + j][tx]])
+                        });
+                        let y0 = at([z[0][0], z[1][0], z[2][0], z[3][0]]);
+                        let y1 = at([z[0][1], z[1][1], z[2][1], z[3][1]]);
+                        (r0[2 * tx], r0[2 * tx + 1]) = (y0[0], y0[1]);
+                        (r1[2 * tx], r1[2 * tx + 1]) = (y1[0], y1[1]);
                     }
                     for (i, row) in [&*r0, &*r1].into_iter().enumerate() {
                         let oy = 2 * ty + i;
@@ -169,19 +172,9 @@ impl Winograd {
                             break;
                         }
                         let dst = &mut out[oy * w..(oy + 1) * w];
-                        let src = &row[..w];
-                        match residual {
-                            Some(r) => {
-                                let res = &r.data[o * h * w + oy * w..][..w];
-                                for ((d, &v), &r) in dst.iter_mut().zip(src).zip(res) {
-                                    *d = v + b + r;
-                                }
-                            }
-                            None => dst.iter_mut().zip(src).for_each(|(d, &v)| *d = v + b),
-                        }
-                        if relu {
-                            dst.iter_mut().for_each(|v| *v = v.max(0.0));
-                        }
+                        dst.copy_from_slice(&row[..w]);
+                        let res = residual.map(|r| &r.data[o * h * w + oy * w..][..w]);
+                        bias_residual_relu(dst, b, res, relu);
                     }
                 }
             },
