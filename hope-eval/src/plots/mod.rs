@@ -7,6 +7,7 @@ mod bars;
 mod curves;
 mod heatmap;
 mod overlay;
+mod series;
 mod views3d;
 
 use std::path::{Path, PathBuf};
@@ -20,6 +21,7 @@ pub use self::bars::BarChart;
 pub use self::curves::{Curve, CurvePlot};
 pub use self::heatmap::HeatMap;
 pub use self::overlay::{overlay_2d, Overlay2d};
+pub use self::series::{Series, SeriesPanel, SeriesPlot};
 pub use self::views3d::TwoViews3d;
 use crate::error::{EvalError, Result};
 use crate::report::write_atomic;

@@ -1,6 +1,9 @@
 //! A report folder: `metrics.json`, `per_joint.csv`, `curves.csv` and `report.md` (plus the plots,
 //! with the `plots` feature). Every file is written to a temporary name and renamed into place.
 
+#[cfg(feature = "plots")]
+mod figures;
+
 use std::path::{Path, PathBuf};
 
 use hope_geom::skeleton::{HOPE_JOINT_NAMES, NUM_HAND_JOINTS};
@@ -10,6 +13,9 @@ use crate::breakdown::{breakdown, Breakdown};
 use crate::error::{EvalError, Result};
 use crate::pck::Measures;
 use crate::pcp::PcpCurve;
+
+#[cfg(feature = "plots")]
+pub use figures::figures;
 
 /// The name of keypoint `j` in HOPE order (`corner_0` … for object corners, `kp_j` beyond).
 pub fn keypoint_name(j: usize) -> String {
