@@ -15,6 +15,13 @@ pub const NETWORK_IMAGE_SIZE: u32 = 224;
 /// crate's triangle (bilinear) filter, which like PIL's bilinear widens its support when
 /// shrinking. Values can differ from PIL's by a few 1/255.
 pub fn network_input(path: &Path, size: u32) -> Result<Vec<f32>> {
+    Ok(chw_from_rgb(&resized_rgb(path, size)?, size))
+}
+
+/// Decodes `path` (JPEG or PNG) and resizes it to `size × size` (as [`network_input`]),
+/// returning interleaved RGB bytes, row-major (`size · size · 3`). What training pipelines
+/// cache: [`chw_from_rgb`] turns it into the network input exactly.
+pub fn resized_rgb(path: &Path, size: u32) -> Result<Vec<u8>> {
     let img = image::open(path)
         .map_err(|e| DataError::invalid(path, format!("cannot decode image: {e}")))?
         .to_rgb8();
@@ -23,14 +30,24 @@ pub fn network_input(path: &Path, size: u32) -> Result<Vec<f32>> {
     } else {
         image::imageops::resize(&img, size, size, image::imageops::FilterType::Triangle)
     };
+    Ok(img.into_raw())
+}
+
+/// Interleaved RGB bytes of a `size × size` image (as [`resized_rgb`] returns) as channel-major
+/// floats in `[0, 1]` (`ToTensor()`).
+///
+/// # Panics
+/// If `rgb` does not hold `size · size · 3` bytes.
+pub fn chw_from_rgb(rgb: &[u8], size: u32) -> Vec<f32> {
     let plane = (size as usize) * (size as usize);
+    assert_eq!(rgb.len(), 3 * plane, "RGB bytes of a {size}² image");
     let mut chw = vec![0.0f32; 3 * plane];
-    for (i, px) in img.pixels().enumerate() {
-        for (c, &v) in px.0.iter().enumerate() {
+    for (i, px) in rgb.chunks_exact(3).enumerate() {
+        for (c, &v) in px.iter().enumerate() {
             chw[c * plane + i] = f32::from(v) / 255.0;
         }
     }
-    Ok(chw)
+    chw
 }
 
 #[cfg(test)]

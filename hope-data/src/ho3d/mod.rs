@@ -3,6 +3,7 @@
 //! trees. Layout: `{train,evaluation}/SEQ/{rgb,meta}/NNNN.{png|jpg,pkl}`, optional
 //! `train.txt` / `evaluation.txt` listing `SEQ/NNNN`.
 
+pub mod check;
 pub mod meta;
 pub mod prepare;
 pub mod synth;
