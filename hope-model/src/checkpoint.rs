@@ -14,6 +14,10 @@ use crate::ModelError;
 /// Burnpack metadata key holding the [`ModelConfig`] JSON.
 pub const CONFIG_METADATA_KEY: &str = "hope_model_config";
 
+/// Prefix of the tensors a training checkpoint (hope-train's `last.bpk`) carries beside the
+/// model's own: the optimizer state. The loaders here skip them, so such a file loads as a model.
+pub const TRAINING_STATE_PREFIX: &str = "__train.";
+
 /// PyTorch → Burn key renames, applied in order (regex, replacement).
 pub const PYTORCH_KEY_REMAPS: [(&str, &str); 5] = [
     // `nn.DataParallel` (the official scripts under `--gpu`) saves `module.`-prefixed keys.
@@ -99,7 +103,7 @@ pub struct LoadReport {
 
 /// Keys a checkpoint may carry that have no Burn counterpart.
 fn ignorable(key: &str) -> bool {
-    key.ends_with("num_batches_tracked")
+    key.ends_with("num_batches_tracked") || key.starts_with(TRAINING_STATE_PREFIX)
 }
 
 fn pytorch_store(path: &Path) -> PytorchStore {
