@@ -1,18 +1,19 @@
 //! Every ablation variant of the paper (Tables 1–3) trains: a few Adam steps on one fixed batch
-//! lower the loss, on Burn's autodiff device.
+//! lower the loss, on Burn's autodiff device, with the presets' optimizer.
 
-use burn::module::Module;
-use burn::nn::loss::{MseLoss, Reduction};
-use burn::optim::{AdamConfig, GradientsParams};
-use burn::prelude::*;
-use burn::tensor::Distribution;
 use hope_model::adjacency::AdjacencyInit;
+use hope_model::burn::module::Module;
+use hope_model::burn::nn::loss::{MseLoss, Reduction};
+use hope_model::burn::optim::GradientsParams;
+use hope_model::burn::prelude::*;
+use hope_model::burn::tensor::Distribution;
 use hope_model::graph_net::GraphNetConfig;
 use hope_model::graph_unet::GraphUNetConfig;
 use hope_model::hopenet::HopeNetConfig;
 use hope_model::lifter::{Lifter, LifterConfig};
 use hope_model::mlp::FullyConnectedConfig;
 use hope_model::node_pool::Pooling;
+use hope_train::config::AdamSettings;
 
 const STEPS: usize = 20;
 /// The paper's initial learning rate.
@@ -20,7 +21,8 @@ const LEARNING_RATE: f64 = 1e-3;
 
 /// Loss before the first and after the last of `STEPS` Adam steps.
 fn train<M: Module>(mut model: M, forward: impl Fn(&M) -> Tensor<1>) -> (f32, f32, M) {
-    let mut opt = AdamConfig::new().with_epsilon(1e-8).init();
+    // The presets' Adam: PyTorch's defaults (ε 1e-8).
+    let mut opt = AdamSettings::new(LEARNING_RATE).adam().init();
     let first = forward(&model).into_scalar::<f32>();
     for _ in 0..STEPS {
         let loss = forward(&model);
@@ -86,7 +88,7 @@ fn every_lifter_variant_trains() {
 
 /// With the official normalisation an all-zero adjacency has degree ε, so the first Adam step
 /// pushes some column sums below zero and `(Σ + ε)^-½` is NaN from then on. PyTorch does the same
-/// with the official `GraphUNet` (`tests/fixtures/parity/check_zeros_init.py`, torch 2.15: a
+/// with the official `GraphUNet` (`hope-model/tests/fixtures/parity/check_zeros_init.py`, torch 2.15: a
 /// finite first loss, then NaN, at lr 1e-2, 1e-3 and 1e-4) — the paper's Table 3 reports this
 /// initialisation as a failure (92805 mm).
 /// The variant still runs: its first loss and gradients are finite.

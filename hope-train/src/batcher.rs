@@ -1,0 +1,125 @@
+//! A HOPE `.npy` split in memory, and batches of it as tensors.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use hope_data::HopeSplit;
+use hope_model::burn::prelude::*;
+
+use crate::pipeline::{FrameCache, ImageSource};
+use crate::{Result, TrainError};
+
+/// Keypoints per frame: 21 hand joints and 8 box corners.
+pub const NODES: usize = 29;
+
+/// A split's labels (as float32, what the network sees) and, when needed, its images.
+#[derive(Debug, Clone)]
+pub struct SplitData {
+    /// The split's name.
+    pub name: String,
+    /// Frames.
+    pub frames: usize,
+    /// `N × 29 × 2` pixels.
+    pub points2d: Vec<f32>,
+    /// `N × 29 × 3`, units of the labels.
+    pub points3d: Vec<f32>,
+    /// The image paths, resolved against the image root.
+    pub image_paths: Vec<PathBuf>,
+    /// The images as network input (when the run needs them).
+    pub images: Option<Arc<ImageSource>>,
+}
+
+impl SplitData {
+    /// Reads split `split` of the HOPE `.npy` folder `dir` (what `cargo xtask prepare` writes).
+    /// Relative image paths are resolved against `image_root` (default: the current directory,
+    /// as the official loader does). With `image_size`, the images are read at that size through
+    /// `cache` (if any); without, only the labels are kept.
+    pub fn load(
+        dir: &Path,
+        split: &str,
+        image_root: Option<&Path>,
+        image_size: Option<u32>,
+        cache: Option<FrameCache>,
+    ) -> Result<Self> {
+        if HopeSplit::paths(dir, split).iter().any(|p| !p.is_file()) {
+            return Err(TrainError::MissingSplit {
+                dir: dir.to_path_buf(),
+                split: split.to_string(),
+            });
+        }
+        let s = HopeSplit::load(dir, split)?;
+        if !s.is_empty() && s.keypoints != NODES {
+            return Err(TrainError::Config(format!(
+                "{}: split '{split}' has {} keypoints per frame; HOPE-Net trains on {NODES} (21 hand joints + 8 corners)",
+                dir.display(),
+                s.keypoints
+            )));
+        }
+        let image_paths = resolve_images(&s.images, image_root);
+        let images =
+            image_size.map(|size| Arc::new(ImageSource::new(image_paths.clone(), size, cache)));
+        Ok(Self {
+            name: split.to_string(),
+            frames: s.len(),
+            points2d: s.points2d.iter().map(|&v| v as f32).collect(),
+            points3d: s.points3d.iter().map(|&v| v as f32).collect(),
+            image_paths,
+            images,
+        })
+    }
+
+    /// The `dim`-D labels of `rows`, row-major.
+    pub fn rows(&self, rows: &[usize], dim: usize) -> Vec<f32> {
+        let values = if dim == 2 {
+            &self.points2d
+        } else {
+            &self.points3d
+        };
+        let per = NODES * dim;
+        rows.iter()
+            .flat_map(|&r| values[r * per..(r + 1) * per].iter().copied())
+            .collect()
+    }
+
+    /// The `dim`-D labels of `rows` as `[B, 29, dim]` on `device`.
+    pub fn tensor(&self, rows: &[usize], dim: usize, device: &Device) -> Tensor<3> {
+        points_tensor(self.rows(rows, dim), dim, device)
+    }
+}
+
+/// `values` (`B × 29 × dim`, row-major) as `[B, 29, dim]`.
+pub fn points_tensor(values: Vec<f32>, dim: usize, device: &Device) -> Tensor<3> {
+    let b = values.len() / (NODES * dim);
+    Tensor::from_data(TensorData::new(values, [b, NODES, dim]), device)
+}
+
+/// `[B, 3, S, S]` pixels as a tensor.
+pub fn images_tensor(pixels: Vec<f32>, size: usize, device: &Device) -> Tensor<4> {
+    let b = pixels.len() / (3 * size * size);
+    Tensor::from_data(TensorData::new(pixels, [b, 3, size, size]), device)
+}
+
+/// `paths` resolved against `root` (relative ones only).
+pub fn resolve_images(paths: &[String], root: Option<&Path>) -> Vec<PathBuf> {
+    paths
+        .iter()
+        .map(PathBuf::from)
+        .map(|p| match root {
+            Some(r) if p.is_relative() => r.join(p),
+            _ => p,
+        })
+        .collect()
+}
+
+/// An epoch's rows cut into batches of `batch` (the last one possibly smaller).
+pub fn batches(order: &[usize], batch: usize) -> Vec<Vec<usize>> {
+    order.chunks(batch.max(1)).map(<[usize]>::to_vec).collect()
+}
+
+/// Tensor values as a vector.
+pub fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data()
+        .convert::<f32>()
+        .try_into_vec::<f32>()
+        .expect("float32 data after convert")
+}

@@ -1,0 +1,562 @@
+//! [`TrainingConfig`]: everything a run depends on, with the `official` and `paper` presets.
+//!
+//! Sources cited in the presets: the paper (`shared/paper/hope-net.tex`, Section 4) and the
+//! official repository `bardiadoosti/HOPE` (`HOPE.py`, `Graph.py`, `run_train.sh`,
+//! `utils/options.py`); see `shared/docs/training.md`.
+
+use std::path::Path;
+
+use hope_model::burn::optim::decay::WeightDecayConfig;
+use hope_model::burn::optim::AdamConfig;
+use hope_model::burn::prelude::*;
+use hope_model::checkpoint::ModelConfig;
+use hope_model::graph_unet::GraphUNetConfig;
+use hope_model::hopenet::HopeNetConfig;
+use hope_model::lifter::LifterConfig;
+use hope_model::mlp::FullyConnectedConfig;
+use hope_model::resnet::ResNetDepth;
+
+use crate::schedule::StepLr;
+use crate::stage::{Stage, StageSelection};
+use crate::{Result, TrainError};
+
+/// Name of the training split in a HOPE `.npy` folder.
+pub const TRAIN_SPLIT: &str = "train";
+/// Name of the validation split.
+pub const VAL_SPLIT: &str = "val";
+/// The image side HOPE-Net is trained at by the official code and the paper (`Resize((224, 224))`).
+pub const DEFAULT_IMAGE_SIZE: usize = 224;
+
+/// Adam's hyper-parameters (PyTorch's names and meaning).
+#[derive(Config, Debug, PartialEq)]
+pub struct AdamSettings {
+    /// Initial learning rate.
+    pub lr: f64,
+    /// First-moment decay.
+    #[config(default = 0.9)]
+    pub beta_1: f32,
+    /// Second-moment decay.
+    #[config(default = 0.999)]
+    pub beta_2: f32,
+    /// Added to the denominator. PyTorch's default, 1e-8 (Burn's own default is 1e-5).
+    #[config(default = 1e-8)]
+    pub epsilon: f32,
+    /// L2 penalty added to the gradient (PyTorch's `Adam(weight_decay=…)`), 0 for none.
+    #[config(default = 0.0)]
+    pub weight_decay: f32,
+}
+
+impl AdamSettings {
+    /// Burn's Adam with these settings.
+    pub fn adam(&self) -> AdamConfig {
+        let config = AdamConfig::new()
+            .with_beta_1(self.beta_1)
+            .with_beta_2(self.beta_2)
+            .with_epsilon(self.epsilon);
+        if self.weight_decay > 0.0 {
+            config.with_weight_decay(Some(WeightDecayConfig::new(self.weight_decay)))
+        } else {
+            config
+        }
+    }
+}
+
+/// Weights of the three loss terms (each an MSE): `init2d · L_init2D + refined2d · L_2D +
+/// points3d · L_3D`.
+#[derive(Config, Debug, PartialEq)]
+pub struct LossWeights {
+    /// The encoder's initial 2D (the paper's α).
+    pub init2d: f64,
+    /// GraphNet's refined 2D (the paper's β).
+    pub refined2d: f64,
+    /// The 3D output.
+    pub points3d: f64,
+}
+
+/// One stage of a run.
+#[derive(Config, Debug, PartialEq)]
+pub struct StageConfig {
+    /// What it trains.
+    pub stage: Stage,
+    /// Epochs (passes over the training split).
+    pub epochs: usize,
+    /// Frames per step (the last batch of an epoch may be smaller, as PyTorch's `DataLoader`).
+    pub batch: usize,
+    /// The optimizer (a fresh Adam at the start of each stage).
+    pub optimizer: AdamSettings,
+    /// The learning-rate schedule, stepped once per epoch.
+    pub schedule: StepLr,
+    /// Loss weights (terms the stage does not produce are ignored).
+    pub loss: LossWeights,
+    /// σ of the Gaussian noise added to the ground-truth 2D input of the Graph U-Net stage, in
+    /// pixels (0 for none).
+    #[config(default = 0.0)]
+    pub noise_px: f64,
+}
+
+/// Everything a run depends on. Printed at start and written as `RUN/config.json`; a resumed run
+/// must have the same.
+#[derive(Config, Debug)]
+pub struct TrainingConfig {
+    /// Where the values come from: `official`, `paper`, or a file name.
+    pub preset: String,
+    /// The network.
+    pub model: ModelConfig,
+    /// The stages, run in order.
+    pub stages: Vec<StageConfig>,
+    /// Side of the square network input in pixels (ResNet's adaptive pooling accepts any).
+    #[config(default = 224)]
+    pub image_size: usize,
+    /// Seeds the initial weights, the data order and the noise.
+    #[config(default = 2020)]
+    pub seed: u64,
+    /// Validate every this many epochs (and after each stage's last epoch); 0 for never.
+    #[config(default = 1)]
+    pub val_every: usize,
+    /// Write `last.bpk` every this many epochs (and after each stage's last epoch).
+    #[config(default = 1)]
+    pub checkpoint_every: usize,
+    /// Numbered checkpoints (`checkpoint-<step>.bpk`) kept beside `last.bpk`; 0 for none.
+    #[config(default = 0)]
+    pub keep: usize,
+    /// Millimetres per unit of the 3D labels, for validation MPJPE in mm (1 for FPHA, 1000 for
+    /// HO-3D and ObMan, whose labels are metres).
+    #[config(default = 1.0)]
+    pub mm_per_unit: f64,
+}
+
+/// The presets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Preset {
+    /// What the released code runs.
+    Official,
+    /// Section 4 of the paper.
+    Paper,
+}
+
+impl std::str::FromStr for Preset {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "official" => Ok(Self::Official),
+            "paper" => Ok(Self::Paper),
+            _ => Err(format!("unknown preset '{s}': expected official or paper")),
+        }
+    }
+}
+
+impl Preset {
+    /// `official` or `paper`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Official => "official",
+            Self::Paper => "paper",
+        }
+    }
+
+    /// The encoder a HOPE-Net gets when none is named: the official `HopeNet` builds ResNet50
+    /// (`models/hopenet.py`; the author confirms it in repo issues #13 and #17), the paper reports
+    /// ResNet10.
+    pub fn default_encoder(&self) -> ResNetDepth {
+        match self {
+            Self::Official => ResNetDepth::ResNet50,
+            Self::Paper => ResNetDepth::ResNet10,
+        }
+    }
+
+    /// The preset's settings for one stage.
+    pub fn stage(&self, stage: Stage) -> StageConfig {
+        match self {
+            // `run_train.sh`: batch 64, lr 0.001, lr_step 100, gamma 0.9, 5000 epochs;
+            // `HOPE.py`: `optim.Adam(model.parameters(), lr=args.learning_rate)` (PyTorch's
+            // defaults otherwise), `StepLR` stepped once per epoch, loss
+            // `0.01·MSE(init 2D) + 0.01·MSE(2D) + 1·MSE(3D)`; `Graph.py` trains GraphUNet alone on
+            // clean ground-truth 2D with MSE. The code has no encoder-only or graph-only stage:
+            // those get the same optimizer and schedule and the code's weights for their terms.
+            Self::Official => {
+                let loss = match stage {
+                    Stage::Encoder => LossWeights::new(0.01, 0.0, 0.0),
+                    Stage::GraphUNet => LossWeights::new(0.0, 0.0, 1.0),
+                    Stage::GraphNet => LossWeights::new(0.0, 0.01, 1.0),
+                    Stage::EndToEnd => LossWeights::new(0.01, 0.01, 1.0),
+                };
+                StageConfig::new(
+                    stage,
+                    5000,
+                    64,
+                    AdamSettings::new(1e-3),
+                    StepLr::new(100, 0.9),
+                    loss,
+                )
+            }
+            // Section 4: α = β = 0.1; the ResNet with lr 0.001 ×0.9 every 100 epochs for 5000
+            // epochs; the graph network with lr 0.001 ×0.1 every 4000 epochs for 10,000 epochs,
+            // its Graph U-Net on ground-truth 2D + N(0, 10²) px; then 5000 epochs end to end (no
+            // rate given: the encoder's). No optimizer or batch size is named: Adam and 64 from the
+            // code.
+            Self::Paper => {
+                let encoder_schedule = StepLr::new(100, 0.9);
+                let graph_schedule = StepLr::new(4000, 0.1);
+                let (epochs, schedule, loss, noise) = match stage {
+                    Stage::Encoder => {
+                        (5000, encoder_schedule, LossWeights::new(0.1, 0.0, 0.0), 0.0)
+                    }
+                    Stage::GraphUNet => (
+                        10_000,
+                        graph_schedule,
+                        LossWeights::new(0.0, 0.0, 1.0),
+                        10.0,
+                    ),
+                    Stage::GraphNet => {
+                        (10_000, graph_schedule, LossWeights::new(0.0, 0.1, 1.0), 0.0)
+                    }
+                    Stage::EndToEnd => {
+                        (5000, encoder_schedule, LossWeights::new(0.1, 0.1, 1.0), 0.0)
+                    }
+                };
+                StageConfig::new(stage, epochs, 64, AdamSettings::new(1e-3), schedule, loss)
+                    .with_noise_px(noise)
+            }
+        }
+    }
+
+    /// The preset's stage sequence for `model` (`--stage all`).
+    pub fn stages(&self, model: &ModelConfig) -> Vec<Stage> {
+        match (self, model) {
+            (_, ModelConfig::Lifter(_)) => vec![Stage::GraphUNet],
+            (Self::Official, ModelConfig::HopeNet(_)) => vec![Stage::EndToEnd],
+            (Self::Paper, ModelConfig::HopeNet(_)) => Stage::ALL.to_vec(),
+        }
+    }
+
+    /// The preset's full config for `model` and the stages selected.
+    pub fn config(&self, model: ModelConfig, selection: StageSelection) -> Result<TrainingConfig> {
+        let stages = match selection {
+            StageSelection::All => self.stages(&model),
+            StageSelection::One(stage) => vec![stage],
+        };
+        let config = TrainingConfig::new(
+            self.name().into(),
+            model,
+            stages.into_iter().map(|s| self.stage(s)).collect(),
+        );
+        config.validate()?;
+        Ok(config)
+    }
+}
+
+/// `--model`: which network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    /// The full cascade (images in).
+    HopeNet,
+    /// The Adaptive Graph U-Net (2D in).
+    GraphUNet,
+    /// The stand-alone GraphNet, 2D → 3D (Table 1's adaptive graph convolution).
+    GraphNet,
+    /// Three fully connected layers (Table 1's baseline).
+    FullyConnected,
+}
+
+impl std::str::FromStr for ModelKind {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "hopenet" => Ok(Self::HopeNet),
+            "graphunet" => Ok(Self::GraphUNet),
+            "graphnet" => Ok(Self::GraphNet),
+            "fully-connected" => Ok(Self::FullyConnected),
+            _ => Err(format!(
+                "unknown model '{s}': expected hopenet, graphunet, graphnet or fully-connected"
+            )),
+        }
+    }
+}
+
+impl ModelKind {
+    /// The network's config (`encoder` matters for HOPE-Net only).
+    pub fn config(&self, encoder: ResNetDepth) -> ModelConfig {
+        match self {
+            Self::HopeNet => ModelConfig::HopeNet(HopeNetConfig::with_depth(encoder)),
+            Self::GraphUNet => ModelConfig::Lifter(LifterConfig::GraphUNet(GraphUNetConfig::new())),
+            Self::GraphNet => ModelConfig::graph_net(),
+            Self::FullyConnected => {
+                ModelConfig::Lifter(LifterConfig::FullyConnected(FullyConnectedConfig::new()))
+            }
+        }
+    }
+}
+
+/// Parses `resnet10`, `resnet18` or `resnet50`.
+pub fn parse_encoder(s: &str) -> std::result::Result<ResNetDepth, String> {
+    [
+        ResNetDepth::ResNet10,
+        ResNetDepth::ResNet18,
+        ResNetDepth::ResNet50,
+    ]
+    .into_iter()
+    .find(|d| d.name() == s)
+    .ok_or_else(|| format!("unknown encoder '{s}': expected resnet10, resnet18 or resnet50"))
+}
+
+/// Command-line changes to a config (`None` keeps the config's value).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overrides {
+    /// Epochs of every stage.
+    pub epochs: Option<usize>,
+    /// Batch of every stage.
+    pub batch: Option<usize>,
+    /// Initial learning rate of every stage.
+    pub lr: Option<f64>,
+    /// Image side.
+    pub image_size: Option<usize>,
+    /// Seed.
+    pub seed: Option<u64>,
+    /// Validation cadence (epochs).
+    pub val_every: Option<usize>,
+    /// Checkpoint cadence (epochs).
+    pub checkpoint_every: Option<usize>,
+    /// Numbered checkpoints kept.
+    pub keep: Option<usize>,
+    /// Millimetres per label unit.
+    pub mm_per_unit: Option<f64>,
+}
+
+impl Overrides {
+    /// Whether nothing is overridden.
+    pub fn is_empty(&self) -> bool {
+        self == &Self::default()
+    }
+}
+
+impl TrainingConfig {
+    /// Reads a config from JSON (`--config FILE.json`).
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(TrainError::io(path))?;
+        let config: Self = serde_json::from_str(&text)
+            .map_err(|e| TrainError::Config(format!("{}: {e}", path.display())))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// The config as pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a config serialises")
+    }
+
+    /// Applies command-line overrides.
+    pub fn with_overrides(mut self, o: &Overrides) -> Result<Self> {
+        for s in &mut self.stages {
+            if let Some(e) = o.epochs {
+                s.epochs = e;
+            }
+            if let Some(b) = o.batch {
+                s.batch = b;
+            }
+            if let Some(lr) = o.lr {
+                s.optimizer.lr = lr;
+            }
+        }
+        macro_rules! set {
+            ($($field:ident),*) => { $(if let Some(v) = o.$field { self.$field = v; })* };
+        }
+        set!(
+            image_size,
+            seed,
+            val_every,
+            checkpoint_every,
+            keep,
+            mm_per_unit
+        );
+        self.validate()?;
+        Ok(self)
+    }
+
+    /// Checks that the config can run: at least one stage, non-zero batches and sizes, and
+    /// stages that exist for the model.
+    pub fn validate(&self) -> Result<()> {
+        let fail = |m: String| Err(TrainError::Config(m));
+        if self.stages.is_empty() {
+            return fail("no stage".into());
+        }
+        if self.image_size < 16 {
+            return fail(format!(
+                "image_size {} is too small (≥ 16 px)",
+                self.image_size
+            ));
+        }
+        if self.checkpoint_every == 0 {
+            return fail("checkpoint_every must be ≥ 1".into());
+        }
+        if !(self.mm_per_unit > 0.0) {
+            return fail(format!("mm_per_unit must be > 0, got {}", self.mm_per_unit));
+        }
+        for (i, s) in self.stages.iter().enumerate() {
+            if s.batch == 0 {
+                return fail(format!("stage {i} ({}): batch 0", s.stage.name()));
+            }
+            if !(s.optimizer.lr > 0.0) || s.schedule.step_size == 0 {
+                return fail(format!(
+                    "stage {i} ({}): learning rate {} and step size {} must be > 0",
+                    s.stage.name(),
+                    s.optimizer.lr,
+                    s.schedule.step_size
+                ));
+            }
+            if matches!(self.model, ModelConfig::Lifter(_)) && s.stage != Stage::GraphUNet {
+                return fail(format!(
+                    "stage {i} ({}): a {} takes 2D keypoints; its only stage is graphunet (2D → 3D on ground-truth 2D)",
+                    s.stage.name(),
+                    self.model.describe()
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether any stage needs images.
+    pub fn needs_images(&self) -> bool {
+        self.stages.iter().any(|s| s.stage.needs_images())
+    }
+
+    /// Fields that differ from `other`, one line each (`path: self → other`).
+    pub fn differences(&self, other: &TrainingConfig) -> Vec<String> {
+        let a = serde_json::to_value(self).expect("serialises");
+        let b = serde_json::to_value(other).expect("serialises");
+        let mut out = Vec::new();
+        diff_json("", &a, &b, &mut out);
+        out
+    }
+}
+
+fn diff_json(path: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            for k in keys {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                diff_json(
+                    &p,
+                    x.get(k).unwrap_or(&Value::Null),
+                    y.get(k).unwrap_or(&Value::Null),
+                    out,
+                );
+            }
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
+            for (i, (u, v)) in x.iter().zip(y).enumerate() {
+                diff_json(&format!("{path}[{i}]"), u, v, out);
+            }
+        }
+        _ if a != b => out.push(format!("  {path}: {a} → {b}")),
+        _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_hold_the_cited_values() {
+        let official = Preset::Official
+            .config(
+                ModelKind::HopeNet.config(Preset::Official.default_encoder()),
+                StageSelection::All,
+            )
+            .unwrap();
+        assert_eq!(official.stages.len(), 1);
+        let s = &official.stages[0];
+        assert_eq!(s.stage, Stage::EndToEnd);
+        assert_eq!((s.epochs, s.batch), (5000, 64));
+        assert_eq!(s.optimizer, AdamSettings::new(1e-3));
+        assert_eq!(
+            (s.optimizer.beta_1, s.optimizer.beta_2, s.optimizer.epsilon),
+            (0.9, 0.999, 1e-8)
+        );
+        assert_eq!(s.schedule, StepLr::new(100, 0.9));
+        assert_eq!(s.loss, LossWeights::new(0.01, 0.01, 1.0));
+        assert_eq!(s.noise_px, 0.0);
+        assert_eq!(official.image_size, DEFAULT_IMAGE_SIZE);
+        assert_eq!(official.model.describe(), "hopenet (resnet50)");
+
+        let paper = Preset::Paper
+            .config(
+                ModelKind::HopeNet.config(Preset::Paper.default_encoder()),
+                StageSelection::All,
+            )
+            .unwrap();
+        let kinds: Vec<Stage> = paper.stages.iter().map(|s| s.stage).collect();
+        assert_eq!(kinds, Stage::ALL.to_vec());
+        assert_eq!(paper.stages[0].loss.init2d, 0.1);
+        assert_eq!(paper.stages[1].noise_px, 10.0);
+        assert_eq!(paper.stages[1].schedule, StepLr::new(4000, 0.1));
+        assert_eq!(paper.stages[1].epochs, 10_000);
+        assert_eq!(paper.stages[3].loss, LossWeights::new(0.1, 0.1, 1.0));
+        assert_eq!(paper.model.describe(), "hopenet (resnet10)");
+    }
+
+    #[test]
+    fn config_json_round_trips_and_differences_are_listed() {
+        let config = Preset::Paper
+            .config(
+                ModelKind::HopeNet.config(ResNetDepth::ResNet10),
+                StageSelection::All,
+            )
+            .unwrap();
+        let back: TrainingConfig = serde_json::from_str(&config.to_json()).unwrap();
+        assert_eq!(back.to_json(), config.to_json());
+        assert!(config.differences(&back).is_empty());
+
+        let changed = back
+            .with_overrides(&Overrides {
+                batch: Some(8),
+                seed: Some(7),
+                ..Default::default()
+            })
+            .unwrap();
+        let diff = config.differences(&changed);
+        assert!(
+            diff.iter().any(|l| l.contains("stages[0].batch: 64 → 8")),
+            "{diff:?}"
+        );
+        assert!(
+            diff.iter().any(|l| l.contains("seed: 2020 → 7")),
+            "{diff:?}"
+        );
+        assert_eq!(diff.len(), 5, "{diff:?}");
+    }
+
+    #[test]
+    fn lifters_train_only_the_graph_unet_stage() {
+        let err = Preset::Official
+            .config(
+                ModelKind::GraphUNet.config(ResNetDepth::ResNet10),
+                StageSelection::One(Stage::Encoder),
+            )
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("graphunet") && err.contains("encoder"),
+            "{err}"
+        );
+        let lift = Preset::Paper
+            .config(
+                ModelKind::FullyConnected.config(ResNetDepth::ResNet10),
+                StageSelection::All,
+            )
+            .unwrap();
+        assert_eq!(lift.stages[0].stage, Stage::GraphUNet);
+        assert_eq!(lift.stages[0].noise_px, 10.0);
+        let zero = Overrides {
+            batch: Some(0),
+            ..Default::default()
+        };
+        assert!(lift.with_overrides(&zero).is_err());
+    }
+}

@@ -1,0 +1,36 @@
+#![doc = include_str!("../README.md")]
+
+//! HOPE-Net training (Doosti et al., CVPR 2020, Section 4) on Burn 0.22, and the application
+//! layer where hope-data's datasets meet hope-model's networks.
+//!
+//! - [`config`]: [`TrainingConfig`] with the `official` and `paper` presets, each value cited.
+//! - [`stage`]: encoder, Graph U-Net, graph part, end to end.
+//! - [`loss`], [`schedule`]: the three-part MSE loss; PyTorch's StepLR stepped per epoch.
+//! - [`batcher`], [`pipeline`]: splits in memory; images decoded ahead and cached.
+//! - [`train`](mod@train), [`state`], [`metrics`], [`validate`]: the loop, bit-exact
+//!   checkpoints and resume, `metrics.csv` and curves, validation in px and mm.
+//! - [`predict`], [`eval`]: running a checkpoint over images or keypoints, and reports with the
+//!   noise-robustness experiment.
+
+pub mod batcher;
+pub mod config;
+pub mod device;
+pub mod error;
+pub mod eval;
+pub mod interrupt;
+pub mod loss;
+pub mod metrics;
+pub mod pipeline;
+pub mod predict;
+pub mod rng;
+pub mod schedule;
+pub mod stage;
+pub mod state;
+pub mod train;
+pub mod validate;
+
+pub use config::{ModelKind, Overrides, Preset, StageConfig, TrainingConfig};
+pub use device::DeviceKind;
+pub use error::{Result, TrainError};
+pub use stage::{Stage, StageSelection};
+pub use train::{train, TrainOptions, TrainSummary};

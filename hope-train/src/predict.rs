@@ -1,0 +1,244 @@
+//! Running a checkpoint over images or 2D keypoints: [`Runner`], and [`predict`] writing the
+//! predictions as float64 `.npy` (what `cargo xtask predict` does).
+
+use std::path::{Path, PathBuf};
+
+use hope_data::frame::network_input;
+use hope_data::npy::{f64_array_bytes, read_strings, write_atomic};
+use hope_model::burn::prelude::*;
+use hope_model::checkpoint::{load_checkpoint, Model, ModelConfig};
+use hope_model::inference::{GraphUNetInference, HopeNetInference, HopeNetPrediction};
+use hope_model::lifter::Lifter;
+use rayon::prelude::*;
+
+use crate::batcher::{points_tensor, resolve_images, values, NODES};
+use crate::config::DEFAULT_IMAGE_SIZE;
+use crate::device::DeviceKind;
+use crate::{Result, TrainError};
+
+/// Predictions for a whole input, row-major float32 as computed.
+#[derive(Debug, Default, Clone)]
+pub struct Predictions {
+    /// Frames.
+    pub frames: usize,
+    /// HOPE-Net's encoder 2D (`N×29×2`), empty for lifters.
+    pub points2d_init: Vec<f32>,
+    /// HOPE-Net's refined 2D, empty for lifters.
+    pub points2d: Vec<f32>,
+    /// `N×29×3`.
+    pub points3d: Vec<f32>,
+}
+
+/// Frames from which lifting runs on Burn, and its batch size there (`cargo bench -p
+/// hope-model`: at batch 512 Burn's node-major GEMMs take 3.5 ms, the engine's per-sample loops
+/// 6.9 ms; at batch 1, 124 µs against 27 µs).
+pub const LIFT_BATCH: usize = 512;
+
+/// A loaded checkpoint ready for inference. On the CPU it uses the plain-Rust engines of
+/// `hope_model::inference` (HOPE-Net with its BatchNorms folded and each convolution one matrix
+/// product; the Graph U-Net, alone or as HOPE-Net's last stage, as loops); networks the engines
+/// do not cover (gPool, the other lifters) and other devices run on Burn.
+pub struct Runner {
+    model: Model,
+    /// What was loaded.
+    pub config: ModelConfig,
+    lift_engine: Option<GraphUNetInference>,
+    image_engine: Option<HopeNetInference>,
+    device: Device,
+    batch: usize,
+    image_size: u32,
+}
+
+impl Runner {
+    /// Loads `checkpoint` (a PyTorch file into `config`, or a Burnpack model or hope-train
+    /// checkpoint with its own config) onto `device`; `batch` frames per forward pass. Images are
+    /// resized to the size a hope-train checkpoint was trained at, else 224.
+    pub fn load(
+        checkpoint: &Path,
+        config: &ModelConfig,
+        batch: usize,
+        device: DeviceKind,
+    ) -> Result<Self> {
+        let dev = device.device()?;
+        let (model, config) = load_checkpoint(checkpoint, config, &dev)?;
+        let (lift_engine, image_engine) = if device.is_cpu() {
+            let unet = match &model {
+                Model::HopeNet(m) => Some(&m.graphunet),
+                Model::Lifter(Lifter::GraphUNet(m)) => Some(m),
+                Model::Lifter(_) => None,
+            };
+            let image = match &model {
+                Model::HopeNet(m) => HopeNetInference::new(m).ok(),
+                Model::Lifter(_) => None,
+            };
+            (unet.and_then(|m| GraphUNetInference::new(m).ok()), image)
+        } else {
+            (None, None)
+        };
+        Ok(Self {
+            model,
+            config,
+            lift_engine,
+            image_engine,
+            device: dev,
+            batch: batch.max(1),
+            image_size: crate::state::trained_image_size(checkpoint)
+                .unwrap_or(DEFAULT_IMAGE_SIZE as u32),
+        })
+    }
+
+    /// Images are resized to `size × size` (default: the size a hope-train checkpoint was
+    /// trained at, else 224).
+    pub fn with_image_size(mut self, size: u32) -> Self {
+        self.image_size = size;
+        self
+    }
+
+    /// The image side the network runs at.
+    pub fn image_size(&self) -> u32 {
+        self.image_size
+    }
+
+    /// Whether the model takes images.
+    pub fn is_hopenet(&self) -> bool {
+        matches!(self.model, Model::HopeNet(_))
+    }
+
+    /// HOPE-Net over images, in batches, images decoded in parallel; `progress` is called with
+    /// the frames done after each batch.
+    pub fn images(
+        &self,
+        paths: &[PathBuf],
+        mut progress: impl FnMut(usize),
+    ) -> Result<Predictions> {
+        let Model::HopeNet(net) = &self.model else {
+            return Err(TrainError::Config(format!(
+                "images need a HOPE-Net checkpoint; {} takes 2D keypoints",
+                self.config.describe()
+            )));
+        };
+        let mut out = Predictions {
+            frames: paths.len(),
+            ..Default::default()
+        };
+        let s = self.image_size as usize;
+        for chunk in paths.chunks(self.batch) {
+            let pixels = image_pixels(chunk, self.image_size)?;
+            let o = match &self.image_engine {
+                Some(engine) => engine.forward(&pixels, s, s),
+                None => {
+                    let images = Tensor::<4>::from_data(
+                        TensorData::new(pixels, [chunk.len(), 3, s, s]),
+                        &self.device,
+                    );
+                    let o = net.forward(images);
+                    HopeNetPrediction {
+                        points2d_init: values(o.points2d_init),
+                        points2d: values(o.points2d),
+                        points3d: values(o.points3d),
+                    }
+                }
+            };
+            out.points2d_init.extend(o.points2d_init);
+            out.points2d.extend(o.points2d);
+            out.points3d.extend(o.points3d);
+            progress(chunk.len());
+        }
+        Ok(out)
+    }
+
+    /// The 2D → 3D network (a lifter, or HOPE-Net's Graph U-Net stage) over `N×29×2` keypoints:
+    /// on the plain-Rust engine below [`LIFT_BATCH`] frames, on Burn in batches of at least that
+    /// many above.
+    pub fn lift(&self, points2d: &[f64]) -> Result<Vec<f32>> {
+        let frames = points2d.len() / (NODES * 2);
+        if let Some(engine) = self.lift_engine.as_ref().filter(|_| frames < LIFT_BATCH) {
+            let x: Vec<f32> = points2d.iter().map(|&v| v as f32).collect();
+            return Ok(engine.forward(&x));
+        }
+        let mut out = Vec::with_capacity(frames * NODES * 3);
+        let batch = self.batch.max(LIFT_BATCH);
+        for start in (0..frames).step_by(batch) {
+            let end = (start + batch).min(frames);
+            let x: Vec<f32> = points2d[start * NODES * 2..end * NODES * 2]
+                .iter()
+                .map(|&v| v as f32)
+                .collect();
+            let x = points_tensor(x, 2, &self.device);
+            let y = match &self.model {
+                Model::HopeNet(m) => m.graphunet.forward(x),
+                Model::Lifter(m) => m.forward(x),
+            };
+            out.extend(values(y));
+        }
+        Ok(out)
+    }
+}
+
+/// A batch of images as `[B, 3, S, S]` row-major values, decoded in parallel.
+pub fn image_pixels(paths: &[PathBuf], size: u32) -> Result<Vec<f32>> {
+    let images = paths
+        .par_iter()
+        .map(|p| network_input(p, size))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    Ok(images.concat())
+}
+
+/// Image paths of an `images-*.npy` list, resolved against `root`.
+pub fn image_paths(list: &Path, root: Option<&Path>) -> Result<Vec<PathBuf>> {
+    Ok(resolve_images(&read_strings(list)?, root))
+}
+
+/// Writes `values` (`frames × 29 × dim`) as float64 `.npy`, atomically.
+pub fn write_points(path: &Path, frames: usize, dim: usize, values: &[f32]) -> Result<()> {
+    let v: Vec<f64> = values.iter().map(|&x| f64::from(x)).collect();
+    write_atomic(path, &f64_array_bytes(&[frames, NODES, dim], &v))?;
+    Ok(())
+}
+
+/// What to predict from.
+#[derive(Debug, Clone)]
+pub enum PredictInput {
+    /// `N×29×2` keypoints (a lifter's input), row-major.
+    Points2d(Vec<f64>),
+    /// Image files (HOPE-Net's input).
+    Images(Vec<PathBuf>),
+}
+
+/// Runs `runner` over `input` and writes `points3d.npy` (and, for HOPE-Net, `points2d_init.npy`
+/// and `points2d.npy`) into `out` as float64; returns the predictions.
+pub fn predict(
+    runner: &Runner,
+    input: &PredictInput,
+    out: &Path,
+    progress: impl FnMut(usize),
+) -> Result<Predictions> {
+    let predictions = match input {
+        PredictInput::Images(paths) => runner.images(paths, progress)?,
+        PredictInput::Points2d(points) => {
+            if runner.is_hopenet() {
+                return Err(TrainError::Config(
+                    "2D keypoints need a 2D→3D checkpoint (graphunet, graphnet, …); HOPE-Net takes images".into(),
+                ));
+            }
+            Predictions {
+                frames: points.len() / (NODES * 2),
+                points3d: runner.lift(points)?,
+                ..Default::default()
+            }
+        }
+    };
+    std::fs::create_dir_all(out).map_err(TrainError::io(out))?;
+    let n = predictions.frames;
+    write_points(&out.join("points3d.npy"), n, 3, &predictions.points3d)?;
+    if runner.is_hopenet() {
+        write_points(
+            &out.join("points2d_init.npy"),
+            n,
+            2,
+            &predictions.points2d_init,
+        )?;
+        write_points(&out.join("points2d.npy"), n, 2, &predictions.points2d)?;
+    }
+    Ok(predictions)
+}

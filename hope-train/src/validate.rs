@@ -1,0 +1,97 @@
+//! Validation during training: 2D EPE in pixels and 3D MPJPE in millimetres, through hope-eval.
+
+use hope_eval::distance::mpjpe;
+use hope_eval::Keypoints;
+use hope_model::burn::prelude::*;
+use hope_model::checkpoint::Model;
+
+use crate::batcher::{images_tensor, values, SplitData, NODES};
+use crate::stage::Stage;
+use crate::Result;
+
+/// Frames per validation forward pass.
+pub const VAL_BATCH: usize = 32;
+
+/// What a validation pass measured (`None`: the stage does not produce it).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Validation {
+    /// EPE of the encoder's initial 2D, px.
+    pub init2d_px: Option<f64>,
+    /// EPE of the refined 2D, px.
+    pub refined2d_px: Option<f64>,
+    /// MPJPE of the 3D output, mm.
+    pub mpjpe_mm: Option<f64>,
+    /// Whether the MPJPE is the model's own input path (images for HOPE-Net, ground-truth 2D
+    /// for a lifter); `best.bpk` compares MPJPEs of one path only.
+    pub full_path: bool,
+}
+
+fn epe(pred: Vec<f32>, gt: &[f32], dim: usize, scale: f64) -> Result<f64> {
+    let n = gt.len() / (NODES * dim);
+    let k = |v: Vec<f64>| Keypoints::new(v, [n, NODES, dim]);
+    let pred = k(pred.into_iter().map(|v| f64::from(v) * scale).collect())?;
+    let gt = k(gt.iter().map(|&v| f64::from(v) * scale).collect())?;
+    Ok(mpjpe(&pred, &gt, None)?)
+}
+
+/// Validates `model` (evaluation mode: BatchNorm on running statistics, no autodiff) on `split`
+/// as `stage` trains it: the encoder stage measures the initial 2D; the Graph U-Net stage lifts
+/// ground-truth 2D; the others run the cascade from the images.
+pub fn validate(
+    model: &Model,
+    split: &SplitData,
+    stage: Stage,
+    image_size: usize,
+    mm_per_unit: f64,
+) -> Result<Validation> {
+    let model = model.clone().valid();
+    let rows: Vec<usize> = (0..split.frames).collect();
+    let mut init2d = Vec::new();
+    let mut refined2d = Vec::new();
+    let mut points3d = Vec::new();
+    for chunk in rows.chunks(VAL_BATCH) {
+        match (&model, stage) {
+            (Model::Lifter(m), _) => {
+                let device = m.devices()[0].clone();
+                points3d.extend(values(m.forward(split.tensor(chunk, 2, &device).inner())));
+            }
+            (Model::HopeNet(m), Stage::GraphUNet) => {
+                let device = m.graphunet.devices()[0].clone();
+                points3d.extend(values(
+                    m.graphunet.forward(split.tensor(chunk, 2, &device).inner()),
+                ));
+            }
+            (Model::HopeNet(m), _) => {
+                let device = m.resnet.devices()[0].clone();
+                let pixels = split
+                    .images
+                    .as_ref()
+                    .expect("a stage with images loads them")
+                    .batch(chunk)?;
+                let images = images_tensor(pixels, image_size, &device).inner();
+                if stage == Stage::Encoder {
+                    init2d.extend(values(m.resnet.forward(images).0));
+                } else {
+                    let out = m.forward(images);
+                    init2d.extend(values(out.points2d_init));
+                    refined2d.extend(values(out.points2d));
+                    points3d.extend(values(out.points3d));
+                }
+            }
+        }
+    }
+    let measure = |pred: Vec<f32>, gt: &[f32], dim: usize, scale: f64| -> Result<Option<f64>> {
+        if pred.is_empty() {
+            Ok(None)
+        } else {
+            epe(pred, gt, dim, scale).map(Some)
+        }
+    };
+    Ok(Validation {
+        init2d_px: measure(init2d, &split.points2d, 2, 1.0)?,
+        refined2d_px: measure(refined2d, &split.points2d, 2, 1.0)?,
+        mpjpe_mm: measure(points3d, &split.points3d, 3, mm_per_unit)?,
+        full_path: matches!(model, Model::Lifter(_))
+            || matches!(stage, Stage::GraphNet | Stage::EndToEnd),
+    })
+}

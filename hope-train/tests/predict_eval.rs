@@ -1,0 +1,163 @@
+//! Running and evaluating checkpoints: the official PyTorch fixtures of hope-model, scored as
+//! exact against their own outputs; errors that name the missing image or the keys.
+
+use std::path::{Path, PathBuf};
+
+use hope_data::npy::{f64_array_bytes, unicode_array_bytes, write_atomic};
+use hope_eval::Alignment;
+use hope_model::resnet::ResNetDepth;
+use hope_train::eval::{evaluate_checkpoint, EvalOptions};
+use hope_train::predict::{Runner, LIFT_BATCH};
+use hope_train::{DeviceKind, ModelKind};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../hope-model/tests/fixtures/parity")
+        .join(name)
+}
+
+fn npy_f32(name: &str) -> Vec<f64> {
+    let bytes = std::fs::read(fixture(name)).unwrap();
+    let arr = npyz::NpyFile::new(&bytes[..]).unwrap();
+    arr.into_vec::<f32>()
+        .unwrap()
+        .into_iter()
+        .map(f64::from)
+        .collect()
+}
+
+fn write_split(dir: &Path, images: &[String], p2: &[f64], p3: &[f64]) {
+    std::fs::create_dir_all(dir).unwrap();
+    let n = images.len();
+    write_atomic(&dir.join("images-test.npy"), &unicode_array_bytes(images)).unwrap();
+    write_atomic(
+        &dir.join("points2d-test.npy"),
+        &f64_array_bytes(&[n, 29, 2], p2),
+    )
+    .unwrap();
+    write_atomic(
+        &dir.join("points3d-test.npy"),
+        &f64_array_bytes(&[n, 29, 3], p3),
+    )
+    .unwrap();
+}
+
+fn options(dir: &Path, checkpoint: &str, model: ModelKind, noise: Vec<f64>) -> EvalOptions {
+    EvalOptions {
+        checkpoint: fixture(checkpoint),
+        model: model.config(ResNetDepth::ResNet10),
+        data: dir.to_path_buf(),
+        split: "test".into(),
+        report: dir.join("report"),
+        noise,
+        seed: 1,
+        align: Alignment::None,
+        mm_per_unit: 1.0,
+        image_root: Some(dir.to_path_buf()),
+        image_size: None,
+        batch: 3,
+        device: DeviceKind::Cpu,
+    }
+}
+
+#[test]
+fn graph_unet_eval_scores_its_own_pytorch_outputs_as_exact() {
+    let dir = std::env::temp_dir().join(format!("hope-train-eval-gu-{}", std::process::id()));
+    let p2 = npy_f32("graphunet_in.npy");
+    let p3 = npy_f32("graphunet_out.npy");
+    let images: Vec<String> = (0..4).map(|i| format!("f{i}.png")).collect();
+    write_split(&dir, &images, &p2, &p3);
+    let json = evaluate_checkpoint(&options(
+        &dir,
+        "graphunet.pt",
+        ModelKind::GraphUNet,
+        vec![50.0],
+    ))
+    .unwrap();
+    let methods = json["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), 2);
+    let clean = methods[0]["mpjpe_mm"].as_f64().unwrap();
+    let noisy = methods[1]["mpjpe_mm"].as_f64().unwrap();
+    assert!(
+        clean < 1e-3,
+        "the official outputs are the ground truth: {clean}"
+    );
+    assert!(noisy > 10.0 * clean.max(1e-6), "noise must hurt: {noisy}");
+    for f in [
+        "metrics.json",
+        "report.md",
+        "per_joint.csv",
+        "pck.png",
+        "pcp.svg",
+    ] {
+        assert!(dir.join("report").join(f).is_file(), "{f}");
+    }
+    // A checkpoint that does not fit the chosen model names the keys.
+    let err = evaluate_checkpoint(&options(&dir, "graphunet.pt", ModelKind::GraphNet, vec![]))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("a_hat"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn hopenet_eval_reads_images_and_reports_2d_errors() {
+    let dir = std::env::temp_dir().join(format!("hope-train-eval-hn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let images: Vec<String> = (0..2).map(|i| format!("f{i}.png")).collect();
+    for (i, name) in images.iter().enumerate() {
+        image::RgbImage::from_fn(300, 200, |x, y| {
+            image::Rgb([(x + 40 * i as u32) as u8, y as u8, 128])
+        })
+        .save(dir.join(name))
+        .unwrap();
+    }
+    write_split(
+        &dir,
+        &images,
+        &vec![0.0; 2 * 29 * 2],
+        &vec![0.0; 2 * 29 * 3],
+    );
+    let json = evaluate_checkpoint(&options(
+        &dir,
+        "hopenet10.pt",
+        ModelKind::HopeNet,
+        vec![20.0],
+    ))
+    .unwrap();
+    assert!(json["points2d_epe_px"].as_f64().unwrap() > 0.0);
+    assert_eq!(json["methods"].as_array().unwrap().len(), 2);
+    // A missing image is an error naming it.
+    std::fs::remove_file(dir.join("f1.png")).unwrap();
+    let err = evaluate_checkpoint(&options(&dir, "hopenet10.pt", ModelKind::HopeNet, vec![]))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("f1.png"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn lifting_gives_the_same_points_on_the_engine_and_on_burn() {
+    let runner = Runner::load(
+        &fixture("graphunet.pt"),
+        &ModelKind::GraphUNet.config(ResNetDepth::ResNet10),
+        16,
+        DeviceKind::Cpu,
+    )
+    .unwrap();
+    // Enough frames for the Burn path; the first few again on the engine.
+    let frames = LIFT_BATCH + 37;
+    let points: Vec<f64> = (0..frames * 29 * 2)
+        .map(|i| ((i * 7919) % 2000) as f64 / 10.0 - 100.0)
+        .collect();
+    let burn = runner.lift(&points).unwrap();
+    let few = 40;
+    let engine = runner.lift(&points[..few * 29 * 2]).unwrap();
+    assert_eq!(burn.len(), frames * 29 * 3);
+    let scale = engine.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+    let err = engine
+        .iter()
+        .zip(&burn)
+        .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+    assert!(scale > 0.0 && err <= 1e-5 * scale, "{err} vs {scale}");
+}
