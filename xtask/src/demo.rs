@@ -10,9 +10,10 @@
 //! 5. Scores a noisy "prediction" of the test split (`OUT/report`: metrics, tables, plots).
 //! 6. Writes a synthetic HO-3D tree (meta pickles by our pickle writer, with unannotated frames)
 //!    and a synthetic ObMan tree with its ShapeNet models; checks and prepares both.
-//! 7. Trains a Graph U-Net (2D → 3D) for a few hundred Adam steps on the FPHA train split, saves
-//!    it as Burnpack (`OUT/graphunet.bpk`) and evaluates it on the test split, also on noisy
-//!    ground-truth 2D (`OUT/eval`: `cargo xtask eval … --noise 20,50`).
+//! 7. Trains a Graph U-Net (2D → 3D) with hope-train's official recipe on the FPHA train split
+//!    (`OUT/train-graphunet`: `cargo xtask train --stage graphunet --model graphunet …`) and
+//!    evaluates its best checkpoint on the test split, also on noisy ground-truth 2D
+//!    (`OUT/eval`: `cargo xtask eval … --noise 20,50`).
 
 use std::path::Path;
 
@@ -22,6 +23,10 @@ use hope_data::fpha::{check, Part, SplitKind};
 use hope_data::npy::{f64_array_bytes, write_atomic};
 use hope_eval::Alignment;
 use hope_geom::ObbMethod;
+
+use hope_model::resnet::ResNetDepth;
+use hope_train::eval::{evaluate_checkpoint, EvalOptions};
+use hope_train::{ModelKind, Overrides, Preset, Stage, StageSelection, TrainOptions};
 
 use crate::fpha::{run_overlay, run_prepare, PrepareArgs};
 use crate::score::{Order, ScoreArgs, Units};
@@ -164,23 +169,61 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
     };
     crate::obman::run_prepare(&obman)?;
 
-    println!("\n== 7. train a Graph U-Net (2D → 3D) on the train split, evaluate it on test");
-    let steps = if quick { 100 } else { 1500 };
-    let checkpoint = out.join("graphunet.bpk");
-    train_graph_unet(&npy, steps, &checkpoint)?;
-    let eval = crate::eval::evaluate_checkpoint(&crate::eval::EvalArgs {
-        checkpoint: checkpoint.clone(),
+    println!("\n== 7. train a Graph U-Net (2D → 3D) on the train split with hope-train, evaluate it on test");
+    let run = out.join("train-graphunet");
+    let _ = std::fs::remove_dir_all(&run);
+    let config = Preset::Official
+        .config(
+            ModelKind::GraphUNet.config(ResNetDepth::ResNet10),
+            StageSelection::One(Stage::GraphUNet),
+        )?
+        .with_overrides(&Overrides {
+            epochs: Some(if quick { 50 } else { 24 }),
+            val_every: Some(if quick { 10 } else { 4 }),
+            ..Default::default()
+        })?;
+    let summary = hope_train::train(
+        &config,
+        &TrainOptions {
+            data: npy.clone(),
+            out: run.clone(),
+            verbose: !quick,
+            ..Default::default()
+        },
+    )?;
+    let (first, last) = (summary.metrics.first(), summary.metrics.last());
+    if let (Some(first), Some(last)) = (first, last) {
+        println!(
+            "{} steps: train MSE {:.1} mm² (epoch 1) -> {:.1} mm² (epoch {}); best validation MPJPE {}",
+            summary.steps,
+            first.loss,
+            last.loss,
+            last.epoch,
+            summary
+                .best
+                .map_or("–".into(), |(m, e)| format!("{m:.2} mm (epoch {e})"))
+        );
+    }
+    let checkpoint = run.join(hope_train::state::BEST);
+    let checkpoint = if checkpoint.is_file() {
+        checkpoint
+    } else {
+        run.join(hope_train::state::LAST)
+    };
+    let eval = evaluate_checkpoint(&EvalOptions {
+        checkpoint,
+        model: config.model.clone(),
         data: npy.clone(),
         split: "test".into(),
-        model: crate::predict::ModelArg::Graphunet,
-        encoder: crate::predict::EncoderArg::Resnet10,
         report: out.join("eval"),
         noise: vec![20.0, 50.0],
         seed: 2020,
         align: Alignment::None,
-        units: Units::Mm,
+        mm_per_unit: 1.0,
         image_root: None,
+        image_size: None,
         batch: 64,
+        device: hope_train::DeviceKind::Cpu,
     })?;
     for m in eval["methods"].as_array().into_iter().flatten() {
         println!(
@@ -191,72 +234,8 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         );
     }
     println!(
-        "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/, graphunet.bpk, eval/",
+        "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/, train-graphunet/ (config.json, metrics.csv, curves.png, last.bpk, best.bpk), eval/",
         out.display()
     );
-    Ok(())
-}
-
-/// Adam steps on random batches of the train split's (2D, 3D) pairs, as the official script
-/// trains GraphUNet alone (MSE, lr 1e-3, PyTorch's Adam ε), then saves Burnpack with the config.
-fn train_graph_unet(npy: &Path, steps: usize, checkpoint: &Path) -> anyhow::Result<()> {
-    use hope_model::burn::module::Module;
-    use hope_model::burn::nn::loss::{MseLoss, Reduction};
-    use hope_model::burn::optim::{AdamConfig, GradientsParams};
-    use hope_model::burn::prelude::*;
-    use hope_model::checkpoint::{save_burnpack, Model, ModelConfig};
-    use hope_model::graph_unet::GraphUNetConfig;
-    use hope_model::lifter::Lifter;
-
-    const BATCH: usize = 64;
-    let train = hope_data::HopeSplit::load(npy, "train")?;
-    let n = train.len();
-    anyhow::ensure!(n > 0, "{}: empty train split", npy.display());
-    let device = Device::flex().autodiff();
-    device.seed(2020);
-    let mut net = GraphUNetConfig::new().init(&device);
-    let mut opt = AdamConfig::new().with_epsilon(1e-8).init();
-    let mut pick = crate::fsutil::xorshift(0x9e37_79b9_7f4a_7c15);
-    let bar = indicatif::ProgressBar::new(steps as u64);
-    let mut losses = Vec::with_capacity(steps);
-    for _ in 0..steps {
-        let rows: Vec<usize> = (0..BATCH.min(n))
-            .map(|_| (pick() % n as u64) as usize)
-            .collect();
-        let gather = |values: &[f64], d: usize| -> Vec<f32> {
-            rows.iter()
-                .flat_map(|&r| {
-                    values[r * 29 * d..(r + 1) * 29 * d]
-                        .iter()
-                        .map(|&v| v as f32)
-                })
-                .collect()
-        };
-        let b = rows.len();
-        let x = Tensor::<3>::from_data(
-            TensorData::new(gather(&train.points2d, 2), [b, 29, 2]),
-            &device,
-        );
-        let y = Tensor::<3>::from_data(
-            TensorData::new(gather(&train.points3d, 3), [b, 29, 3]),
-            &device,
-        );
-        let loss = MseLoss::new().forward(net.forward(x), y, Reduction::Mean);
-        losses.push(loss.clone().into_scalar::<f32>());
-        let grads = GradientsParams::from_grads(loss.backward(), &net);
-        net = opt.step(1e-3, net, grads);
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
-    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
-    let tenth = (steps / 10).max(1);
-    println!(
-        "{steps} steps on {n} frames: MSE {:.1} mm² (first {tenth} steps) -> {:.1} mm² (last {tenth})",
-        mean(&losses[..tenth.min(losses.len())]),
-        mean(&losses[losses.len().saturating_sub(tenth)..])
-    );
-    let model = Model::Lifter(Lifter::GraphUNet(net.valid()));
-    save_burnpack(&model, &ModelConfig::graph_unet(), checkpoint)?;
-    println!("saved {}", checkpoint.display());
     Ok(())
 }

@@ -130,9 +130,44 @@ mod tests {
         assert!(ci.contains("cargo xtask demo --quick"));
     }
 
+    /// hope-train is where data and model meet: no other library crate depends on both.
+    #[test]
+    fn only_hope_train_depends_on_both_data_and_model() {
+        for krate in [
+            "hope-geom",
+            "hope-data",
+            "hope-eval",
+            "hope-model",
+            "hope-train",
+        ] {
+            let deps = dependencies(&read(&format!("{krate}/Cargo.toml")));
+            let both =
+                deps.iter().any(|d| d == "hope-data") && deps.iter().any(|d| d == "hope-model");
+            assert_eq!(both, krate == "hope-train", "{krate}: {deps:?}");
+        }
+        let train = dependencies(&read("hope-train/Cargo.toml"));
+        assert!(
+            !train.iter().any(|d| d == "anyhow"),
+            "library crates return typed errors"
+        );
+    }
+
+    /// xtask is a thin command-line layer: `main.rs` only dispatches.
+    #[test]
+    fn xtask_main_stays_small() {
+        let lines = read("xtask/src/main.rs").lines().count();
+        assert!(lines <= 100, "xtask/src/main.rs has {lines} lines");
+    }
+
     #[test]
     fn library_crates_have_a_readme() {
-        for krate in ["hope-geom", "hope-data", "hope-eval", "hope-model"] {
+        for krate in [
+            "hope-geom",
+            "hope-data",
+            "hope-eval",
+            "hope-model",
+            "hope-train",
+        ] {
             let readme = read(&format!("{krate}/README.md"));
             assert!(
                 readme.contains("```rust"),

@@ -1,0 +1,170 @@
+//! `cargo xtask train`: parses the flags into a [`TrainingConfig`] and [`TrainOptions`] and calls
+//! [`hope_train::train`].
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use hope_train::config::parse_encoder;
+use hope_train::state::{CONFIG_FILE, LAST};
+use hope_train::{
+    DeviceKind, ModelKind, Overrides, Preset, StageSelection, TrainError, TrainOptions,
+    TrainingConfig,
+};
+
+/// The flags of `train`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct TrainArgs {
+    /// HOPE `.npy` folder (what `prepare` writes): images-, points2d-, points3d-{train,val}.npy.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// The run folder (config.json, metrics.csv, curves.png, last.bpk, best.bpk).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// official | paper | FILE.json (a full TrainingConfig, e.g. a run's config.json).
+    #[arg(long, default_value = "official")]
+    pub config: String,
+    /// all (the preset's sequence) | encoder | graphunet | graphnet | end-to-end.
+    #[arg(long)]
+    pub stage: Option<StageSelection>,
+    /// hopenet | graphunet | graphnet | fully-connected (other ablation variants: --config FILE).
+    #[arg(long)]
+    pub model: Option<ModelKind>,
+    /// HOPE-Net's encoder: resnet10 | resnet18 | resnet50 (default: the preset's).
+    #[arg(long, value_parser = parse_encoder)]
+    pub encoder: Option<hope_model::resnet::ResNetDepth>,
+    /// Epochs of every stage.
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Frames per step.
+    #[arg(long)]
+    pub batch: Option<usize>,
+    /// Initial learning rate of every stage.
+    #[arg(long)]
+    pub lr: Option<f64>,
+    /// Side of the network's square input in pixels.
+    #[arg(long)]
+    pub image_size: Option<usize>,
+    /// What relative image paths are relative to (default: the current directory).
+    #[arg(long)]
+    pub image_root: Option<PathBuf>,
+    /// The resized-frame cache (default RUN/cache).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+    /// Initial weights: a Burnpack file, a run folder (its best.bpk) or a PyTorch state_dict.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// Seed of the initial weights, the data order and the noise.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Validate every N epochs.
+    #[arg(long)]
+    pub val_every: Option<usize>,
+    /// Write last.bpk every N epochs.
+    #[arg(long)]
+    pub checkpoint_every: Option<usize>,
+    /// Keep the last N numbered checkpoints.
+    #[arg(long)]
+    pub keep: Option<usize>,
+    /// Millimetres per unit of the 3D labels (1000 for HO-3D / ObMan).
+    #[arg(long)]
+    pub mm_per_unit: Option<f64>,
+    /// Continue the run in --out from its last.bpk (without other flags: with its config).
+    #[arg(long)]
+    pub resume: bool,
+    /// Threads (bit-exact resumes need the same number).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// cpu | cuda | wgpu (GPUs need the `cuda` / `wgpu` feature).
+    #[arg(long, default_value = "cpu")]
+    pub device: DeviceKind,
+}
+
+impl TrainArgs {
+    fn overrides(&self) -> Overrides {
+        Overrides {
+            epochs: self.epochs,
+            batch: self.batch,
+            lr: self.lr,
+            image_size: self.image_size,
+            seed: self.seed,
+            val_every: self.val_every,
+            checkpoint_every: self.checkpoint_every,
+            keep: self.keep,
+            mm_per_unit: self.mm_per_unit,
+        }
+    }
+
+    /// The config the flags describe; `--resume` with no config flag takes the run's own.
+    pub fn training_config(&self) -> anyhow::Result<TrainingConfig> {
+        let overrides = self.overrides();
+        let shape_flags = self.stage.is_some() || self.model.is_some() || self.encoder.is_some();
+        if self.resume && overrides.is_empty() && !shape_flags && self.config == "official" {
+            let stored = self.out.join(CONFIG_FILE);
+            if !self.out.join(LAST).is_file() {
+                return Err(TrainError::NothingToResume(self.out.clone()).into());
+            }
+            return Ok(TrainingConfig::from_file(&stored)?);
+        }
+        let config = match self.config.parse::<Preset>() {
+            Ok(preset) => {
+                let model = self
+                    .model
+                    .unwrap_or(ModelKind::HopeNet)
+                    .config(self.encoder.unwrap_or(preset.default_encoder()));
+                preset.config(model, self.stage.unwrap_or(StageSelection::All))?
+            }
+            Err(_) => {
+                let path = Path::new(&self.config);
+                if !path.is_file() {
+                    bail!(
+                        "--config {}: neither official, paper nor a JSON file",
+                        self.config
+                    );
+                }
+                if shape_flags {
+                    bail!(
+                        "--stage, --model and --encoder shape a preset; {} sets them itself",
+                        self.config
+                    );
+                }
+                TrainingConfig::from_file(path)?
+            }
+        };
+        Ok(config.with_overrides(&overrides)?)
+    }
+}
+
+/// Runs `train`; Ctrl-C writes a checkpoint and exits with 130.
+pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
+    let config = args.training_config()?;
+    let options = TrainOptions {
+        data: args.data.clone(),
+        out: args.out.clone(),
+        image_root: args.image_root.clone(),
+        cache: args.cache.clone(),
+        init: args.init.clone(),
+        resume: args.resume,
+        device: args.device,
+        threads: args.threads,
+        verbose: true,
+        interrupt: Some(hope_train::interrupt::on_sigint()?),
+        halt_after_steps: None,
+    };
+    match hope_train::train(&config, &options) {
+        Ok(s) => {
+            println!(
+                "train: {} steps; best validation MPJPE {}; run in {}",
+                s.steps,
+                s.best
+                    .map_or("–".into(), |(m, e)| format!("{m:.2} mm (epoch {e})")),
+                s.run.display()
+            );
+            Ok(())
+        }
+        Err(e @ TrainError::Interrupted(_)) => {
+            eprintln!("{e}");
+            std::process::exit(hope_train::interrupt::SIGINT_EXIT_CODE)
+        }
+        Err(e) => Err(e).context("train"),
+    }
+}
