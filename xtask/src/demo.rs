@@ -178,8 +178,9 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
             StageSelection::One(Stage::GraphUNet),
         )?
         .with_overrides(&Overrides {
-            epochs: Some(if quick { 50 } else { 24 }),
-            val_every: Some(if quick { 10 } else { 4 }),
+            epochs: Some(if quick { 50 } else { 40 }),
+            batch: quick.then_some(16),
+            val_every: Some(if quick { 10 } else { 5 }),
             ..Default::default()
         })?;
     let summary = hope_train::train(

@@ -4,6 +4,15 @@
 mod tests {
     use std::path::{Path, PathBuf};
 
+    /// The library crates of the workspace.
+    const LIBRARY_CRATES: [&str; 5] = [
+        "hope-geom",
+        "hope-data",
+        "hope-eval",
+        "hope-model",
+        "hope-train",
+    ];
+
     fn root() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR"))
             .parent()
@@ -133,13 +142,7 @@ mod tests {
     /// hope-train is where data and model meet: no other library crate depends on both.
     #[test]
     fn only_hope_train_depends_on_both_data_and_model() {
-        for krate in [
-            "hope-geom",
-            "hope-data",
-            "hope-eval",
-            "hope-model",
-            "hope-train",
-        ] {
+        for krate in LIBRARY_CRATES {
             let deps = dependencies(&read(&format!("{krate}/Cargo.toml")));
             let both =
                 deps.iter().any(|d| d == "hope-data") && deps.iter().any(|d| d == "hope-model");
@@ -161,13 +164,7 @@ mod tests {
 
     #[test]
     fn library_crates_have_a_readme() {
-        for krate in [
-            "hope-geom",
-            "hope-data",
-            "hope-eval",
-            "hope-model",
-            "hope-train",
-        ] {
+        for krate in LIBRARY_CRATES {
             let readme = read(&format!("{krate}/README.md"));
             assert!(
                 readme.contains("```rust"),
