@@ -76,6 +76,48 @@ fn bad_runs_are_refused_with_what_is_wrong() {
     let err = train(&lifter(1), &opts("done")).unwrap_err().to_string();
     assert!(err.contains("--resume"), "{err}");
 
+    // --init from a run folder of the same model starts from its weights (the ObMan → FPHA
+    // recipe): with another seed and a vanishing learning rate, the result is the source's.
+    let tiny_step = lifter(1)
+        .with_overrides(&Overrides {
+            lr: Some(1e-12),
+            seed: Some(99),
+            ..Default::default()
+        })
+        .unwrap();
+    train(
+        &tiny_step,
+        &TrainOptions {
+            init: Some(dir.join("done")),
+            ..opts("init-ok")
+        },
+    )
+    .unwrap();
+    let floats = |path: std::path::PathBuf| -> Vec<f32> {
+        common::weights(&path)
+            .into_iter()
+            .flat_map(|(_, b)| {
+                b.chunks_exact(4)
+                    .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    let (a, b) = (
+        floats(dir.join("done").join(LAST)),
+        floats(dir.join("init-ok").join(LAST)),
+    );
+    assert_eq!(a.len(), b.len());
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max);
+    assert!(
+        worst < 1e-6,
+        "fine-tuning starts from the source weights: {worst}"
+    );
+
     // --init with a checkpoint of another model: a Burnpack file names both models, a PyTorch
     // file lists the keys that do not fit.
     let hopenet = Preset::Official
