@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use crate::resample::resize_bilinear;
 use crate::{DataError, Result};
 
 /// Side of the square image HOPE-Net takes, in pixels.
@@ -11,9 +12,9 @@ pub const NETWORK_IMAGE_SIZE: u32 = 224;
 /// `[0, 1]` — what torchvision's `Resize((size, size))` followed by `ToTensor()` gives. No
 /// mean/std normalisation (the official code has none).
 ///
-/// The resize is skipped when the image already has the size; otherwise it is the `image`
-/// crate's triangle (bilinear) filter, which like PIL's bilinear widens its support when
-/// shrinking. Values can differ from PIL's by a few 1/255.
+/// The resize is Pillow's bilinear resampling, byte for byte ([`crate::resample`]): what
+/// torchvision's `Resize` does to the PIL image the official loader opens (skipped when the
+/// image already has the size).
 pub fn network_input(path: &Path, size: u32) -> Result<Vec<f32>> {
     Ok(chw_from_rgb(&resized_rgb(path, size)?, size))
 }
@@ -25,12 +26,15 @@ pub fn resized_rgb(path: &Path, size: u32) -> Result<Vec<u8>> {
     let img = image::open(path)
         .map_err(|e| DataError::invalid(path, format!("cannot decode image: {e}")))?
         .to_rgb8();
-    let img = if img.dimensions() == (size, size) {
-        img
-    } else {
-        image::imageops::resize(&img, size, size, image::imageops::FilterType::Triangle)
-    };
-    Ok(img.into_raw())
+    let (w, h) = img.dimensions();
+    let s = size as usize;
+    Ok(resize_bilinear(
+        &img.into_raw(),
+        w as usize,
+        h as usize,
+        s,
+        s,
+    ))
 }
 
 /// Interleaved RGB bytes of a `size × size` image (as [`resized_rgb`] returns) as channel-major
