@@ -94,11 +94,14 @@ pub fn resize_bilinear(rgb: &[u8], w: usize, h: usize, out_w: usize, out_h: usiz
                 let start = c.first[xx];
                 let n = c.taps.min(w - start);
                 let mut s = [half; 3];
-                for (x, &kx) in k.iter().enumerate().take(n) {
-                    let p = &src_row[(start + x) * 3..(start + x) * 3 + 3];
-                    s[0] += i32::from(p[0]) * kx;
-                    s[1] += i32::from(p[1]) * kx;
-                    s[2] += i32::from(p[2]) * kx;
+                // The sums cannot overflow (bytes times weights that sum to 2^22 < 2^31 / 255):
+                // wrapping arithmetic states that and keeps overflow checks out of the hot loop
+                // in debug builds (what `cargo xtask` runs).
+                let px = &src_row[start * 3..(start + n) * 3];
+                for (p, &kx) in px.chunks_exact(3).zip(k) {
+                    s[0] = s[0].wrapping_add(i32::from(p[0]).wrapping_mul(kx));
+                    s[1] = s[1].wrapping_add(i32::from(p[1]).wrapping_mul(kx));
+                    s[2] = s[2].wrapping_add(i32::from(p[2]).wrapping_mul(kx));
                 }
                 out_row[xx * 3..xx * 3 + 3].copy_from_slice(&s.map(clip8));
             }
@@ -118,7 +121,7 @@ pub fn resize_bilinear(rgb: &[u8], w: usize, h: usize, out_w: usize, out_h: usiz
             for (y, &ky) in k.iter().enumerate().take(n) {
                 let row = &src[(start + y) * stride..(start + y + 1) * stride];
                 for (s, &p) in sums.iter_mut().zip(row) {
-                    *s += i32::from(p) * ky;
+                    *s = s.wrapping_add(i32::from(p).wrapping_mul(ky));
                 }
             }
             for (o, &s) in out_row.iter_mut().zip(&sums) {
