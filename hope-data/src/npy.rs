@@ -125,8 +125,11 @@ pub fn write_split(
     Ok(written)
 }
 
-/// Writes bytes to `path` through a temporary file and a rename.
+/// Writes bytes to `path` through a temporary file and a rename. The temporary name is unique
+/// to the call (process id and a counter), so threads writing the same path at once each rename
+/// a whole file into place.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let parent = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -136,7 +139,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = parent.join(format!(".{name}.tmp-{}-{call}", std::process::id()));
     std::fs::write(&tmp, bytes).map_err(DataError::io(&tmp))?;
     std::fs::rename(&tmp, path).map_err(DataError::io(path))
 }

@@ -3,17 +3,16 @@
 
 use std::path::{Path, PathBuf};
 
-use hope_data::frame::network_input;
 use hope_data::npy::{f64_array_bytes, read_strings, write_atomic};
 use hope_model::burn::prelude::*;
 use hope_model::checkpoint::{load_checkpoint, Model, ModelConfig};
 use hope_model::inference::{GraphUNetInference, HopeNetInference, HopeNetPrediction};
 use hope_model::lifter::Lifter;
-use rayon::prelude::*;
 
 use crate::batcher::{points_tensor, resolve_images, values, NODES};
 use crate::config::DEFAULT_IMAGE_SIZE;
 use crate::device::DeviceKind;
+use crate::pipeline::ImageSource;
 use crate::{Result, TrainError};
 
 /// Predictions for a whole input, row-major float32 as computed.
@@ -123,7 +122,8 @@ impl Runner {
         };
         let s = self.image_size as usize;
         for chunk in paths.chunks(self.batch) {
-            let pixels = image_pixels(chunk, self.image_size)?;
+            let rows: Vec<usize> = (0..chunk.len()).collect();
+            let pixels = ImageSource::new(chunk.to_vec(), self.image_size, None).batch(&rows)?;
             let o = match &self.image_engine {
                 Some(engine) => engine.forward(&pixels, s, s),
                 None => {
@@ -173,15 +173,6 @@ impl Runner {
         }
         Ok(out)
     }
-}
-
-/// A batch of images as `[B, 3, S, S]` row-major values, decoded in parallel.
-pub fn image_pixels(paths: &[PathBuf], size: u32) -> Result<Vec<f32>> {
-    let images = paths
-        .par_iter()
-        .map(|p| network_input(p, size))
-        .collect::<std::result::Result<Vec<_>, _>>()?;
-    Ok(images.concat())
 }
 
 /// Image paths of an `images-*.npy` list, resolved against `root`.

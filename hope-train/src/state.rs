@@ -80,20 +80,10 @@ pub struct Checkpoint {
     pub progress: Progress,
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename (the
+/// workspace's one implementation, [`hope_data::npy::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = tmp_path(path);
-    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(TrainError::io(parent))?;
-    }
-    std::fs::write(&tmp, bytes).map_err(TrainError::io(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(TrainError::io(path))
-}
-
-/// `.NAME.tmp-PID` beside `path`.
-pub fn tmp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().unwrap_or_default().to_string_lossy();
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+    Ok(hope_data::npy::write_atomic(path, bytes)?)
 }
 
 fn pack_err(path: &Path) -> impl Fn(burn_pack::Error) -> TrainError + '_ {

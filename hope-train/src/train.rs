@@ -299,13 +299,8 @@ impl<'a> Run<'a> {
         let device = &self.device;
         let gt2d = || self.train.tensor(rows, 2, device);
         let gt3d = || self.train.tensor(rows, 3, device);
-        let images = || {
-            images_tensor(
-                pixels.clone().expect("the stage's images"),
-                self.config.image_size,
-                device,
-            )
-        };
+        let images = pixels.map(|p| images_tensor(p, self.config.image_size, device));
+        let images = || images.clone().expect("the stage's images");
         let noisy2d = || {
             let mut values = self.train.rows(rows, 2);
             if sc.noise_px > 0.0 {
@@ -493,9 +488,10 @@ pub fn non_finite_parameters(model: &Model) -> usize {
 /// Copies `last` to `checkpoint-<step>.bpk` and deletes all but the newest `keep` of those.
 fn keep_numbered(out: &Path, last: &Path, step: usize, keep: usize) -> Result<()> {
     let numbered = out.join(format!("checkpoint-{step:09}.bpk"));
-    let tmp = state::tmp_path(&numbered);
-    std::fs::copy(last, &tmp).map_err(TrainError::io(&tmp))?;
-    std::fs::rename(&tmp, &numbered).map_err(TrainError::io(&numbered))?;
+    state::write_atomic(
+        &numbered,
+        &std::fs::read(last).map_err(TrainError::io(last))?,
+    )?;
     let mut all: Vec<PathBuf> = std::fs::read_dir(out)
         .map_err(TrainError::io(out))?
         .filter_map(|e| e.ok().map(|e| e.path()))
