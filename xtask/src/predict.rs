@@ -11,9 +11,9 @@ use hope_train::{DeviceKind, ModelKind};
 
 use crate::npy::read_keypoints;
 
-/// The flags of `predict`.
+/// The flags that load a checkpoint for inference (`predict`, `eval`).
 #[derive(clap::Args, Debug, Clone)]
-pub struct PredictArgs {
+pub struct RunnerArgs {
     /// PyTorch state_dict (zip or legacy, with or without `module.`), a hope-rs Burnpack file or
     /// a training run's last.bpk / best.bpk (which carry their own config: `--model`/`--encoder`
     /// are then ignored).
@@ -25,12 +25,6 @@ pub struct PredictArgs {
     /// HOPE-Net's encoder in a PyTorch checkpoint (the official HopeNet builds ResNet50).
     #[arg(long, default_value = "resnet50", value_parser = parse_encoder)]
     pub encoder: ResNetDepth,
-    /// N×29×2 float32/float64 2D keypoints (Graph U-Net / GraphNet input).
-    #[arg(long, conflicts_with = "images", required_unless_present = "images")]
-    pub points2d: Option<PathBuf>,
-    /// 1-D numpy string array of image paths (as `images-*.npy`; HOPE-Net input).
-    #[arg(long)]
-    pub images: Option<PathBuf>,
     /// Directory that relative image paths are relative to (default: the current directory,
     /// as in the official loader).
     #[arg(long)]
@@ -45,6 +39,36 @@ pub struct PredictArgs {
     /// cpu | cuda | wgpu.
     #[arg(long, default_value = "cpu")]
     pub device: DeviceKind,
+}
+
+impl RunnerArgs {
+    /// The checkpoint, loaded.
+    pub fn load(&self) -> anyhow::Result<Runner> {
+        let runner = Runner::load(
+            &self.checkpoint,
+            &self.model.config(self.encoder),
+            self.batch,
+            self.device,
+        )?;
+        Ok(match self.image_size {
+            Some(size) => runner.with_image_size(size),
+            None => runner,
+        })
+    }
+}
+
+/// The flags of `predict`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PredictArgs {
+    /// The checkpoint and how to run it.
+    #[command(flatten)]
+    pub runner: RunnerArgs,
+    /// N×29×2 float32/float64 2D keypoints (Graph U-Net / GraphNet input).
+    #[arg(long, conflicts_with = "images", required_unless_present = "images")]
+    pub points2d: Option<PathBuf>,
+    /// 1-D numpy string array of image paths (as `images-*.npy`; HOPE-Net input).
+    #[arg(long)]
+    pub images: Option<PathBuf>,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -52,18 +76,11 @@ pub struct PredictArgs {
 
 /// Runs `predict`.
 pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
-    let runner = Runner::load(
-        &args.checkpoint,
-        &args.model.config(args.encoder),
-        args.batch,
-        args.device,
-    )?;
-    let runner = match args.image_size {
-        Some(size) => runner.with_image_size(size),
-        None => runner,
-    };
+    let runner = args.runner.load()?;
     let input = match (&args.images, &args.points2d) {
-        (Some(list), _) => PredictInput::Images(image_paths(list, args.image_root.as_deref())?),
+        (Some(list), _) => {
+            PredictInput::Images(image_paths(list, args.runner.image_root.as_deref())?)
+        }
         (None, Some(points)) => {
             let kp = read_keypoints(points)?;
             if kp.k() != 29 || kp.d() != 2 {
