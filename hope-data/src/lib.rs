@@ -7,6 +7,7 @@
 //! - [`obman`]: ObMan — index, meta pickles, ShapeNet models, export, synthetic trees.
 //! - [`npy`]: writing and reading the HOPE `.npy` files.
 //! - [`pickle`]: a safe pickle reader (numpy arrays, never executes anything) and a writer.
+//! - [`render`]: a CPU renderer of hands holding objects, for synthetic trees with real images.
 //! - [`frame`], [`resample`]: colour frames as network input, resized exactly as Pillow does.
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
@@ -18,7 +19,9 @@ pub mod ho3d;
 pub mod npy;
 pub mod obman;
 pub mod pickle;
+pub mod render;
 pub mod resample;
+pub mod synth_rng;
 
 pub use crate::error::{DataError, Result};
 pub use crate::npy::HopeSplit;

@@ -51,6 +51,7 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         sequences: if quick { 3 } else { 5 },
         frames: if quick { 4 } else { 40 },
         images: SynthImages::Jpeg,
+        size: hope_data::fpha::index::COLOR_SIZE,
         quirks: true,
         seed: 2020,
     };

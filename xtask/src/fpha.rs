@@ -226,9 +226,17 @@ pub struct SynthArgs {
     /// Frames per sequence.
     #[arg(long, default_value_t = 8)]
     pub frames: u32,
-    /// Real 1920×1080 JPEG frames instead of empty placeholder files.
-    #[arg(long)]
-    pub jpeg: bool,
+    /// Colour frames: `placeholder` (empty files), `jpeg` (one 1920×1080 image for every
+    /// frame) or `render` (each frame rendered: hands sampled from the real FPHA statistics
+    /// holding the tree's models).
+    #[arg(long, default_value = "placeholder", value_parser = parse_images)]
+    pub images: SynthImages,
+    /// Size of rendered frames, `WIDTHxHEIGHT` (annotations stay in 1920×1080 pixels).
+    #[arg(long, default_value = "1920x1080", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Seed of the tree.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
     /// Add the real release's quirks (empty file, CRLF, missing lines).
     #[arg(long)]
     pub quirks: bool,
@@ -240,13 +248,10 @@ pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
         actions: a.actions.clone(),
         sequences: a.sequences,
         frames: a.frames,
-        images: if a.jpeg {
-            SynthImages::Jpeg
-        } else {
-            SynthImages::Placeholder
-        },
+        images: a.images,
+        size: a.size,
         quirks: a.quirks,
-        seed: 1,
+        seed: a.seed,
     };
     let r = write_tree(&a.out, &config)?;
     println!(
@@ -256,4 +261,29 @@ pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
         a.out.display()
     );
     Ok(())
+}
+
+/// `placeholder`, `jpeg` or `render`.
+pub fn parse_images(s: &str) -> Result<SynthImages, String> {
+    match s {
+        "placeholder" => Ok(SynthImages::Placeholder),
+        "jpeg" => Ok(SynthImages::Jpeg),
+        "render" => Ok(SynthImages::Render),
+        _ => Err(format!("expected placeholder, jpeg or render, got '{s}'")),
+    }
+}
+
+/// `WIDTHxHEIGHT`, both positive.
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', '×'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT (e.g. 480x270), got '{s}'"))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| n > 0 && n <= 16384)
+            .ok_or_else(|| format!("'{v}' in '{s}' is not a size between 1 and 16384 px"))
+    };
+    Ok((parse(w)?, parse(h)?))
 }

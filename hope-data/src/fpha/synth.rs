@@ -3,21 +3,32 @@
 //! data's mean wrist position; objects are smooth 6D trajectories next to the hand; models are
 //! small asymmetric meshes in metres. Optional quirks reproduce the real release's: an empty
 //! `skeleton.txt`, a CRLF file, a missing pose line, a skeleton shorter than the image list.
+//!
+//! With [`SynthImages::Render`] the hands and objects come from [`crate::render`] instead: hands
+//! sampled from the real FPHA statistics, holding the tree's own models, each frame rendered
+//! (z-buffered, occlusion real) through the FPHA colour camera and written as a JPEG. The
+//! annotations are the same files as always, so the rendered tree is read, checked and prepared
+//! like any FPHA tree.
 
 use std::f64::consts::TAU;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use hope_geom::camera::fpha_color_extrinsic;
+use hope_geom::camera::{fpha_color_extrinsic, FPHA_COLOR_INTRINSICS};
 use hope_geom::nalgebra::{Point3, Vector3};
 use hope_geom::skeleton::{FPHA_TO_HOPE, NUM_HAND_JOINTS};
 use hope_geom::{Mesh, RigidTransform};
 
 use crate::error::{DataError, Result};
 use crate::fpha::index::{
-    object_of_action, ACTION_OBJECT_INFO_FILE, ACTION_SPLIT_FILE, HAND_ANNOTATION_DIRS, MODELS_DIR,
-    OBJECT_ANNOTATION_DIRS, SUBJECTS_INFO_DIR, VIDEO_DIR,
+    object_of_action, ACTION_OBJECT_INFO_FILE, ACTION_SPLIT_FILE, COLOR_SIZE, HAND_ANNOTATION_DIRS,
+    MODELS_DIR, OBJECT_ANNOTATION_DIRS, SUBJECTS_INFO_DIR, VIDEO_DIR,
 };
+use crate::render::{
+    encode_jpeg, frame_scene, hand_joints, object_in_hand, GraspPose, PosedObject, RenderCamera,
+    SequenceLook, SubjectLook,
+};
+use crate::synth_rng::SynthRng;
 
 /// What the colour "images" are.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,7 +37,14 @@ pub enum SynthImages {
     Placeholder,
     /// Real 1920×1080 JPEGs (one image encoded once, written for every frame).
     Jpeg,
+    /// Every frame rendered: the hand holding the object, on a textured background, at
+    /// [`SynthConfig::size`] (the FPHA colour camera scaled to it). Hand and object poses are
+    /// the renderer's grasps instead of the scripted motion.
+    Render,
 }
+
+/// JPEG quality of rendered frames.
+pub const RENDER_JPEG_QUALITY: u8 = 88;
 
 /// What tree to write.
 #[derive(Debug, Clone, PartialEq)]
@@ -41,6 +59,9 @@ pub struct SynthConfig {
     pub frames: u32,
     /// Images.
     pub images: SynthImages,
+    /// `(width, height)` of rendered frames (px); annotations stay in the 1920×1080 colour
+    /// camera's pixels whatever the size.
+    pub size: (u32, u32),
     /// Add the real release's quirks.
     pub quirks: bool,
     /// Seed of the deterministic variation.
@@ -59,6 +80,7 @@ impl SynthConfig {
             sequences: 3,
             frames: 6,
             images: SynthImages::Placeholder,
+            size: COLOR_SIZE,
             quirks: true,
             seed: 1,
         }
@@ -80,6 +102,7 @@ impl SynthConfig {
             sequences: 9,
             frames,
             images: SynthImages::Placeholder,
+            size: COLOR_SIZE,
             quirks: false,
             seed: 7,
         }
@@ -173,13 +196,6 @@ fn bone_lengths(subject: u32) -> [[f64; 4]; 5] {
     .map(|f| f.map(|l| (l * s).round()))
 }
 
-/// One frame's hand in HOPE order, world (depth camera) frame, mm.
-fn hand(subject: u32, t: f64, phase: f64) -> [[f64; 3]; NUM_HAND_JOINTS] {
-    let to_world = fpha_color_extrinsic().inverse();
-    synthetic_hand_camera_mm(subject, t, phase)
-        .map(|p| to_world.apply(&Point3::from(p)).coords.into())
-}
-
 /// A plausible right hand in a camera frame (OpenCV axes, mm), HOPE order: the wrist around the
 /// real FPHA mean (62, 58, 355) mm, fingers up the image, per-subject fixed bone lengths.
 pub(crate) fn synthetic_hand_camera_mm(
@@ -245,7 +261,7 @@ fn write(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 fn gray_jpeg() -> Result<Vec<u8>> {
-    let (w, h) = crate::fpha::index::COLOR_SIZE;
+    let (w, h) = COLOR_SIZE;
     let img = image::RgbImage::from_fn(w, h, |x, y| {
         image::Rgb([(60 + x / 16) as u8, (60 + y / 12) as u8, 90])
     });
@@ -258,17 +274,145 @@ fn gray_jpeg() -> Result<Vec<u8>> {
     Ok(out)
 }
 
+/// How a sequence moves: the scripted hand of the placeholder trees, or rendered grasps.
+enum Motion {
+    Scripted {
+        phase: f64,
+    },
+    Grasp {
+        from: GraspPose,
+        to: GraspPose,
+        /// Model (mm) → hand frame, when an object is held.
+        object_in_hand: Option<RigidTransform>,
+        rng: SynthRng,
+    },
+}
+
+/// One frame's poses: the hand in the world (mm, HOPE order), the hand in the colour camera,
+/// and the object's model (mm) → world pose.
+struct FramePose {
+    world: [[f64; 3]; NUM_HAND_JOINTS],
+    camera: [[f64; 3]; NUM_HAND_JOINTS],
+    object: RigidTransform,
+}
+
+impl Motion {
+    fn pose(&mut self, subject: u32, frame: u32, frames: u32) -> FramePose {
+        let to_world = fpha_color_extrinsic().inverse();
+        match self {
+            Motion::Scripted { phase } => {
+                let t = frame as f64 * 0.05;
+                let camera = synthetic_hand_camera_mm(subject, t, *phase);
+                let world = camera.map(|p| to_world.apply(&Point3::from(p)).coords.into());
+                FramePose {
+                    world,
+                    camera,
+                    object: object_pose(world[0], t, *phase),
+                }
+            }
+            Motion::Grasp {
+                from,
+                to,
+                object_in_hand,
+                rng,
+            } => {
+                let t = frame as f64 / (frames.max(2) - 1) as f64;
+                let eased = t * t * (3.0 - 2.0 * t);
+                let pose = from.lerp(to, eased);
+                let camera = hand_joints(&pose, &crate::render::bone_lengths(subject, rng));
+                let world = camera.map(|p| to_world.apply(&Point3::from(p)).coords.into());
+                let hand_to_world = to_world.compose(&pose.hand_to_camera());
+                let object = match object_in_hand {
+                    Some(o) => hand_to_world.compose(o),
+                    // Hand-only sequences still write no pose; this one is never used.
+                    None => hand_to_world,
+                };
+                FramePose {
+                    world,
+                    camera,
+                    object,
+                }
+            }
+        }
+    }
+}
+
+/// A rendered frame to write: its file, the hand in the colour camera, the object (model mm →
+/// colour camera) if one is drawn.
+struct RenderJob {
+    path: PathBuf,
+    joints: [[f64; 3]; NUM_HAND_JOINTS],
+    object: Option<RigidTransform>,
+    noise_seed: u64,
+}
+
+/// Renders and writes `jobs` on every core.
+fn render_frames(
+    jobs: &[RenderJob],
+    subject: &SubjectLook,
+    look: &SequenceLook,
+    object: Option<(&Mesh, [f32; 3])>,
+    camera: &RenderCamera,
+) -> Result<()> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(jobs.len().max(1));
+    std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| -> Result<()> {
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(job) = jobs.get(i) else {
+                            return Ok(());
+                        };
+                        let posed = match (object, &job.object) {
+                            (Some((model_m, color)), Some(to_camera)) => Some(PosedObject {
+                                model_m,
+                                to_camera,
+                                color,
+                            }),
+                            _ => None,
+                        };
+                        let scene = frame_scene(subject, look, &job.joints, posed, job.noise_seed);
+                        let jpeg = encode_jpeg(&scene.render(camera), RENDER_JPEG_QUALITY)
+                            .map_err(|e| DataError::invalid(&job.path, e.to_string()))?;
+                        write(&job.path, &jpeg)?;
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .map(|w| w.join().expect("a render worker panicked"))
+            .collect::<Result<Vec<()>>>()
+    })?;
+    Ok(())
+}
+
 /// Writes the tree under `root` (created if needed).
 pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
     let mut report = SynthReport::default();
     let jpeg = match config.images {
         SynthImages::Jpeg => Some(gray_jpeg()?),
-        SynthImages::Placeholder => None,
+        SynthImages::Placeholder | SynthImages::Render => None,
     };
     let mut rng = Rng(config.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
     let mut split_train = Vec::new();
     let mut split_test = Vec::new();
     let mut objects_written = Vec::new();
+    let render = config.images == SynthImages::Render;
+    if render && (config.size.0 == 0 || config.size.1 == 0) {
+        return Err(DataError::invalid(
+            root,
+            format!(
+                "rendered frames need a non-empty size, got {}×{}",
+                config.size.0, config.size.1
+            ),
+        ));
+    }
+    let camera = RenderCamera::scaled(&FPHA_COLOR_INTRINSICS, COLOR_SIZE, config.size);
     // Which sequence carries which quirk (the first posed-object action of the first subject).
     let posed: Vec<&String> = config
         .actions
@@ -279,6 +423,7 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
         let mut info = format!(
             "Subject {subject}\nsynthetic, written by hope-data\naction sequence  frames\n"
         );
+        let subject_look = SubjectLook::of_subject(subject, config.seed);
         for (a, action) in config.actions.iter().enumerate() {
             let object = object_of_action(action);
             let has_object = posed.contains(&action);
@@ -287,14 +432,35 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
                     .join(action)
                     .join(seq.to_string());
                 let phase = rng.next() * 3.0;
+                let mut seq_rng =
+                    SynthRng::new(config.seed, &[u64::from(subject), a as u64, u64::from(seq)]);
+                let model = (render && has_object).then(|| object_model(object).0);
+                let look = render.then(|| SequenceLook::sample(&mut seq_rng, config.size));
+                let mut motion = if render {
+                    let from = GraspPose::sample(&mut seq_rng);
+                    let to = GraspPose::sample(&mut seq_rng);
+                    let object_in_hand = model.as_ref().map(|m| object_in_hand(m, &mut seq_rng));
+                    Motion::Grasp {
+                        from,
+                        to,
+                        object_in_hand,
+                        rng: seq_rng.clone(),
+                    }
+                } else {
+                    Motion::Scripted { phase }
+                };
+                let mut jobs = Vec::new();
                 let first_posed =
                     has_object && subject == config.subjects[0] && posed.first() == Some(&action);
                 let quirk = |n: u32| config.quirks && first_posed && seq == n;
                 let mut skel = String::new();
                 let mut poses = String::new();
                 for frame in 0..config.frames {
-                    let t = frame as f64 * 0.05;
-                    let joints = hand(subject, t, phase);
+                    let FramePose {
+                        world: joints,
+                        camera: joints_camera,
+                        object: pose,
+                    } = motion.pose(subject, frame, config.frames);
                     let mut native = [[0.0; 3]; NUM_HAND_JOINTS];
                     for (k, &n) in FPHA_TO_HOPE.iter().enumerate() {
                         native[n] = joints[k];
@@ -304,13 +470,13 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
                         let _ = write!(skel, " {v:.6}");
                     }
                     skel.push_str(if quirk(2) { "\r\n" } else { "\n" });
-                    let pose = object_pose(joints[0], t, phase).to_matrix();
+                    let pose_matrix = pose.to_matrix();
                     // A missing pose line (frame 2 of sequence 1).
                     if !(quirk(1) && frame == 2) {
                         let _ = write!(poses, "{frame:04}");
                         for c in 0..4 {
                             for r in 0..4 {
-                                let _ = write!(poses, " {:.7e}", pose[(r, c)]);
+                                let _ = write!(poses, " {:.7e}", pose_matrix[(r, c)]);
                             }
                         }
                         poses.push('\n');
@@ -320,7 +486,22 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
                         .join(&rel)
                         .join("color")
                         .join(format!("color_{frame:04}.jpeg"));
-                    write(&color, jpeg.as_deref().unwrap_or(&[]))?;
+                    if render {
+                        jobs.push(RenderJob {
+                            path: color,
+                            joints: joints_camera,
+                            object: has_object.then(|| fpha_color_extrinsic().compose(&pose)),
+                            noise_seed: seq_rng.next_u64() ^ u64::from(frame),
+                        });
+                    } else {
+                        write(&color, jpeg.as_deref().unwrap_or(&[]))?;
+                    }
+                }
+                if let Some(look) = &look {
+                    let object = model
+                        .as_ref()
+                        .map(|m| (m, crate::render::object_color(object)));
+                    render_frames(&jobs, &subject_look, look, object, &camera)?;
                 }
                 report.frames += config.frames as usize;
                 let skel_path = root
