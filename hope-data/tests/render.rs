@@ -222,3 +222,43 @@ fn a_rendered_tree_reads_checks_and_prepares_like_any_fpha_tree() {
     assert!(distinct.len() > 50);
     let _ = std::fs::remove_dir_all(root);
 }
+
+#[test]
+fn a_rendered_ho3d_tree_shows_its_annotated_hand_where_prepare_projects_it() {
+    use hope_data::ho3d::prepare::prepare as prepare_ho3d;
+    use hope_data::ho3d::synth::{write_tree as write_ho3d, Ho3dSynthConfig, HO3D_IMAGE_SIZE};
+    let root = temp("ho3d");
+    write_ho3d(
+        &root,
+        &Ho3dSynthConfig {
+            quirks: false,
+            render: true,
+            ..Ho3dSynthConfig::tiny()
+        },
+    )
+    .unwrap();
+    let index = hope_data::ho3d::Ho3dIndex::build(&root).unwrap();
+    let prepared = prepare_ho3d(&index, false, |_| {}).unwrap();
+    let train = &prepared.parts[&Part::Train];
+    let mut on_the_hand = 0;
+    for (f, image) in train.images.iter().enumerate() {
+        let img = image::open(image).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), HO3D_IMAGE_SIZE);
+        // The middle finger's PIP (HOPE node 10), as prepare projects it, is drawn in skin
+        // (red channel above blue: every skin tone) unless the box hides it.
+        let (u, v) = (
+            train.points2d[(f * 29 + 10) * 2],
+            train.points2d[(f * 29 + 10) * 2 + 1],
+        );
+        if u >= 0.0 && v >= 0.0 && u < 640.0 && v < 480.0 {
+            let p = img.get_pixel(u.round() as u32, v.round() as u32).0;
+            on_the_hand += usize::from(p[0] > p[2] + 5);
+        }
+    }
+    assert!(
+        on_the_hand * 2 > train.images.len(),
+        "{on_the_hand} of {}",
+        train.images.len()
+    );
+    let _ = std::fs::remove_dir_all(root);
+}

@@ -16,6 +16,7 @@ use hope_model::lifter::LifterConfig;
 use hope_model::mlp::FullyConnectedConfig;
 use hope_model::resnet::ResNetDepth;
 
+use crate::normalization::Normalization;
 use crate::schedule::StepLr;
 use crate::stage::{Stage, StageSelection};
 use crate::{Result, TrainError};
@@ -123,6 +124,10 @@ pub struct TrainingConfig {
     /// HO-3D and ObMan, whose labels are metres).
     #[config(default = 1.0)]
     pub mm_per_unit: f64,
+    /// Labels normalised with these training-split statistics (see [`crate::normalization`]);
+    /// `None` (both presets): raw pixels and label units, as the official code.
+    #[config(default = "None")]
+    pub normalization: Option<Normalization>,
 }
 
 /// The presets.

@@ -45,6 +45,50 @@ pub struct EvalOptions {
     pub batch: usize,
     /// Where the network runs.
     pub device: DeviceKind,
+    /// Also score the mean pose of this split (e.g. `train`): every frame predicted as the
+    /// split's mean 2D and 3D, the baseline a network must beat.
+    pub baseline: Option<String>,
+    /// `(width, height)` of the image the 2D labels are in (FPHA: 1920×1080, whatever size the
+    /// frames are stored at), for drawing them on a frame; `None`: the frame's own size.
+    pub label_size: Option<(u32, u32)>,
+}
+
+/// The test frame drawn in a HOPE-Net report's overlay (`overlay-test.png`).
+pub const OVERLAY_FRAME: usize = 0;
+
+/// Per-node mean of `values` (`N × 29 × dim`).
+fn mean_pose(values: &[f64], dim: usize) -> Vec<f64> {
+    let per = NODES * dim;
+    let n = (values.len() / per).max(1) as f64;
+    let mut mean = vec![0.0; per];
+    for frame in values.chunks_exact(per) {
+        for (m, v) in mean.iter_mut().zip(frame) {
+            *m += v / n;
+        }
+    }
+    mean
+}
+
+/// EPE (px) over all nodes, the 21 hand joints, and the 8 corners.
+fn epe_parts(pred: &[f32], gt: &Keypoints) -> Result<serde_json::Value> {
+    let n = gt.shape()[0];
+    let part = |range: std::ops::Range<usize>| -> Result<f64> {
+        let k = range.len();
+        let pick = |v: &mut dyn Iterator<Item = f64>| -> Vec<f64> {
+            let all: Vec<f64> = v.collect();
+            all.chunks_exact(NODES * 2)
+                .flat_map(|f| f[range.start * 2..range.end * 2].to_vec())
+                .collect()
+        };
+        let p = Keypoints::new(pick(&mut pred.iter().map(|&v| f64::from(v))), [n, k, 2])?;
+        let g = Keypoints::new(pick(&mut gt.as_slice().iter().copied()), [n, k, 2])?;
+        Ok(hope_eval::distance::mpjpe(&p, &g, None)?)
+    };
+    Ok(serde_json::json!({
+        "all": part(0..NODES)?,
+        "hand": part(0..21)?,
+        "object": part(21..NODES)?,
+    }))
 }
 
 /// EPE in pixels of a predicted `N×29×2` array against the ground truth.
@@ -104,12 +148,39 @@ pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
         let gt2d = Keypoints::new(split.points2d.clone(), [n, NODES, 2])?;
         json["points2d_init_epe_px"] = epe_px(&out.points2d_init, &gt2d)?.into();
         json["points2d_epe_px"] = epe_px(&out.points2d, &gt2d)?.into();
+        json["points2d_init_px"] = epe_parts(&out.points2d_init, &gt2d)?;
+        json["points2d_px"] = epe_parts(&out.points2d, &gt2d)?;
+        #[cfg(feature = "plots")]
+        if let Some(path) = paths.get(OVERLAY_FRAME) {
+            json["overlay"] = draw_overlay(o, path, &split.points2d, &out.points2d)?.into();
+        }
         predictions.push((format!("{name} from images"), out.points3d));
     } else {
         predictions.push((
             format!("{name} on ground-truth 2D"),
             runner.lift(&split.points2d)?,
         ));
+    }
+    if let Some(base) = &o.baseline {
+        let b = HopeSplit::load(&o.data, base)?;
+        if b.is_empty() || b.keypoints != NODES {
+            return Err(TrainError::Config(format!(
+                "{}: the baseline split '{base}' has no frame of {NODES} keypoints",
+                o.data.display()
+            )));
+        }
+        let (m2, m3) = (mean_pose(&b.points2d, 2), mean_pose(&b.points3d, 3));
+        let tile = |m: &[f64]| -> Vec<f32> {
+            (0..n)
+                .flat_map(|_| m.iter().map(|&v| v as f32))
+                .collect::<Vec<f32>>()
+        };
+        let gt2d = Keypoints::new(split.points2d.clone(), [n, NODES, 2])?;
+        json["baseline"] = serde_json::json!({
+            "split": base,
+            "points2d_px": epe_parts(&tile(&m2), &gt2d)?,
+        });
+        predictions.push((format!("mean pose of the {base} split"), tile(&m3)));
     }
     for &sigma in &o.noise {
         let noisy = add_noise(&split.points2d, sigma, o.seed);
@@ -174,4 +245,38 @@ pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
     let _ = first_aligned;
     json["report_files"] = files.len().into();
     Ok(json)
+}
+
+/// Draws the refined 2D prediction (and the ground truth) of frame [`OVERLAY_FRAME`] on its image
+/// (`REPORT/overlay-test.{png,svg}`); returns the PNG's path.
+#[cfg(feature = "plots")]
+fn draw_overlay(
+    o: &EvalOptions,
+    image: &std::path::Path,
+    gt: &[f64],
+    pred: &[f32],
+) -> Result<String> {
+    let img = image::open(image)
+        .map_err(|e| TrainError::Config(format!("{}: {e}", image.display())))?
+        .to_rgb8();
+    let (w, h) = img.dimensions();
+    let (lw, lh) = o.label_size.unwrap_or((w, h));
+    let (sx, sy) = (f64::from(w) / f64::from(lw), f64::from(h) / f64::from(lh));
+    let frame = OVERLAY_FRAME * NODES * 2;
+    let scale = |v: &mut dyn Iterator<Item = f64>| -> Vec<[f64; 2]> {
+        let all: Vec<f64> = v.collect();
+        all.chunks_exact(2)
+            .map(|p| [(p[0] + 0.5) * sx - 0.5, (p[1] + 0.5) * sy - 0.5])
+            .collect()
+    };
+    let overlay = hope_eval::plots::Overlay2d {
+        size: (w, h),
+        gt: scale(&mut gt[frame..frame + NODES * 2].iter().copied()),
+        pred: scale(&mut pred[frame..frame + NODES * 2].iter().map(|&v| f64::from(v))),
+    };
+    let files = hope_eval::plots::overlay_2d(Some(&img), &overlay, &o.report.join("overlay-test"))?;
+    Ok(files
+        .first()
+        .map(|p| p.display().to_string())
+        .unwrap_or_default())
 }

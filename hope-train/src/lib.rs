@@ -7,11 +7,14 @@
 //! - [`stage`]: encoder, Graph U-Net, graph part, end to end.
 //! - [`loss`], [`schedule`]: the three-part MSE loss; PyTorch's StepLR stepped per epoch.
 //! - [`batcher`], [`pipeline`]: splits in memory; images decoded ahead and cached.
+//! - [`normalization`]: optional label normalisation (fitted on the training split).
 //! - [`train`](mod@train), [`state`], [`metrics`], [`validate`]: the loop, bit-exact
 //!   checkpoints and resume, `metrics.csv` and curves, validation in px and mm.
+//! - [`ablate`]: the paper's Tables 1–3 on any `.npy` folder.
 //! - [`predict`], [`eval`]: running a checkpoint over images or keypoints, and reports with the
 //!   noise-robustness experiment.
 
+pub mod ablate;
 pub mod batcher;
 pub mod config;
 pub mod device;
@@ -20,6 +23,7 @@ pub mod eval;
 pub mod interrupt;
 pub mod loss;
 pub mod metrics;
+pub mod normalization;
 pub mod pipeline;
 pub mod predict;
 pub mod rng;
@@ -32,5 +36,6 @@ pub mod validate;
 pub use config::{ModelKind, Overrides, Preset, StageConfig, TrainingConfig};
 pub use device::DeviceKind;
 pub use error::{Result, TrainError};
+pub use normalization::Normalization;
 pub use stage::{Stage, StageSelection};
 pub use train::{train, TrainOptions, TrainSummary};

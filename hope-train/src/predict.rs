@@ -12,6 +12,7 @@ use hope_model::lifter::Lifter;
 use crate::batcher::{points_tensor, resolve_images, values, NODES};
 use crate::config::DEFAULT_IMAGE_SIZE;
 use crate::device::DeviceKind;
+use crate::normalization::Normalization;
 use crate::pipeline::ImageSource;
 use crate::{Result, TrainError};
 
@@ -46,6 +47,7 @@ pub struct Runner {
     device: Device,
     batch: usize,
     image_size: u32,
+    normalization: Option<Normalization>,
 }
 
 impl Runner {
@@ -60,6 +62,7 @@ impl Runner {
     ) -> Result<Self> {
         let dev = device.device()?;
         let (model, config) = load_checkpoint(checkpoint, config, &dev)?;
+        let trained = crate::state::trained_config(checkpoint);
         let (lift_engine, image_engine) = if device.is_cpu() {
             let unet = match &model {
                 Model::HopeNet(m) => Some(&m.graphunet),
@@ -81,8 +84,11 @@ impl Runner {
             image_engine,
             device: dev,
             batch: batch.max(1),
-            image_size: crate::state::trained_image_size(checkpoint)
+            image_size: trained
+                .as_ref()
+                .and_then(|c| u32::try_from(c.image_size).ok())
                 .unwrap_or(DEFAULT_IMAGE_SIZE as u32),
+            normalization: trained.and_then(|c| c.normalization),
         })
     }
 
@@ -144,6 +150,11 @@ impl Runner {
             out.points3d.extend(o.points3d);
             progress(chunk.len());
         }
+        if let Some(n) = &self.normalization {
+            n.denormalize2d(&mut out.points2d_init);
+            n.denormalize2d(&mut out.points2d);
+            n.denormalize3d(&mut out.points3d);
+        }
         Ok(out)
     }
 
@@ -151,19 +162,28 @@ impl Runner {
     /// on the plain-Rust engine below [`LIFT_BATCH`] frames, on Burn in batches of at least that
     /// many above.
     pub fn lift(&self, points2d: &[f64]) -> Result<Vec<f32>> {
+        let mut out = self.lift_units(points2d)?;
+        if let Some(n) = &self.normalization {
+            n.denormalize3d(&mut out);
+        }
+        Ok(out)
+    }
+
+    /// [`Runner::lift`] in the network's own units (normalised if the run normalised).
+    fn lift_units(&self, points2d: &[f64]) -> Result<Vec<f32>> {
         let frames = points2d.len() / (NODES * 2);
+        let mut input: Vec<f32> = points2d.iter().map(|&v| v as f32).collect();
+        if let Some(n) = &self.normalization {
+            n.normalize2d(&mut input);
+        }
         if let Some(engine) = self.lift_engine.as_ref().filter(|_| frames < LIFT_BATCH) {
-            let x: Vec<f32> = points2d.iter().map(|&v| v as f32).collect();
-            return Ok(engine.forward(&x));
+            return Ok(engine.forward(&input));
         }
         let mut out = Vec::with_capacity(frames * NODES * 3);
         let batch = self.batch.max(LIFT_BATCH);
         for start in (0..frames).step_by(batch) {
             let end = (start + batch).min(frames);
-            let x: Vec<f32> = points2d[start * NODES * 2..end * NODES * 2]
-                .iter()
-                .map(|&v| v as f32)
-                .collect();
+            let x = input[start * NODES * 2..end * NODES * 2].to_vec();
             let x = points_tensor(x, 2, &self.device);
             let y = match &self.model {
                 Model::HopeNet(m) => m.graphunet.forward(x),

@@ -195,11 +195,15 @@ pub fn load(path: &Path, device: &Device) -> Result<Checkpoint> {
     })
 }
 
+/// The training config a hope-train checkpoint carries (`None` for any other file).
+pub fn trained_config(path: &Path) -> Option<TrainingConfig> {
+    let reader = Reader::from_file(path).ok()?;
+    serde_json::from_str(reader.metadata().get(CONFIG_KEY)?).ok()
+}
+
 /// The image side a hope-train checkpoint's run trained at (`None` for any other file).
 pub fn trained_image_size(path: &Path) -> Option<u32> {
-    let reader = Reader::from_file(path).ok()?;
-    let config: TrainingConfig = serde_json::from_str(reader.metadata().get(CONFIG_KEY)?).ok()?;
-    u32::try_from(config.image_size).ok()
+    u32::try_from(trained_config(path)?.image_size).ok()
 }
 
 /// Whether two values serialise to the same JSON.

@@ -177,9 +177,14 @@ impl<'a> Run<'a> {
                 options.data.display()
             )));
         }
-        let val = SplitData::load(&options.data, VAL_SPLIT, root, size, cache)?;
+        let mut train = train;
+        let mut val = SplitData::load(&options.data, VAL_SPLIT, root, size, cache)?;
         if val.frames == 0 && options.verbose {
             eprintln!("note: the val split is empty: no validation, no best.bpk");
+        }
+        if let Some(n) = &config.normalization {
+            n.apply(&mut train);
+            n.apply(&mut val);
         }
         // Rows written after the checkpoint (by a run that was then killed) are dropped.
         crate::metrics::write(out, &progress.metrics)?;
@@ -303,6 +308,12 @@ impl<'a> Run<'a> {
         let images = || images.clone().expect("the stage's images");
         let noisy2d = || {
             let mut values = self.train.rows(rows, 2);
+            // The stage's noise is in pixels; the labels may be in normalised units.
+            let px = self
+                .config
+                .normalization
+                .as_ref()
+                .map_or(1.0, |n| n.scale2d);
             if sc.noise_px > 0.0 {
                 let mut s = Stream::new(
                     self.config.seed,
@@ -310,7 +321,7 @@ impl<'a> Run<'a> {
                     &[self.progress.global_step as u64],
                 );
                 for v in &mut values {
-                    *v += (sc.noise_px * s.normal()) as f32;
+                    *v += (sc.noise_px / px * s.normal()) as f32;
                 }
             }
             points_tensor(values, 2, device)
@@ -400,12 +411,17 @@ impl<'a> Run<'a> {
         let every = self.config.val_every;
         let validation = if self.val.frames > 0 && every > 0 && (p.epoch % every == 0 || stage_done)
         {
+            let (px, mm) = match &self.config.normalization {
+                Some(n) => (n.scale2d, n.scale3d * self.config.mm_per_unit),
+                None => (1.0, self.config.mm_per_unit),
+            };
             validate(
                 self.model(),
                 &self.val,
                 sc.stage,
                 self.config.image_size,
-                self.config.mm_per_unit,
+                px,
+                mm,
             )?
         } else {
             Validation::default()

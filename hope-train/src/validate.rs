@@ -36,12 +36,14 @@ fn epe(pred: Vec<f32>, gt: &[f32], dim: usize, scale: f64) -> Result<f64> {
 
 /// Validates `model` (evaluation mode: BatchNorm on running statistics, no autodiff) on `split`
 /// as `stage` trains it: the encoder stage measures the initial 2D; the Graph U-Net stage lifts
-/// ground-truth 2D; the others run the cascade from the images.
+/// ground-truth 2D; the others run the cascade from the images. Distances in the split's units
+/// are multiplied by `px_per_unit` (2D) and `mm_per_unit` (3D).
 pub fn validate(
     model: &Model,
     split: &SplitData,
     stage: Stage,
     image_size: usize,
+    px_per_unit: f64,
     mm_per_unit: f64,
 ) -> Result<Validation> {
     let model = model.clone().valid();
@@ -88,8 +90,8 @@ pub fn validate(
         }
     };
     Ok(Validation {
-        init2d_px: measure(init2d, &split.points2d, 2, 1.0)?,
-        refined2d_px: measure(refined2d, &split.points2d, 2, 1.0)?,
+        init2d_px: measure(init2d, &split.points2d, 2, px_per_unit)?,
+        refined2d_px: measure(refined2d, &split.points2d, 2, px_per_unit)?,
         mpjpe_mm: measure(points3d, &split.points3d, 3, mm_per_unit)?,
         full_path: matches!(model, Model::Lifter(_))
             || matches!(stage, Stage::GraphNet | Stage::EndToEnd),

@@ -57,6 +57,8 @@ fn options(dir: &Path, checkpoint: &str, model: ModelKind, noise: Vec<f64>) -> E
         image_size: None,
         batch: 3,
         device: DeviceKind::Cpu,
+        baseline: None,
+        label_size: None,
     }
 }
 

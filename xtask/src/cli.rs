@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
-use crate::{bench, eval, fpha, fuzz, ho3d, obman, predict, score, train};
+use crate::{ablate, bench, eval, fpha, fuzz, ho3d, obman, predict, score, train};
 use hope_geom::ObbMethod;
 
 #[derive(Parser)]
@@ -64,6 +64,8 @@ pub enum Task {
     Eval(eval::EvalArgs),
     /// Trains HOPE-Net or a 2D → 3D network (the official or the paper's recipe), resumable.
     Train(Box<train::TrainArgs>),
+    /// The paper's ablations (Tables 1–3, robustness) on a HOPE `.npy` folder.
+    Ablate(ablate::AblateArgs),
 }
 
 /// The dataset a task applies to.

@@ -1,8 +1,10 @@
 //! `cargo xtask demo`: the main job end to end on data generated here (the licensed datasets
 //! cannot be downloaded).
 //!
-//! 1. Writes a synthetic FPHA-format tree (`OUT/fpha`): colour JPEGs, skeletons, object poses,
-//!    object models (binary and ASCII PLY), split and info files, with the real release's quirks.
+//! 1. Renders a synthetic FPHA-format tree (`OUT/fpha`): every colour frame rendered (hands
+//!    sampled from the real FPHA statistics holding the tree's models, textured backgrounds) at
+//!    a reduced size, skeletons, object poses, object models (binary and ASCII PLY), split and
+//!    info files, with the real release's quirks.
 //! 2. Checks it (`check fpha`).
 //! 3. Prepares the HOPE `.npy` files with the official script's boxes (`OUT/hope-npy`) and prints
 //!    the summary.
@@ -14,6 +16,10 @@
 //!    (`OUT/train-graphunet`: `cargo xtask train --stage graphunet --model graphunet …`) and
 //!    evaluates its best checkpoint on the test split, also on noisy ground-truth 2D
 //!    (`OUT/eval`: `cargo xtask eval … --noise 20,50`).
+//! 8. Trains HOPE-Net-ResNet10 from the rendered images through the paper's stages (encoder,
+//!    Graph U-Net on ground-truth 2D, graph part) with normalised labels at a small image size
+//!    (`OUT/train-hopenet`), and evaluates it on the test split against the mean pose of the
+//!    training split (`OUT/eval-hopenet`: PCK curves, the overlay of a test frame).
 
 use std::path::Path;
 
@@ -34,6 +40,22 @@ use crate::score::{Order, ScoreArgs, Units};
 /// Standard deviation of the synthetic prediction's noise, mm.
 const NOISE_MM: f64 = 12.0;
 
+/// Size the demo's frames are rendered at (the FPHA colour camera scaled down; labels stay in
+/// its 1920×1080 pixels).
+const RENDER_SIZE: (u32, u32) = (256, 144);
+/// … and in the quick demo.
+const QUICK_RENDER_SIZE: (u32, u32) = (128, 72);
+/// Side of HOPE-Net's input in the demo (the paper's 224 is ~12× the work).
+const HOPENET_IMAGE_SIZE: usize = 64;
+/// … and in the quick demo.
+const QUICK_HOPENET_IMAGE_SIZE: usize = 32;
+/// σ (px per coordinate) of the noise on ground-truth 2D in the Graph U-Net stage: about the
+/// error the demo's encoder reaches (~145 px EPE at 64² px), so that the Graph U-Net learns to
+/// lift 2D as noisy as what it will get. Measured on the demo's tree, 40 epochs each: trained
+/// with σ = 20 it lifts GT 2D + N(0, 100²) to 53.9 mm, trained with σ = 100 to 45.8 mm
+/// (27.5 vs 40.0 mm on clean 2D).
+const GRAPH_UNET_NOISE_PX: f64 = 100.0;
+
 pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
     let tree = out.join("fpha");
     let _ = std::fs::remove_dir_all(&tree);
@@ -48,14 +70,21 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         ]
         .map(String::from)
         .to_vec(),
-        sequences: if quick { 3 } else { 5 },
-        frames: if quick { 4 } else { 40 },
-        images: SynthImages::Jpeg,
-        size: hope_data::fpha::index::COLOR_SIZE,
+        sequences: if quick { 6 } else { 50 },
+        frames: 6,
+        images: SynthImages::Render,
+        size: if quick {
+            QUICK_RENDER_SIZE
+        } else {
+            RENDER_SIZE
+        },
         quirks: true,
         seed: 2020,
     };
-    println!("== 1. synthetic FPHA tree");
+    println!(
+        "== 1. rendered FPHA tree ({}×{} frames)",
+        config.size.0, config.size.1
+    );
     let synth = write_tree(&tree, &config)?;
     println!(
         "wrote {} frames ({} with object poses) to {}",
@@ -138,6 +167,7 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         out: ho3d_root.clone(),
         frames: frames as u32,
         quirks: true,
+        images: true,
     })?;
     crate::ho3d::run_check(&crate::ho3d::CheckArgs {
         root: ho3d_root.clone(),
@@ -170,7 +200,7 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
     };
     crate::obman::run_prepare(&obman)?;
 
-    println!("\n== 7. train a Graph U-Net (2D → 3D) on the train split with hope-train, evaluate it on test");
+    println!("\n== 7. train a Graph U-Net (2D → 3D, the official recipe on normalised labels) on the train split with hope-train, evaluate it on test");
     let run = out.join("train-graphunet");
     let _ = std::fs::remove_dir_all(&run);
     let config = Preset::Official
@@ -184,6 +214,10 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
             val_every: Some(if quick { 10 } else { 5 }),
             ..Default::default()
         })?;
+    // The official recipe regresses raw millimetres from raw pixels; on the rendered world's
+    // spread of poses it needs far more than the demo's steps, so the labels are normalised.
+    let mut config = config;
+    config.normalization = Some(hope_train::Normalization::fit_dir(&npy)?);
     let summary = hope_train::train(
         &config,
         &TrainOptions {
@@ -226,6 +260,8 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         image_size: None,
         batch: 64,
         device: hope_train::DeviceKind::Cpu,
+        baseline: None,
+        label_size: None,
     })?;
     for m in eval["methods"].as_array().into_iter().flatten() {
         println!(
@@ -235,9 +271,155 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
             m["auc"].as_f64().unwrap_or(f64::NAN)
         );
     }
+    hopenet_from_images(quick, out, &npy)?;
     println!(
-        "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/, train-graphunet/ (config.json, metrics.csv, curves.png, last.bpk, best.bpk), eval/",
+        "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/, train-graphunet/ (config.json, metrics.csv, curves.png, last.bpk, best.bpk), eval/, train-hopenet/, eval-hopenet/ (overlay-test.png)",
         out.display()
     );
+    Ok(())
+}
+
+/// The demo's HOPE-Net recipe: the paper's stage order (encoder on 2D, Graph U-Net on
+/// ground-truth 2D with noise, then the graph part on the frozen encoder's output; the paper's
+/// last, end-to-end stage is left out for time) with labels normalised on the training split,
+/// a few epochs each, at a small image size. Every loss term has weight 1 (the labels are
+/// normalised, so the terms are comparable; the paper's α = β = 0.1 weigh raw pixels against
+/// millimetres).
+pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::TrainingConfig> {
+    let preset = Preset::Paper;
+    let stage = |stage: Stage, epochs: usize, batch: usize, noise: f64| {
+        let mut s = preset.stage(stage);
+        s.epochs = epochs;
+        s.batch = batch;
+        s.loss = hope_train::config::LossWeights::new(1.0, 1.0, 1.0);
+        s.schedule = hope_train::schedule::StepLr::new(100, 0.9);
+        s.noise_px = noise;
+        s
+    };
+    let stages = if quick {
+        vec![
+            stage(Stage::Encoder, 6, 8, 0.0),
+            stage(Stage::GraphUNet, 10, 8, GRAPH_UNET_NOISE_PX),
+            stage(Stage::GraphNet, 3, 8, 0.0),
+        ]
+    } else {
+        vec![
+            stage(Stage::Encoder, 3, 32, 0.0),
+            stage(Stage::GraphUNet, 40, 64, GRAPH_UNET_NOISE_PX),
+            stage(Stage::GraphNet, 2, 32, 0.0),
+        ]
+    };
+    let mut config = preset.config(
+        ModelKind::HopeNet.config(ResNetDepth::ResNet10),
+        StageSelection::All,
+    )?;
+    config.preset = "demo (paper stage order, normalised labels)".into();
+    config.stages = stages;
+    config.image_size = if quick {
+        QUICK_HOPENET_IMAGE_SIZE
+    } else {
+        HOPENET_IMAGE_SIZE
+    };
+    config.normalization = Some(hope_train::Normalization::fit_dir(npy)?);
+    config.validate()?;
+    Ok(config)
+}
+
+/// Step 8: HOPE-Net from the rendered images, against the mean-pose baseline.
+fn hopenet_from_images(quick: bool, out: &Path, npy: &Path) -> anyhow::Result<()> {
+    let config = hopenet_recipe(quick, npy)?;
+    println!(
+        "\n== 8. train HOPE-Net-ResNet10 from the rendered images ({}² px; stages {}), evaluate it on test against the mean pose",
+        config.image_size,
+        config
+            .stages
+            .iter()
+            .map(|s| format!("{} ×{}", s.stage.name(), s.epochs))
+            .collect::<Vec<_>>()
+            .join(" → ")
+    );
+    let run = out.join("train-hopenet");
+    let _ = std::fs::remove_dir_all(&run);
+    let started = std::time::Instant::now();
+    let summary = hope_train::train(
+        &config,
+        &TrainOptions {
+            data: npy.to_path_buf(),
+            out: run.clone(),
+            verbose: !quick,
+            ..Default::default()
+        },
+    )?;
+    println!(
+        "{} steps in {:.0} s; best validation MPJPE {}",
+        summary.steps,
+        started.elapsed().as_secs_f64(),
+        summary
+            .best
+            .map_or("–".into(), |(m, e)| format!("{m:.2} mm (epoch {e})"))
+    );
+    let checkpoint = [hope_train::state::BEST, hope_train::state::LAST]
+        .map(|f| run.join(f))
+        .into_iter()
+        .find(|p| p.is_file())
+        .context("the run wrote no checkpoint")?;
+    let eval = evaluate_checkpoint(&EvalOptions {
+        checkpoint,
+        model: config.model.clone(),
+        data: npy.to_path_buf(),
+        split: "test".into(),
+        report: out.join("eval-hopenet"),
+        noise: Vec::new(),
+        seed: 2020,
+        align: Alignment::None,
+        mm_per_unit: 1.0,
+        image_root: None,
+        image_size: None,
+        batch: 32,
+        device: hope_train::DeviceKind::Cpu,
+        baseline: Some("train".into()),
+        label_size: Some(hope_data::fpha::index::COLOR_SIZE),
+    })?;
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let methods = eval["methods"].as_array().cloned().unwrap_or_default();
+    let (net, base) = (&methods[0], &methods[methods.len() - 1]);
+    let (p2, b2) = (&eval["points2d_px"], &eval["baseline"]["points2d_px"]);
+    println!(
+        "test split, {} frames          initial 2D   refined 2D (hand / object)      3D MPJPE (hand / object)",
+        eval["frames"]
+    );
+    println!(
+        "  HOPE-Net-ResNet10           {:7.1} px  {:7.1} px ({:6.1} / {:6.1})   {:6.1} mm ({:5.1} / {:5.1})",
+        f(&eval["points2d_init_px"]["all"]),
+        f(&p2["all"]),
+        f(&p2["hand"]),
+        f(&p2["object"]),
+        f(&net["mpjpe_mm"]),
+        f(&net["hand_mm"]),
+        f(&net["object_mm"]),
+    );
+    println!(
+        "  mean pose of the train split           {:7.1} px ({:6.1} / {:6.1})   {:6.1} mm ({:5.1} / {:5.1})",
+        f(&b2["all"]),
+        f(&b2["hand"]),
+        f(&b2["object"]),
+        f(&base["mpjpe_mm"]),
+        f(&base["hand_mm"]),
+        f(&base["object_mm"]),
+    );
+    let (r2, r3) = (
+        f(&b2["all"]) / f(&p2["all"]),
+        f(&base["mpjpe_mm"]) / f(&net["mpjpe_mm"]),
+    );
+    let verdict = if quick {
+        "quick mode: a few hundred steps; the target is the full demo's".to_string()
+    } else {
+        let met = |r: f64| if r >= 2.0 { "met" } else { "not met" };
+        format!("target ≥ 2× each: 2D {}, 3D {}", met(r2), met(r3))
+    };
+    println!("  baseline / HOPE-Net: refined 2D {r2:.2}×, 3D {r3:.2}× ({verdict})");
+    if let Some(overlay) = eval["overlay"].as_str() {
+        println!("  overlay of a test frame (prediction vs ground truth): {overlay}");
+    }
     Ok(())
 }

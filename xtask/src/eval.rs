@@ -37,6 +37,13 @@ pub struct EvalArgs {
     /// Units of the 3D labels (and so of the predictions).
     #[arg(long, value_enum, default_value = "mm")]
     pub units: Units,
+    /// Also score the mean pose of this split (e.g. train): the baseline to beat.
+    #[arg(long)]
+    pub baseline: Option<String>,
+    /// Size the 2D labels refer to, WIDTHxHEIGHT (FPHA: 1920x1080), for the overlay when the
+    /// frames are stored smaller (default: the frame's own size).
+    #[arg(long, value_parser = crate::fpha::parse_size)]
+    pub label_size: Option<(u32, u32)>,
 }
 
 impl EvalArgs {
@@ -57,6 +64,8 @@ impl EvalArgs {
             image_size: r.image_size,
             batch: r.batch,
             device: r.device,
+            baseline: self.baseline.clone(),
+            label_size: self.label_size,
         }
     }
 }

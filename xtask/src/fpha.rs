@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
+use hope_data::fpha::index::COLOR_SIZE;
 use hope_data::fpha::synth::{write_tree, SynthConfig, SynthImages};
 use hope_data::fpha::{
     check, prepare, Arithmetic, FrameIndex, Part, PrepareOptions, Prepared, SplitKind,
@@ -186,9 +187,19 @@ pub fn run_overlay(root: &Path, frame: &str, obb: ObbMethod, out: &Path) -> anyh
     let img = image::open(&f.color)
         .with_context(|| format!("decoding {}", f.color.display()))?
         .to_rgb8();
+    // Labels are in the 1920×1080 colour camera's pixels; a tree may store its frames smaller.
+    let (w, h) = img.dimensions();
+    let (sx, sy) = (
+        f64::from(w) / f64::from(COLOR_SIZE.0),
+        f64::from(h) / f64::from(COLOR_SIZE.1),
+    );
     let overlay = Overlay2d {
-        size: img.dimensions(),
-        gt: a.points2d.to_vec(),
+        size: (w, h),
+        gt: a
+            .points2d
+            .iter()
+            .map(|p| [(p[0] + 0.5) * sx - 0.5, (p[1] + 0.5) * sy - 0.5])
+            .collect(),
         pred: Vec::new(),
     };
     let stem = out.with_extension("");

@@ -104,12 +104,25 @@ pub struct SynthArgs {
     /// Add quirks (a frame with None labels, objRot of shape (3,), float64 joints).
     #[arg(long)]
     pub quirks: bool,
+    /// `placeholder` (empty rgb files) or `render` (the hand and the box rendered, 640×480 PNG).
+    #[arg(long, default_value = "placeholder", value_parser = parse_images)]
+    pub images: bool,
+}
+
+/// `placeholder` → false, `render` → true.
+fn parse_images(s: &str) -> Result<bool, String> {
+    match s {
+        "placeholder" => Ok(false),
+        "render" => Ok(true),
+        _ => Err(format!("expected placeholder or render, got '{s}'")),
+    }
 }
 
 pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
     let config = Ho3dSynthConfig {
         frames: a.frames,
         quirks: a.quirks,
+        render: a.images,
         ..Ho3dSynthConfig::tiny()
     };
     let r = write_tree(&a.out, &config)?;

@@ -1,6 +1,7 @@
 //! `cargo xtask <task>`: the hope-rs pipelines. One file per task; [`cli`] holds the flags and
 //! this file only dispatches.
 
+mod ablate;
 mod bench;
 mod cli;
 mod corners;
@@ -38,6 +39,7 @@ fn main() -> anyhow::Result<()> {
         Task::Predict(a) => predict::run(&a),
         Task::Eval(a) => eval::run(&a),
         Task::Train(a) => train::run(&a),
+        Task::Ablate(a) => ablate::run(&a),
         Task::Fuzz(FuzzTarget::Pickle(a)) => fuzz::run_pickle(&a),
         Task::Bench(BenchTarget::Fpha(a)) => bench::run(&a),
         Task::Bench(BenchTarget::Pickle(a)) => bench::run_pickle(&a),

@@ -87,7 +87,13 @@ mod tests {
 
     #[test]
     fn hope_data_has_no_deep_learning_dependency() {
-        let allowed = ["hope-geom", "nalgebra", "thiserror", "image"];
+        let allowed = [
+            "hope-geom",
+            "nalgebra",
+            "thiserror",
+            "image",
+            "jpeg-encoder",
+        ];
         for dep in dependencies(&read("hope-data/Cargo.toml")) {
             assert!(
                 allowed.contains(&dep.as_str()),

@@ -68,6 +68,10 @@ pub struct TrainArgs {
     /// Millimetres per unit of the 3D labels (1000 for HO-3D / ObMan).
     #[arg(long)]
     pub mm_per_unit: Option<f64>,
+    /// Normalise the labels with the train split's statistics (learns in far fewer steps than
+    /// the official raw pixels and millimetres; predictions still come out in px and mm).
+    #[arg(long)]
+    pub normalize: bool,
     /// Continue the run in --out from its last.bpk (without other flags: with its config).
     #[arg(long)]
     pub resume: bool,
@@ -98,7 +102,12 @@ impl TrainArgs {
     pub fn training_config(&self) -> anyhow::Result<TrainingConfig> {
         let overrides = self.overrides();
         let shape_flags = self.stage.is_some() || self.model.is_some() || self.encoder.is_some();
-        if self.resume && overrides.is_empty() && !shape_flags && self.config == "official" {
+        if self.resume
+            && overrides.is_empty()
+            && !shape_flags
+            && !self.normalize
+            && self.config == "official"
+        {
             let stored = self.out.join(CONFIG_FILE);
             if !self.out.join(LAST).is_file() {
                 return Err(TrainError::NothingToResume(self.out.clone()).into());
@@ -130,7 +139,11 @@ impl TrainArgs {
                 TrainingConfig::from_file(path)?
             }
         };
-        Ok(config.with_overrides(&overrides)?)
+        let mut config = config.with_overrides(&overrides)?;
+        if self.normalize {
+            config.normalization = Some(hope_train::Normalization::fit_dir(&self.data)?);
+        }
+        Ok(config)
     }
 }
 

@@ -10,6 +10,10 @@ use super::{EVAL_DIR, TRAIN_DIR};
 use crate::error::{DataError, Result};
 use crate::fpha::synth::synthetic_hand_camera_mm;
 use crate::pickle::{to_pickle, Dtype, NdArray, Value};
+use crate::render::{
+    frame_scene, object_color, PosedObject, RenderCamera, SequenceLook, SubjectLook,
+};
+use crate::synth_rng::SynthRng;
 
 /// What tree to write.
 #[derive(Debug, Clone, PartialEq)]
@@ -24,7 +28,13 @@ pub struct Ho3dSynthConfig {
     pub lists: bool,
     /// A frame with `None` annotations, an `objRot` of shape (3,), float64 joints in one frame.
     pub quirks: bool,
+    /// Render every `rgb/*.png` (the hand and the object's box model through `camMat`, 640×480)
+    /// instead of writing empty files.
+    pub render: bool,
 }
+
+/// HO-3D's image size (px).
+pub const HO3D_IMAGE_SIZE: (u32, u32) = (640, 480);
 
 impl Ho3dSynthConfig {
     /// Two training sequences (one is MC6), one evaluation sequence, 5 frames each, quirks on.
@@ -35,6 +45,7 @@ impl Ho3dSynthConfig {
             frames: 5,
             lists: true,
             quirks: true,
+            render: false,
         }
     }
 }
@@ -60,8 +71,19 @@ fn key(k: &str, v: Value) -> (Value, Value) {
     (Value::Str(k.into()), v)
 }
 
-/// One frame's meta dict (metres, OpenGL frame).
-fn meta(t: f64, phase: f64, evaluation: bool, quirk: Option<u32>) -> Value {
+/// What a frame shows, in the OpenGL camera frame (metres): the hand in HO-3D's native order and
+/// the object's pose.
+struct FrameGeometry {
+    joints: [[f64; 3]; NUM_HAND_JOINTS],
+    rotation: Rotation3<f64>,
+    translation: Vector3<f64>,
+}
+
+/// The camera matrix written into every meta.
+const CAM_MAT: [f64; 9] = [617.343, 0.0, 312.42, 0.0, 617.343, 241.42, 0.0, 0.0, 1.0];
+
+/// One frame's meta dict (metres, OpenGL frame) and what it shows.
+fn meta(t: f64, phase: f64, evaluation: bool, quirk: Option<u32>) -> (Value, FrameGeometry) {
     // The hand in OpenCV mm → OpenGL metres, native HO-3D order.
     let hope = synthetic_hand_camera_mm(2, t, phase)
         .map(|p| [p[0] / 1000.0 + 0.0, -p[1] / 1000.0, -p[2] / 1000.0 - 0.15]);
@@ -101,14 +123,7 @@ fn meta(t: f64, phase: f64, evaluation: bool, quirk: Option<u32>) -> Value {
         array("f8", &[3, 1], rot.as_slice())
     };
     let mut items = vec![
-        key(
-            "camMat",
-            array(
-                "f8",
-                &[3, 3],
-                &[617.343, 0.0, 312.42, 0.0, 617.343, 241.42, 0.0, 0.0, 1.0],
-            ),
-        ),
+        key("camMat", array("f8", &[3, 3], &CAM_MAT)),
         key("handJoints3D", hand),
         key("handPose", array("f4", &[48], &[0.0; 48])),
         key("handTrans", array("f4", &[3], &native[0])),
@@ -140,7 +155,74 @@ fn meta(t: f64, phase: f64, evaluation: bool, quirk: Option<u32>) -> Value {
             }
         }
     }
-    Value::Dict(items)
+    let geometry = FrameGeometry {
+        joints: native,
+        rotation: r,
+        translation: trans,
+    };
+    (Value::Dict(items), geometry)
+}
+
+/// The object's model: a box whose axis-aligned corners are the rest corners (metres).
+fn box_model() -> hope_geom::Mesh {
+    let vertices = (0..8)
+        .map(|i| {
+            let c = |bit: usize, h: f64| if i & bit != 0 { h } else { -h };
+            hope_geom::nalgebra::Point3::new(c(4, 0.03), c(2, 0.05), c(1, 0.09))
+        })
+        .collect();
+    let quads = [
+        [0, 1, 3, 2],
+        [4, 6, 7, 5],
+        [0, 4, 5, 1],
+        [2, 3, 7, 6],
+        [0, 2, 6, 4],
+        [1, 5, 7, 3],
+    ];
+    let faces = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    hope_geom::Mesh::new(vertices, faces).expect("a valid box")
+}
+
+/// Renders one frame as PNG: the meta's hand and box through `camMat` (OpenGL → OpenCV).
+fn render_png(
+    g: &FrameGeometry,
+    subject: &SubjectLook,
+    look: &SequenceLook,
+    model: &hope_geom::Mesh,
+    noise_seed: u64,
+) -> Result<Vec<u8>> {
+    let flip = |p: [f64; 3]| [p[0] * 1000.0, -p[1] * 1000.0, -p[2] * 1000.0];
+    let mut hope = [[0.0; 3]; NUM_HAND_JOINTS];
+    for (k, &n) in HO3D_TO_HOPE.iter().enumerate() {
+        hope[k] = flip(g.joints[n]);
+    }
+    // Model (mm) → OpenCV camera (mm): F·(R·v/1000 + t)·1000 with F = diag(1, −1, −1).
+    let f = hope_geom::nalgebra::Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
+    let to_camera =
+        hope_geom::RigidTransform::from_rt(f * g.rotation.matrix(), f * g.translation * 1000.0)
+            .map_err(|e| DataError::invalid("synthetic HO-3D frame", e.to_string()))?;
+    let intrinsics = hope_geom::PinholeIntrinsics {
+        fx: CAM_MAT[0],
+        fy: CAM_MAT[4],
+        cx: CAM_MAT[2],
+        cy: CAM_MAT[5],
+    };
+    let camera = RenderCamera::scaled(&intrinsics, HO3D_IMAGE_SIZE, HO3D_IMAGE_SIZE);
+    let object = PosedObject {
+        model_m: model,
+        to_camera: &to_camera,
+        color: object_color("011_banana"),
+    };
+    let canvas = frame_scene(subject, look, &hope, Some(object), noise_seed).render(&camera);
+    let img = image::RgbImage::from_raw(canvas.width, canvas.height, canvas.rgb)
+        .expect("a canvas holds width × height pixels");
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| DataError::invalid("synthetic HO-3D frame", format!("PNG encoding: {e}")))?;
+    Ok(png)
 }
 
 /// What was written.
@@ -164,6 +246,7 @@ fn write(path: &Path, bytes: &[u8]) -> Result<()> {
 /// Writes the tree under `root`.
 pub fn write_tree(root: &Path, config: &Ho3dSynthConfig) -> Result<Ho3dSynthReport> {
     let mut report = Ho3dSynthReport::default();
+    let model = box_model();
     for (dir, seqs, evaluation) in [
         (TRAIN_DIR, &config.train, false),
         (EVAL_DIR, &config.evaluation, true),
@@ -175,7 +258,7 @@ pub fn write_tree(root: &Path, config: &Ho3dSynthConfig) -> Result<Ho3dSynthRepo
                 let quirk = (config.quirks && s == 0 && !evaluation)
                     .then_some(f)
                     .filter(|&f| (1..=3).contains(&f));
-                let m = meta(f as f64 * 0.1, s as f64, evaluation, quirk);
+                let (m, geometry) = meta(f as f64 * 0.1, s as f64, evaluation, quirk);
                 write(
                     &root
                         .join(dir)
@@ -184,13 +267,21 @@ pub fn write_tree(root: &Path, config: &Ho3dSynthConfig) -> Result<Ho3dSynthRepo
                         .join(format!("{name}.pkl")),
                     &to_pickle(&m),
                 )?;
+                let png = if config.render {
+                    let mut rng = SynthRng::new(7, &[u64::from(evaluation), s as u64]);
+                    let look = SequenceLook::sample(&mut rng, HO3D_IMAGE_SIZE);
+                    let subject = SubjectLook::of_subject(s as u32 + 1, 7);
+                    render_png(&geometry, &subject, &look, &model, u64::from(f))?
+                } else {
+                    Vec::new()
+                };
                 write(
                     &root
                         .join(dir)
                         .join(seq)
                         .join("rgb")
                         .join(format!("{name}.png")),
-                    &[],
+                    &png,
                 )?;
                 list += &format!("{seq}/{name}\n");
                 if evaluation {

@@ -4,7 +4,7 @@
 use hope_geom::skeleton::HAND_BONES;
 
 use crate::render::grasp::HandJoints;
-use crate::render::mesh::TriMesh;
+use crate::render::mesh::{add, cross, normalize, sub, TriMesh};
 
 /// Bone radius (mm) at the base of each finger's first phalanx, thumb … little.
 pub const FINGER_RADIUS_MM: [f32; 5] = [10.5, 9.0, 9.0, 8.5, 7.5];
@@ -17,27 +17,6 @@ pub const FOREARM_MM: (f32, f32, f32) = (260.0, 25.0, 34.0);
 
 fn f32v(p: [f64; 3]) -> [f32; 3] {
     p.map(|v| v as f32)
-}
-
-fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn axpy(a: [f32; 3], k: f32, b: [f32; 3]) -> [f32; 3] {
-    [a[0] + k * b[0], a[1] + k * b[1], a[2] + k * b[2]]
-}
-
-fn unit(a: [f32; 3]) -> [f32; 3] {
-    let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt().max(1e-20);
-    a.map(|v| v / n)
-}
-
-fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
 }
 
 /// The hand (fingers and palm) and the forearm of `joints` (camera frame, mm), `scale` times the
@@ -55,27 +34,24 @@ pub fn hand_meshes(joints: &HandJoints, scale: f32) -> (TriMesh, TriMesh) {
         hand.add_capsule(j[*parent], j[*child], radius(bone), radius(bone + 1));
     }
     // Palm: wrist corners, then index … little MCPs.
-    let radial = unit(sub(j[5], j[17]));
-    let half_width = 0.4 * norm(sub(j[5], j[17]));
-    let distal = unit(sub(j[9], j[0]));
-    let normal = unit(cross(radial, distal));
+    let radial = normalize(sub(j[5], j[17]));
+    let d = sub(j[5], j[17]);
+    let half_width = 0.4 * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let distal = normalize(sub(j[9], j[0]));
+    let normal = normalize(cross(radial, distal));
     let polygon = [
-        axpy(j[0], half_width, radial),
+        add(j[0], radial, half_width),
         j[5],
         j[9],
         j[13],
         j[17],
-        axpy(j[0], -half_width, radial),
+        add(j[0], radial, -half_width),
     ];
     hand.add_slab(&polygon, normal, PALM_THICKNESS_MM * scale);
     let mut forearm = TriMesh::default();
     let (length, r_wrist, r_far) = FOREARM_MM;
-    let far = axpy(j[0], -length, distal);
+    let far = add(j[0], distal, -length);
     forearm.add_frustum(j[0], far, r_wrist * scale, r_far * scale);
     forearm.add_sphere(j[0], r_wrist * scale);
     (hand, forearm)
-}
-
-fn norm(a: [f32; 3]) -> f32 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
 }

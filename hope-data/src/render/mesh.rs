@@ -17,11 +17,13 @@ const SEGMENTS: usize = 10;
 /// Rings from pole to pole of a sphere.
 const RINGS: usize = 6;
 
-fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+/// `a − b`.
+pub(crate) fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
-fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+/// `a × b`.
+pub(crate) fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],
@@ -29,12 +31,14 @@ fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     ]
 }
 
-fn normalize(a: [f32; 3]) -> [f32; 3] {
+/// `a / |a|` (zero stays zero).
+pub(crate) fn normalize(a: [f32; 3]) -> [f32; 3] {
     let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt().max(1e-20);
     a.map(|v| v / n)
 }
 
-fn add(a: [f32; 3], b: [f32; 3], k: f32) -> [f32; 3] {
+/// `a + k·b`.
+pub(crate) fn add(a: [f32; 3], b: [f32; 3], k: f32) -> [f32; 3] {
     [a[0] + k * b[0], a[1] + k * b[1], a[2] + k * b[2]]
 }
 

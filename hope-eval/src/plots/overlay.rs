@@ -73,13 +73,48 @@ impl Figure for Overlay2d {
     }
 }
 
+/// Images narrower than this (px) are drawn enlarged by a whole factor, so that skeletons and
+/// labels stay legible on small frames.
+pub const MIN_OVERLAY_WIDTH: u32 = 640;
+
+/// `image` and `overlay` enlarged `k` times (pixel centres scaled: `(p + ½)·k − ½`).
+fn enlarged(
+    image: Option<&image::RgbImage>,
+    overlay: &Overlay2d,
+    k: u32,
+) -> (Option<image::RgbImage>, Overlay2d) {
+    let (w, h) = overlay.size;
+    let f = f64::from(k);
+    let scale = |v: &[[f64; 2]]| -> Vec<[f64; 2]> {
+        v.iter()
+            .map(|p| [(p[0] + 0.5) * f - 0.5, (p[1] + 0.5) * f - 0.5])
+            .collect()
+    };
+    (
+        image.map(|img| {
+            image::imageops::resize(img, w * k, h * k, image::imageops::FilterType::Triangle)
+        }),
+        Overlay2d {
+            size: (w * k, h * k),
+            gt: scale(&overlay.gt),
+            pred: scale(&overlay.pred),
+        },
+    )
+}
+
 /// Writes `STEM.png` (the skeletons over `image`, or over white without one) and `STEM.svg`
-/// (the skeletons alone, in the image's pixel coordinates).
+/// (the skeletons alone, in the image's pixel coordinates). An image narrower than
+/// [`MIN_OVERLAY_WIDTH`] is drawn enlarged by the smallest whole factor that reaches it.
 pub fn overlay_2d(
     image: Option<&image::RgbImage>,
     overlay: &Overlay2d,
     stem: &Path,
 ) -> Result<Vec<PathBuf>> {
+    let k = MIN_OVERLAY_WIDTH.div_ceil(overlay.size.0.max(1));
+    if k > 1 && image.is_none_or(|img| img.dimensions() == overlay.size) {
+        let (image, overlay) = enlarged(image, overlay, k);
+        return overlay_2d(image.as_ref(), &overlay, stem);
+    }
     init_font();
     let (w, h) = overlay.size;
     let png_path = stem.with_extension("png");
