@@ -274,13 +274,75 @@ impl ObmanPrepared {
     }
 }
 
+/// ObMan's render size (px).
+pub const OBMAN_IMAGE_SIZE: (u32, u32) = (256, 256);
+
+/// Renders one ObMan frame as JPEG: the hand of `joints` (world, metres, HOPE order) holding
+/// `model` mapped through `affine` (model → world, scale included), through ObMan's camera.
+fn render_frame(
+    joints: &[f64],
+    affine: &[f64; 16],
+    model: &hope_geom::Mesh,
+    seed: u64,
+) -> Result<Vec<u8>> {
+    use crate::render::{
+        encode_jpeg, frame_scene, object_color, PosedObject, RenderCamera, SequenceLook,
+        SubjectLook,
+    };
+    // World → camera is diag(1, −1, −1); metres → mm for the hand.
+    let hand: [[f64; 3]; NUM_HAND_JOINTS] = std::array::from_fn(|k| {
+        let j = &joints[3 * k..3 * k + 3];
+        [j[0] * 1000.0, -j[1] * 1000.0, -j[2] * 1000.0]
+    });
+    // The affine map is not rigid (it scales): the model is posed here, in metres.
+    let posed = hope_geom::Mesh::new(
+        model
+            .vertices
+            .iter()
+            .map(|v| {
+                let w: [f64; 3] = std::array::from_fn(|r| {
+                    affine[4 * r] * v.x
+                        + affine[4 * r + 1] * v.y
+                        + affine[4 * r + 2] * v.z
+                        + affine[4 * r + 3]
+                });
+                Point3::new(w[0], -w[1], -w[2])
+            })
+            .collect(),
+        model.faces.clone(),
+    )
+    .map_err(|e| DataError::invalid("synthetic ObMan frame", e.to_string()))?;
+    let mut rng = crate::synth_rng::SynthRng::new(seed, &[0x4f42_4d41_4e]);
+    let look = SequenceLook::sample(&mut rng, OBMAN_IMAGE_SIZE);
+    let camera = RenderCamera::scaled(&OBMAN_INTRINSICS, OBMAN_IMAGE_SIZE, OBMAN_IMAGE_SIZE);
+    let identity = hope_geom::RigidTransform::identity();
+    let object = PosedObject {
+        model_m: &posed,
+        to_camera: &identity,
+        color: object_color("bottle"),
+    };
+    let scene = frame_scene(
+        &SubjectLook::of_subject(3, seed),
+        &look,
+        &hand,
+        Some(object),
+        seed,
+    );
+    encode_jpeg(
+        &scene.render(&camera),
+        crate::fpha::synth::RENDER_JPEG_QUALITY,
+    )
+}
+
 /// Writes a synthetic ObMan tree and ShapeNet root: `frames` metas per part (sparse ids), one
-/// model per class; `missing_model` makes one frame point at a model that is not there.
+/// model per class; `missing_model` makes one frame point at a model that is not there; with
+/// `render`, each frame's `rgb/<id>.jpg` is rendered (the hand holding the model, 256×256).
 pub fn write_synthetic(
     root: &Path,
     shapenet: &Path,
     frames: usize,
     missing_model: bool,
+    render: bool,
 ) -> Result<usize> {
     use crate::pickle::{to_pickle, Dtype, NdArray};
     let f4 = |shape: &[usize], v: &[f64]| {
@@ -362,6 +424,14 @@ pub fn write_synthetic(
                 std::fs::create_dir_all(dir).map_err(DataError::io(dir))?;
             }
             std::fs::write(&file, to_pickle(&meta)).map_err(DataError::io(&file))?;
+            if render {
+                let jpeg = render_frame(&joints, &affine, &mesh, (7 * i + 3 * p) as u64)?;
+                let rgb = root.join(part.name()).join("rgb").join(format!("{id}.jpg"));
+                if let Some(dir) = rgb.parent() {
+                    std::fs::create_dir_all(dir).map_err(DataError::io(dir))?;
+                }
+                std::fs::write(&rgb, jpeg).map_err(DataError::io(&rgb))?;
+            }
             written += 1;
         }
     }
@@ -400,7 +470,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("hope-obman-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let (root, shapenet) = (dir.join("obman"), dir.join("ShapeNetCore.v2"));
-        let n = write_synthetic(&root, &shapenet, 4, true).unwrap();
+        let n = write_synthetic(&root, &shapenet, 4, true, false).unwrap();
         let frames = index(&root).unwrap();
         assert_eq!(frames.len(), n);
         assert_eq!(frames[1].id, "00000007");

@@ -262,3 +262,19 @@ fn a_rendered_ho3d_tree_shows_its_annotated_hand_where_prepare_projects_it() {
     );
     let _ = std::fs::remove_dir_all(root);
 }
+
+#[test]
+fn a_rendered_obman_tree_has_a_frame_for_every_meta() {
+    let (root, shapenet) = (temp("obman"), temp("shapenet"));
+    let n = hope_data::obman::write_synthetic(&root, &shapenet, 3, false, true).unwrap();
+    let frames = hope_data::obman::index(&root).unwrap();
+    assert_eq!(frames.len(), n);
+    for f in &frames {
+        let img = image::open(&f.rgb).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), hope_data::obman::OBMAN_IMAGE_SIZE);
+        let distinct: std::collections::HashSet<[u8; 3]> = img.pixels().map(|p| p.0).collect();
+        assert!(distinct.len() > 20, "{}", f.rgb.display());
+    }
+    let _ = std::fs::remove_dir_all(root);
+    let _ = std::fs::remove_dir_all(shapenet);
+}

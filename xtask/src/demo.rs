@@ -186,6 +186,7 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         shapenet: shapenet.clone(),
         frames,
         quirks: true,
+        images: true,
     })?;
     crate::obman::run_check(&crate::obman::CheckArgs {
         root: obman_root.clone(),

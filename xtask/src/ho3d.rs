@@ -105,12 +105,12 @@ pub struct SynthArgs {
     #[arg(long)]
     pub quirks: bool,
     /// `placeholder` (empty rgb files) or `render` (the hand and the box rendered, 640×480 PNG).
-    #[arg(long, default_value = "placeholder", value_parser = parse_images)]
+    #[arg(long, default_value = "placeholder", value_parser = parse_render_flag, action = clap::ArgAction::Set)]
     pub images: bool,
 }
 
-/// `placeholder` → false, `render` → true.
-fn parse_images(s: &str) -> Result<bool, String> {
+/// `--images` of `synth ho3d|obman`: `placeholder` → false, `render` → true.
+pub fn parse_render_flag(s: &str) -> Result<bool, String> {
     match s {
         "placeholder" => Ok(false),
         "render" => Ok(true),

@@ -115,10 +115,18 @@ pub struct SynthArgs {
     /// Make one frame point at a missing model.
     #[arg(long)]
     pub quirks: bool,
+    /// `placeholder` (no rgb files) or `render` (the hand holding the model, 256×256 JPEG).
+    #[arg(
+        long,
+        default_value = "placeholder",
+        value_parser = crate::ho3d::parse_render_flag,
+        action = clap::ArgAction::Set
+    )]
+    pub images: bool,
 }
 
 pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
-    let n = write_synthetic(&a.out, &a.shapenet, a.frames, a.quirks)?;
+    let n = write_synthetic(&a.out, &a.shapenet, a.frames, a.quirks, a.images)?;
     println!(
         "wrote {n} ObMan frames to {} (models in {})",
         a.out.display(),
