@@ -293,7 +293,13 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         s.epochs = epochs;
         s.batch = batch;
         s.loss = hope_train::config::LossWeights::new(1.0, 1.0, 1.0);
-        s.schedule = hope_train::schedule::StepLr::new(100, 0.9);
+        // A few epochs per stage: the rate falls every epoch (×0.3) where the paper's falls
+        // every 100; the Graph U-Net stage's many short epochs every 10.
+        s.schedule = if stage == Stage::GraphUNet {
+            hope_train::schedule::StepLr::new(10, 0.5)
+        } else {
+            hope_train::schedule::StepLr::new(1, 0.3)
+        };
         s.noise_px = noise;
         s
     };
