@@ -84,7 +84,7 @@ fn box_blur(canvas: &mut Canvas) {
 fn noise_table() -> &'static [i8; 1 << 16] {
     static TABLE: std::sync::OnceLock<Box<[i8; 1 << 16]>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
-        let mut rng = SynthRng::new(0x6e6f_6973_65, &[]);
+        let mut rng = SynthRng::new(0x006e_6f69_7365, &[]);
         let mut t = Box::new([0i8; 1 << 16]);
         for v in t.iter_mut() {
             let bits = rng.next_u64();
@@ -102,7 +102,7 @@ fn noise_table() -> &'static [i8; 1 << 16] {
 /// a run of a fixed table of normal values from a random offset.
 fn add_noise(canvas: &mut Canvas, sigma: f32, seed: u64) {
     let table = noise_table();
-    let mut rng = SynthRng::new(seed, &[0x6e6f_6973_65]);
+    let mut rng = SynthRng::new(seed, &[0x006e_6f69_7365]);
     let k = sigma / 16.0;
     let stride = 3 * canvas.width as usize;
     if stride == 0 {
