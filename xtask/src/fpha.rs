@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use hope_data::fpha::index::COLOR_SIZE;
+use hope_data::fpha::index::{COLOR_SIZE, MODELS_DIR, OBJECT_ANNOTATION_DIRS, POSED_OBJECTS};
 use hope_data::fpha::synth::{write_tree, SynthConfig, SynthImages};
 use hope_data::fpha::{
     check, prepare, Arithmetic, FrameIndex, Part, PrepareOptions, Prepared, SplitKind,
@@ -128,8 +128,14 @@ pub fn run_check(root: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `overlay fpha --root DIR --frame Subject_1/put_salt/1/0 --out FILE.png`.
-pub fn run_overlay(root: &Path, frame: &str, obb: ObbMethod, out: &Path) -> anyhow::Result<()> {
+/// `overlay fpha --root DIR --frame Subject_1/put_salt/1/0 --out FILE.png`; returns why the
+/// frame has no object box, if it has none (its hand is drawn alone).
+pub fn run_overlay(
+    root: &Path,
+    frame: &str,
+    obb: ObbMethod,
+    out: &Path,
+) -> anyhow::Result<Option<String>> {
     let parts: Vec<&str> = frame.split('/').collect();
     let [subject, action, seq, n] = parts[..] else {
         bail!("--frame: expected Subject_N/<action>/<seq>/<frame>, got '{frame}'");
@@ -164,26 +170,54 @@ pub fn run_overlay(root: &Path, frame: &str, obb: ObbMethod, out: &Path) -> anyh
         .as_ref()
         .and_then(|k| k.frames.iter().find(|x| x.frame == n))
         .context("no skeleton line for this frame")?;
-    let object = seq_data
-        .object
-        .as_deref()
-        .context("this action has no posed object")?;
-    let pose = data
-        .object_pose
-        .as_ref()
-        .and_then(|p| p.frames.iter().find(|x| x.frame == n))
-        .context("no object pose for this frame")?;
-    let models = index
-        .root
-        .models
-        .as_ref()
-        .context("no Object_models folder")?;
-    let model = hope_data::fpha::index::model_candidates(models, object)
-        .into_iter()
-        .find(|p| p.is_file())
-        .context("model not found")?;
-    let corners = hope_data::fpha::annotate::object_corners_mm(&model, obb)?;
-    let a = hope_data::fpha::annotate_frame(sk, pose, &corners, Arithmetic::Official);
+    // The box, or why there is none (the hand is drawn either way).
+    let rel = seq_data.key.rel_path();
+    let pose_file = seq_data.object_pose.clone().unwrap_or_else(|| {
+        index
+            .root
+            .object
+            .clone()
+            .unwrap_or_else(|| index.root.root.join(OBJECT_ANNOTATION_DIRS[0]))
+            .join(&rel)
+            .join("object_pose.txt")
+    });
+    let boxed: Result<Vec<[f64; 2]>, String> = (|| {
+        let object = seq_data.object.as_deref().ok_or_else(|| {
+            format!(
+                "action '{action}' has no posed object (FPHA poses only {})",
+                POSED_OBJECTS.join(", ")
+            )
+        })?;
+        let pose = match &data.object_pose {
+            None => return Err(format!("{} does not exist", pose_file.display())),
+            Some(p) => p
+                .frames
+                .iter()
+                .find(|x| x.frame == n)
+                .ok_or_else(|| format!("{} has no line for frame {n}", pose_file.display()))?,
+        };
+        let models = index
+            .root
+            .models
+            .as_ref()
+            .ok_or_else(|| format!("no {MODELS_DIR} folder in {}", root.display()))?;
+        let model = hope_data::fpha::index::model_candidates(models, object)
+            .into_iter()
+            .find(|p| p.is_file())
+            .ok_or_else(|| format!("no model of {object} in {}", models.display()))?;
+        let corners =
+            hope_data::fpha::annotate::object_corners_mm(&model, obb).map_err(|e| e.to_string())?;
+        let a = hope_data::fpha::annotate_frame(sk, pose, &corners, Arithmetic::Official);
+        Ok(a.points2d.to_vec())
+    })();
+    let (points2d, no_box) = match boxed {
+        Ok(p) => (p, None),
+        Err(why) => {
+            println!("no object box: {why}; drawing the hand alone");
+            let hand = hope_data::fpha::annotate::annotate_hand(sk, Arithmetic::Official).1;
+            (hand.to_vec(), Some(why))
+        }
+    };
     let img = image::open(&f.color)
         .with_context(|| format!("decoding {}", f.color.display()))?
         .to_rgb8();
@@ -195,8 +229,7 @@ pub fn run_overlay(root: &Path, frame: &str, obb: ObbMethod, out: &Path) -> anyh
     );
     let overlay = Overlay2d {
         size: (w, h),
-        gt: a
-            .points2d
+        gt: points2d
             .iter()
             .map(|p| [(p[0] + 0.5) * sx - 0.5, (p[1] + 0.5) * sy - 0.5])
             .collect(),
@@ -212,7 +245,7 @@ pub fn run_overlay(root: &Path, frame: &str, obb: ObbMethod, out: &Path) -> anyh
             .collect::<Vec<_>>()
             .join(", ")
     );
-    Ok(())
+    Ok(no_box)
 }
 
 /// Flags of `synth fpha`.
@@ -297,4 +330,51 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
             .ok_or_else(|| format!("'{v}' in '{s}' is not a size between 1 and 16384 px"))
     };
     Ok((parse(w)?, parse(h)?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_frame_without_an_object_box_overlays_its_hand() {
+        let dir = std::env::temp_dir().join(format!("hope-xtask-overlay-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let root = dir.join("fpha");
+        write_tree(
+            &root,
+            &SynthConfig {
+                images: SynthImages::Render,
+                size: (96, 54),
+                ..SynthConfig::tiny()
+            },
+        )
+        .unwrap();
+        // A hand-only action; a posed-object frame whose pose line is missing (the tiny tree's
+        // quirk); a posed-object frame with its box.
+        for (frame, name, why) in [
+            (
+                "Subject_1/charge_cell_phone/1/0",
+                "hand-only",
+                Some("no posed object"),
+            ),
+            (
+                "Subject_1/open_juice_bottle/1/2",
+                "no-pose-line",
+                Some("object_pose.txt has no line for frame 2"),
+            ),
+            ("Subject_1/open_juice_bottle/2/0", "boxed", None),
+        ] {
+            let out = dir.join(format!("{name}.png"));
+            let no_box = run_overlay(&root, frame, ObbMethod::Pca, &out).unwrap();
+            match (why, no_box) {
+                (Some(w), Some(got)) => assert!(got.contains(w), "{name}: {got}"),
+                (None, None) => {}
+                (w, got) => panic!("{name}: expected {w:?}, got {got:?}"),
+            }
+            let img = image::open(&out).unwrap();
+            assert!(img.width() >= 640, "{name}: drawn enlarged");
+        }
+        let _ = std::fs::remove_dir_all(dir);
+    }
 }

@@ -33,7 +33,9 @@ fn main() -> anyhow::Result<()> {
         Task::Check(Dataset::Fpha(a)) => fpha::run_check(&a.root),
         Task::Check(Dataset::Ho3d(a)) => ho3d::run_check(&a),
         Task::Check(Dataset::Obman(a)) => obman::run_check(&a),
-        Task::Overlay(FphaOnly::Fpha(a)) => fpha::run_overlay(&a.root, &a.frame, a.obb, &a.out),
+        Task::Overlay(FphaOnly::Fpha(a)) => {
+            fpha::run_overlay(&a.root, &a.frame, a.obb, &a.out).map(|_| ())
+        }
         Task::Corners { mesh, scale, obb } => corners::run(&mesh, scale, obb),
         Task::Score(a) => score::run(&a),
         Task::Predict(a) => predict::run(&a),

@@ -68,6 +68,26 @@ fn project(x: [f64; 3]) -> [f64; 2] {
     ]
 }
 
+/// The 21 hand joints of one frame alone (HOPE order): colour camera (mm) and image (px), as
+/// [`annotate_frame`] computes them — for frames without an object box (hand-only actions, or a
+/// posed object whose pose is missing).
+pub fn annotate_hand(
+    skeleton: &SkeletonFrame,
+    arithmetic: Arithmetic,
+) -> ([[f64; 3]; NUM_HAND_JOINTS], [[f64; 2]; NUM_HAND_JOINTS]) {
+    let mut points3d = [[0.0; 3]; NUM_HAND_JOINTS];
+    let mut points2d = [[0.0; 2]; NUM_HAND_JOINTS];
+    for (k, joint) in skeleton.hope_order().into_iter().enumerate() {
+        let mut c = to_color(joint);
+        if arithmetic == Arithmetic::Official {
+            c = c.map(|v| f64::from(v as f32));
+        }
+        points3d[k] = c;
+        points2d[k] = project(c);
+    }
+    (points3d, points2d)
+}
+
 /// Annotates one frame from its skeleton line, its object pose and the model's corners (mm).
 pub fn annotate_frame(
     skeleton: &SkeletonFrame,
@@ -77,14 +97,9 @@ pub fn annotate_frame(
 ) -> Annotation {
     let mut points3d = [[0.0; 3]; NUM_NODES];
     let mut points2d = [[0.0; 2]; NUM_NODES];
-    for (k, joint) in skeleton.hope_order().into_iter().enumerate() {
-        let mut c = to_color(joint);
-        if arithmetic == Arithmetic::Official {
-            c = c.map(|v| f64::from(v as f32));
-        }
-        points3d[k] = c;
-        points2d[k] = project(c);
-    }
+    let (hand3d, hand2d) = annotate_hand(skeleton, arithmetic);
+    points3d[..NUM_HAND_JOINTS].copy_from_slice(&hand3d);
+    points2d[..NUM_HAND_JOINTS].copy_from_slice(&hand2d);
     // m[r][c] = column_major[4c + r].
     let m: [f64; 16] = match arithmetic {
         Arithmetic::Official => pose.column_major_f32.map(f64::from),
