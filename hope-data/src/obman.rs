@@ -86,6 +86,10 @@ pub struct ObmanMeta {
     pub affine: [f64; 16],
     /// `obj_path` as stored.
     pub obj_path: String,
+    /// `class_id` (ShapeNet synset), if present.
+    pub class_id: Option<String>,
+    /// `sample_id` (ShapeNet model id), if present.
+    pub sample_id: Option<String>,
 }
 
 fn array(v: &Value, key: &str, shape: &[usize]) -> std::result::Result<Vec<f64>, String> {
@@ -118,14 +122,39 @@ impl ObmanMeta {
             .get("obj_path")
             .and_then(Value::as_text)
             .ok_or("no 'obj_path' text")?;
+        let text = |k: &str| v.get(k).and_then(Value::as_text);
         Ok(ObmanMeta {
             joints: std::array::from_fn(|k| [j[3 * k], j[3 * k + 1], j[3 * k + 2]]),
             joints_2d,
             affine: m.try_into().expect("16 values"),
             obj_path,
+            class_id: text("class_id"),
+            sample_id: text("sample_id"),
         })
     }
+
+    /// The local file of the frame's model: `obj_path` rewritten after `ShapeNetCore.v2/`
+    /// ([`local_model_path`]), else `<shapenet>/<class_id>/<sample_id>/models/model_normalized.obj`
+    /// (what ObMan's own loader builds); an error says what the meta lacks.
+    pub fn model_path(&self, shapenet_root: &Path) -> std::result::Result<PathBuf, String> {
+        if let Some(p) = local_model_path(&self.obj_path, shapenet_root) {
+            return Ok(p);
+        }
+        match (&self.class_id, &self.sample_id) {
+            (Some(class), Some(sample)) => Ok(shapenet_root
+                .join(class)
+                .join(sample)
+                .join(SHAPENET_MODEL_FILE)),
+            _ => Err(format!(
+                "obj_path '{}' has no {SHAPENET_MARKER} and the meta has no class_id and sample_id to build the path from",
+                self.obj_path
+            )),
+        }
+    }
 }
+
+/// A ShapeNet model's file inside its `<class_id>/<sample_id>/` folder.
+pub const SHAPENET_MODEL_FILE: &str = "models/model_normalized.obj";
 
 /// The local path of a model: `obj_path` with everything up to `ShapeNetCore.v2/` replaced by
 /// `shapenet_root/`.
@@ -205,16 +234,12 @@ pub fn prepare(
                 continue;
             }
         };
-        let Some(model) = local_model_path(&meta.obj_path, shapenet) else {
-            skip(
-                &mut out,
-                format!(
-                    "{}: obj_path '{}' has no {SHAPENET_MARKER}",
-                    f.meta.display(),
-                    meta.obj_path
-                ),
-            )?;
-            continue;
+        let model = match meta.model_path(shapenet) {
+            Ok(p) => p,
+            Err(why) => {
+                skip(&mut out, format!("{}: {why}", f.meta.display()))?;
+                continue;
+            }
         };
         if !out.models.contains_key(&model) {
             if !model.is_file() {
@@ -335,7 +360,8 @@ fn render_frame(
 }
 
 /// Writes a synthetic ObMan tree and ShapeNet root: `frames` metas per part (sparse ids), one
-/// model per class; `missing_model` makes one frame point at a model that is not there; with
+/// model per class; `missing_model` makes one frame point at a model that is not there (and
+/// one at a path without `ShapeNetCore.v2/`, found through its ids); with
 /// `render`, each frame's `rgb/<id>.jpg` is rendered (the hand holding the model, 256×256).
 pub fn write_synthetic(
     root: &Path,
@@ -406,6 +432,9 @@ pub fn write_synthetic(
             ];
             let path = if missing_model && p == 0 && i == 1 {
                 "/sequoia/ShapeNetCore.v2/02876657/missing/models/model_normalized.obj".to_string()
+            } else if missing_model && p == 1 && i == 0 {
+                // No ShapeNetCore.v2/ segment: found through class_id and sample_id.
+                "/cluster/objects/bottle.obj".to_string()
             } else {
                 format!("/sequoia/data2/dataset/shapenet/{SHAPENET_MARKER}{model_rel}")
             };
@@ -415,6 +444,7 @@ pub fn write_synthetic(
                 (Value::Str("obj_path".into()), Value::Str(path)),
                 (Value::Str("side".into()), Value::Str("right".into())),
                 (Value::Str("class_id".into()), Value::Str("02876657".into())),
+                (Value::Str("sample_id".into()), Value::Str("abc123".into())),
             ]);
             let file = root
                 .join(part.name())
@@ -456,6 +486,34 @@ mod tests {
     }
 
     #[test]
+    fn a_model_path_without_the_shapenet_segment_falls_back_to_the_ids() {
+        let mut meta = ObmanMeta {
+            joints: [[0.0; 3]; NUM_HAND_JOINTS],
+            joints_2d: None,
+            affine: [0.0; 16],
+            obj_path: "/cluster/models/02876657/abc/model.obj".into(),
+            class_id: Some("02876657".into()),
+            sample_id: Some("abc".into()),
+        };
+        assert_eq!(
+            meta.model_path(Path::new("/sn")).unwrap(),
+            Path::new("/sn/02876657/abc/models/model_normalized.obj")
+        );
+        meta.obj_path = format!("/x/{SHAPENET_MARKER}02876657/def/models/model_normalized.obj");
+        assert!(meta
+            .model_path(Path::new("/sn"))
+            .unwrap()
+            .ends_with("def/models/model_normalized.obj"));
+        meta.obj_path = "/elsewhere.obj".into();
+        meta.sample_id = None;
+        let why = meta.model_path(Path::new("/sn")).unwrap_err();
+        assert!(
+            why.contains("class_id") && why.contains("/elsewhere.obj"),
+            "{why}"
+        );
+    }
+
+    #[test]
     fn reads_a_numpy_written_meta() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("tests/fixtures/pickle/obman_meta_np1_p3.pkl");
@@ -478,6 +536,8 @@ mod tests {
         assert_eq!(p.skipped.len(), 1);
         assert!(p.skipped[0].reason.contains("not found"), "{:?}", p.skipped);
         assert_eq!(p.parts[&Part::Train].0.len(), 3);
+        // The val frame whose obj_path lacks ShapeNetCore.v2/ is found by class_id/sample_id.
+        assert_eq!(p.parts[&Part::Val].0.len(), 4);
         assert_eq!(p.models.len(), 1);
         // Everything in front of the camera and inside the 256×256 render.
         for (_, (_, p2, p3)) in &p.parts {

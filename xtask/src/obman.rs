@@ -3,9 +3,7 @@
 use std::path::PathBuf;
 
 use hope_data::fpha::Part;
-use hope_data::obman::{
-    index, local_model_path, prepare, write_synthetic, ObmanMeta, ObmanPrepared,
-};
+use hope_data::obman::{index, prepare, write_synthetic, ObmanMeta, ObmanPrepared};
 use hope_data::pickle;
 use hope_geom::ObbMethod;
 
@@ -80,7 +78,7 @@ pub fn run_check(a: &CheckArgs) -> anyhow::Result<()> {
             Err(e) => errors.push(format!("{}: {e}", f.meta.display())),
             Ok(m) => {
                 if let Some(sn) = &a.shapenet {
-                    if !local_model_path(&m.obj_path, sn).is_some_and(|p| p.is_file()) {
+                    if !m.model_path(sn).is_ok_and(|p| p.is_file()) {
                         missing_models += 1;
                     }
                 }
