@@ -11,7 +11,7 @@ use hope_data::fpha::{
 use hope_eval::plots::{overlay_2d, Overlay2d};
 use hope_geom::ObbMethod;
 
-use crate::fsutil::{frames_bar, skipped_json, write_summary};
+use crate::fsutil::{frames_bar, report_skipped, skipped_json, write_summary};
 
 /// Flags of `prepare fpha`.
 #[derive(clap::Args, Debug, Clone)]
@@ -63,13 +63,7 @@ pub fn run_prepare(args: &PrepareArgs) -> anyhow::Result<Prepared> {
             percent(d.outside_image, d.images.len())
         );
     }
-    println!(
-        "skipped {} frames (see summary.json)",
-        prepared.skipped.len()
-    );
-    for s in prepared.skipped.iter().take(5) {
-        println!("  {}: {}", s.image.display(), s.reason);
-    }
+    report_skipped(&prepared.skipped, prepared.frames(), "")?;
     println!("wrote {}", args.out.display());
     Ok(prepared)
 }

@@ -50,6 +50,36 @@ pub fn skipped_json(skipped: &[hope_data::fpha::Skipped]) -> serde_json::Value {
         .collect()
 }
 
+/// Skip reasons printed by `prepare` (all of them are in `summary.json`).
+pub const SKIPS_PRINTED: usize = 5;
+
+/// What every `prepare` prints about skipped frames: the count, the first [`SKIPS_PRINTED`]
+/// reasons; and an error when frames were refused and none was kept.
+pub fn report_skipped(
+    skipped: &[hope_data::fpha::Skipped],
+    kept: usize,
+    extra: &str,
+) -> anyhow::Result<()> {
+    println!(
+        "skipped {} frames{extra} (all reasons in summary.json)",
+        skipped.len()
+    );
+    for s in skipped.iter().take(SKIPS_PRINTED) {
+        println!("  {}: {}", s.image.display(), s.reason);
+    }
+    if skipped.len() > SKIPS_PRINTED {
+        println!("  … and {} more", skipped.len() - SKIPS_PRINTED);
+    }
+    if kept == 0 && !skipped.is_empty() {
+        anyhow::bail!(
+            "every frame was refused ({} skipped, none kept); the first reason: {}",
+            skipped.len(),
+            skipped[0].reason
+        );
+    }
+    Ok(())
+}
+
 /// Prints the first errors of a check and fails if there is any; prints OK otherwise.
 pub fn finish_check(errors: &[String], what: &str) -> anyhow::Result<()> {
     for e in errors.iter().take(20) {

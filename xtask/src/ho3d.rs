@@ -7,7 +7,7 @@ use hope_data::ho3d::prepare::{prepare, Ho3dPrepared};
 use hope_data::ho3d::synth::{write_tree, Ho3dSynthConfig};
 use hope_data::ho3d::Ho3dIndex;
 
-use crate::fsutil::{frames_bar, skipped_json, write_summary};
+use crate::fsutil::{frames_bar, report_skipped, skipped_json, write_summary};
 
 /// Flags of `prepare ho3d`.
 #[derive(clap::Args, Debug, Clone)]
@@ -50,11 +50,11 @@ pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Ho3dPrepared> {
             if d.single { "float32" } else { "float64" }
         );
     }
-    println!(
-        "skipped {} frames, {} with None values (see summary.json)",
-        p.skipped.len(),
-        p.frames_with_none.len()
-    );
+    report_skipped(
+        &p.skipped,
+        p.frames(),
+        &format!(", {} with None values", p.frames_with_none.len()),
+    )?;
     if let Some(m) = p.corner_check_max_m {
         println!(
             "objCorners3D vs Rest·R(objRot)ᵀ + objTrans: max difference {:.2e} m",

@@ -7,7 +7,7 @@ use hope_data::obman::{index, prepare, write_synthetic, ObmanMeta, ObmanPrepared
 use hope_data::pickle;
 use hope_geom::ObbMethod;
 
-use crate::fsutil::{finish_check, skipped_json, write_summary};
+use crate::fsutil::{finish_check, report_skipped, skipped_json, write_summary};
 
 /// Flags of `prepare obman`.
 #[derive(clap::Args, Debug, Clone)]
@@ -47,12 +47,9 @@ pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<ObmanPrepared> {
     for part in Part::ALL {
         println!("{:<5} {:>7} frames", part.name(), p.parts[&part].0.len());
     }
-    println!(
-        "skipped {} frames; {} models; wrote {}",
-        p.skipped.len(),
-        p.models.len(),
-        a.out.display()
-    );
+    let kept: usize = Part::ALL.iter().map(|part| p.parts[part].0.len()).sum();
+    report_skipped(&p.skipped, kept, &format!("; {} models", p.models.len()))?;
+    println!("wrote {}", a.out.display());
     Ok(p)
 }
 
@@ -131,4 +128,35 @@ pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
         a.shapenet.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prepare_fails_when_every_frame_is_refused_and_prints_the_reasons() {
+        let dir = std::env::temp_dir().join(format!("hope-xtask-obman-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let (root, shapenet) = (dir.join("obman"), dir.join("ShapeNetCore.v2"));
+        write_synthetic(&root, &shapenet, 2, false, false).unwrap();
+        let args = PrepareArgs {
+            root,
+            shapenet: shapenet.clone(),
+            out: dir.join("npy"),
+            obb: ObbMethod::Pca,
+            strict: false,
+        };
+        assert!(run_prepare(&args).is_ok());
+        std::fs::remove_dir_all(&shapenet).unwrap();
+        let e = run_prepare(&args).unwrap_err().to_string();
+        assert!(
+            e.contains("every frame was refused") && e.contains("not found"),
+            "{e}"
+        );
+        // The reasons are in the summary.
+        let summary = std::fs::read_to_string(dir.join("npy/summary.json")).unwrap();
+        assert!(summary.contains("not found"));
+        let _ = std::fs::remove_dir_all(dir);
+    }
 }
