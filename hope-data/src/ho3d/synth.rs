@@ -93,15 +93,7 @@ fn meta(t: f64, phase: f64, evaluation: bool, quirk: Option<u32>) -> (Value, Fra
     }
     let rot = Vector3::new(0.4 + 0.3 * (t + phase).sin(), -1.1, 0.2 * t);
     let trans = Vector3::new(hope[0][0] + 0.04, hope[0][1] + 0.05, hope[0][2] - 0.03);
-    let rest: Vec<[f64; 3]> = (0..8)
-        .map(|i| {
-            [
-                if i & 4 != 0 { 0.03 } else { -0.03 },
-                if i & 2 != 0 { 0.05 } else { -0.05 },
-                if i & 1 != 0 { 0.09 } else { -0.09 },
-            ]
-        })
-        .collect();
+    let rest: Vec<[f64; 3]> = (0..8).map(rest_corner).collect();
     let r = Rotation3::new(rot);
     let corners: Vec<f64> = rest
         .iter()
@@ -163,23 +155,32 @@ fn meta(t: f64, phase: f64, evaluation: bool, quirk: Option<u32>) -> (Value, Fra
     (Value::Dict(items), geometry)
 }
 
+/// Half extents (m) of the synthetic object's box along its model axes.
+const BOX_HALF_EXTENTS_M: [f64; 3] = [0.03, 0.05, 0.09];
+
+/// The box's faces as quads of corner indices (outward winding), corner `i` as [`rest_corner`].
+const BOX_QUADS: [[u32; 4]; 6] = [
+    [0, 1, 3, 2],
+    [4, 6, 7, 5],
+    [0, 4, 5, 1],
+    [2, 3, 7, 6],
+    [0, 2, 6, 4],
+    [1, 5, 7, 3],
+];
+
+/// Rest corner `i` (model frame, m): bit 2 of `i` picks +x, bit 1 +y, bit 0 +z.
+fn rest_corner(i: usize) -> [f64; 3] {
+    let [x, y, z] = BOX_HALF_EXTENTS_M;
+    let c = |bit: usize, h: f64| if i & bit != 0 { h } else { -h };
+    [c(4, x), c(2, y), c(1, z)]
+}
+
 /// The object's model: a box whose axis-aligned corners are the rest corners (metres).
 fn box_model() -> hope_geom::Mesh {
     let vertices = (0..8)
-        .map(|i| {
-            let c = |bit: usize, h: f64| if i & bit != 0 { h } else { -h };
-            hope_geom::nalgebra::Point3::new(c(4, 0.03), c(2, 0.05), c(1, 0.09))
-        })
+        .map(|i| hope_geom::nalgebra::Point3::from(rest_corner(i)))
         .collect();
-    let quads = [
-        [0, 1, 3, 2],
-        [4, 6, 7, 5],
-        [0, 4, 5, 1],
-        [2, 3, 7, 6],
-        [0, 2, 6, 4],
-        [1, 5, 7, 3],
-    ];
-    let faces = quads
+    let faces = BOX_QUADS
         .iter()
         .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
         .collect();
@@ -253,6 +254,14 @@ pub fn write_tree(root: &Path, config: &Ho3dSynthConfig) -> Result<Ho3dSynthRepo
     ] {
         let mut list = String::new();
         for (s, seq) in seqs.iter().enumerate() {
+            // A sequence keeps its subject, background and light.
+            let looks = config.render.then(|| {
+                let mut rng = SynthRng::new(7, &[u64::from(evaluation), s as u64]);
+                (
+                    SubjectLook::of_subject(s as u32 + 1, 7),
+                    SequenceLook::sample(&mut rng, HO3D_IMAGE_SIZE),
+                )
+            });
             for f in 0..config.frames {
                 let name = format!("{f:04}");
                 let quirk = (config.quirks && s == 0 && !evaluation)
@@ -267,13 +276,11 @@ pub fn write_tree(root: &Path, config: &Ho3dSynthConfig) -> Result<Ho3dSynthRepo
                         .join(format!("{name}.pkl")),
                     &to_pickle(&m),
                 )?;
-                let png = if config.render {
-                    let mut rng = SynthRng::new(7, &[u64::from(evaluation), s as u64]);
-                    let look = SequenceLook::sample(&mut rng, HO3D_IMAGE_SIZE);
-                    let subject = SubjectLook::of_subject(s as u32 + 1, 7);
-                    render_png(&geometry, &subject, &look, &model, u64::from(f))?
-                } else {
-                    Vec::new()
+                let png = match &looks {
+                    Some((subject, look)) => {
+                        render_png(&geometry, subject, look, &model, u64::from(f))?
+                    }
+                    None => Vec::new(),
                 };
                 write(
                     &root
@@ -298,14 +305,11 @@ pub fn write_tree(root: &Path, config: &Ho3dSynthConfig) -> Result<Ho3dSynthRepo
     }
     // The object's model (HO-3D ships YCB's): a box whose axis-aligned corners are the rest corners.
     let mut obj = String::from("# synthetic YCB-style model written by hope-data\no banana\n");
-    for i in 0..8 {
-        let c = |bit: usize, h: f64| if i & bit != 0 { h } else { -h };
-        obj += &format!("v {} {} {}\n", c(4, 0.03), c(2, 0.05), c(1, 0.09));
+    for [x, y, z] in (0..8).map(rest_corner) {
+        obj += &format!("v {x} {y} {z}\n");
     }
-    for f in [
-        "1 2 4 3", "5 7 8 6", "1 5 6 2", "3 4 8 7", "1 3 7 5", "2 6 8 4",
-    ] {
-        obj += &format!("f {f}\n");
+    for q in BOX_QUADS {
+        obj += &format!("f {} {} {} {}\n", q[0] + 1, q[1] + 1, q[2] + 1, q[3] + 1);
     }
     write(
         &root.join("models/011_banana/textured_simple.obj"),
