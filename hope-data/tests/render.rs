@@ -30,11 +30,8 @@ fn geom_pixel(p: [f64; 3], size: (u32, u32)) -> (f64, f64) {
     let uv = FPHA_COLOR_INTRINSICS
         .project(&Point3::from(p))
         .expect("in front");
-    let (sx, sy) = (
-        f64::from(size.0) / f64::from(COLOR_SIZE.0),
-        f64::from(size.1) / f64::from(COLOR_SIZE.1),
-    );
-    ((uv.x + 0.5) * sx - 0.5, (uv.y + 0.5) * sy - 0.5)
+    let [u, v] = hope_geom::camera::rescale_pixel([uv.x, uv.y], COLOR_SIZE, size);
+    (u, v)
 }
 
 #[test]

@@ -162,6 +162,15 @@ impl PinholeIntrinsics {
     }
 }
 
+/// A pixel `(u, v)` of an image of size `from` at the same place in the image resized to `to`,
+/// pixel centres at integer coordinates: `((u + ½)·sx − ½, (v + ½)·sy − ½)` with
+/// `sx = to.w / from.w`, `sy = to.h / from.h` (how Pillow and OpenCV map pixel centres).
+pub fn rescale_pixel(uv: [f64; 2], from: (u32, u32), to: (u32, u32)) -> [f64; 2] {
+    let sx = f64::from(to.0) / f64::from(from.0);
+    let sy = f64::from(to.1) / f64::from(from.1);
+    [(uv[0] + 0.5) * sx - 0.5, (uv[1] + 0.5) * sy - 0.5]
+}
+
 /// A calibrated camera: intrinsics plus the world → camera extrinsic.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
@@ -213,6 +222,15 @@ impl Camera {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rescaled_pixels_keep_their_centres() {
+        assert_eq!(rescale_pixel([3.0, 7.0], (10, 20), (10, 20)), [3.0, 7.0]);
+        // Pixel 0 of the small image covers pixels 0 and 1 of the doubled one: centre 0.5.
+        assert_eq!(rescale_pixel([0.0, 0.0], (10, 20), (20, 40)), [0.5, 0.5]);
+        // The image's edge stays its edge.
+        assert_eq!(rescale_pixel([-0.5, 19.5], (10, 20), (30, 5)), [-0.5, 4.5]);
+    }
 
     #[test]
     fn principal_axis_hits_principal_point() {

@@ -259,20 +259,24 @@ fn draw_overlay(
     let img = image::open(image)
         .map_err(|e| TrainError::Config(format!("{}: {e}", image.display())))?
         .to_rgb8();
-    let (w, h) = img.dimensions();
-    let (lw, lh) = o.label_size.unwrap_or((w, h));
-    let (sx, sy) = (f64::from(w) / f64::from(lw), f64::from(h) / f64::from(lh));
+    use hope_geom::camera::rescale_pixel;
+    let size = img.dimensions();
+    let labels = o.label_size.unwrap_or(size);
     let frame = OVERLAY_FRAME * NODES * 2;
-    let scale = |v: &mut dyn Iterator<Item = f64>| -> Vec<[f64; 2]> {
-        let all: Vec<f64> = v.collect();
-        all.chunks_exact(2)
-            .map(|p| [(p[0] + 0.5) * sx - 0.5, (p[1] + 0.5) * sy - 0.5])
+    let points = |v: Vec<f64>| -> Vec<[f64; 2]> {
+        v.chunks_exact(2)
+            .map(|p| rescale_pixel([p[0], p[1]], labels, size))
             .collect()
     };
     let overlay = hope_eval::plots::Overlay2d {
-        size: (w, h),
-        gt: scale(&mut gt[frame..frame + NODES * 2].iter().copied()),
-        pred: scale(&mut pred[frame..frame + NODES * 2].iter().map(|&v| f64::from(v))),
+        size,
+        gt: points(gt[frame..frame + NODES * 2].to_vec()),
+        pred: points(
+            pred[frame..frame + NODES * 2]
+                .iter()
+                .map(|&v| f64::from(v))
+                .collect(),
+        ),
     };
     let files = hope_eval::plots::overlay_2d(Some(&img), &overlay, &o.report.join("overlay-test"))?;
     Ok(files

@@ -9,6 +9,7 @@ use hope_data::fpha::{
     check, prepare, Arithmetic, FrameIndex, Part, PrepareOptions, Prepared, SplitKind,
 };
 use hope_eval::plots::{overlay_2d, Overlay2d};
+use hope_geom::camera::rescale_pixel;
 use hope_geom::ObbMethod;
 
 use crate::fsutil::{frames_bar, report_skipped, skipped_json, write_summary};
@@ -216,16 +217,12 @@ pub fn run_overlay(
         .with_context(|| format!("decoding {}", f.color.display()))?
         .to_rgb8();
     // Labels are in the 1920×1080 colour camera's pixels; a tree may store its frames smaller.
-    let (w, h) = img.dimensions();
-    let (sx, sy) = (
-        f64::from(w) / f64::from(COLOR_SIZE.0),
-        f64::from(h) / f64::from(COLOR_SIZE.1),
-    );
+    let size = img.dimensions();
     let overlay = Overlay2d {
-        size: (w, h),
+        size,
         gt: points2d
             .iter()
-            .map(|p| [(p[0] + 0.5) * sx - 0.5, (p[1] + 0.5) * sy - 0.5])
+            .map(|&p| rescale_pixel(p, COLOR_SIZE, size))
             .collect(),
         pred: Vec::new(),
     };

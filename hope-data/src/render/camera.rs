@@ -1,6 +1,7 @@
 //! The pinhole camera a frame is rendered with: a dataset camera's intrinsics, scaled to the size
 //! the frame is rendered at.
 
+use hope_geom::camera::rescale_pixel;
 use hope_geom::PinholeIntrinsics;
 
 /// Intrinsics in f32 for the rasteriser, at the rendered size. Pixel centres are at integer
@@ -26,15 +27,16 @@ pub struct RenderCamera {
 
 impl RenderCamera {
     /// `intrinsics` of a `native` `(width, height)` image, scaled to render at `size`: a pixel
-    /// `(u, v)` of the native image lands at `((u + ½)·s − ½, (v + ½)·t − ½)`.
+    /// `(u, v)` of the native image lands at [`rescale_pixel`]`((u, v), native, size)`.
     pub fn scaled(intrinsics: &PinholeIntrinsics, native: (u32, u32), size: (u32, u32)) -> Self {
         let sx = size.0 as f64 / native.0 as f64;
         let sy = size.1 as f64 / native.1 as f64;
+        let [cx, cy] = rescale_pixel([intrinsics.cx, intrinsics.cy], native, size);
         RenderCamera {
             fx: (intrinsics.fx * sx) as f32,
             fy: (intrinsics.fy * sy) as f32,
-            cx: ((intrinsics.cx + 0.5) * sx - 0.5) as f32,
-            cy: ((intrinsics.cy + 0.5) * sy - 0.5) as f32,
+            cx: cx as f32,
+            cy: cy as f32,
             width: size.0,
             height: size.1,
             near: 10.0,

@@ -77,17 +77,16 @@ impl Figure for Overlay2d {
 /// labels stay legible on small frames.
 pub const MIN_OVERLAY_WIDTH: u32 = 640;
 
-/// `image` and `overlay` enlarged `k` times (pixel centres scaled: `(p + ½)·k − ½`).
+/// `image` and `overlay` enlarged `k` times (pixel centres as `hope_geom::camera::rescale_pixel`).
 fn enlarged(
     image: Option<&image::RgbImage>,
     overlay: &Overlay2d,
     k: u32,
 ) -> (Option<image::RgbImage>, Overlay2d) {
     let (w, h) = overlay.size;
-    let f = f64::from(k);
     let scale = |v: &[[f64; 2]]| -> Vec<[f64; 2]> {
         v.iter()
-            .map(|p| [(p[0] + 0.5) * f - 0.5, (p[1] + 0.5) * f - 0.5])
+            .map(|&p| hope_geom::camera::rescale_pixel(p, (w, h), (w * k, h * k)))
             .collect()
     };
     (
