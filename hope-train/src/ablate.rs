@@ -22,7 +22,7 @@ use serde::Serialize;
 
 use crate::batcher::NODES;
 use crate::config::{Overrides, Preset};
-use crate::eval::add_noise;
+use crate::eval::{add_noise, mean_error};
 use crate::normalization::Normalization;
 use crate::predict::Runner;
 use crate::stage::{Stage, StageSelection};
@@ -195,15 +195,6 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
-fn mpjpe(pred: &[f32], gt: &[f64], frames: usize, mm: f64) -> Result<f64> {
-    let p = Keypoints::new(
-        pred.iter().map(|&v| f64::from(v) * mm).collect(),
-        [frames, NODES, 3],
-    )?;
-    let g = Keypoints::new(gt.iter().map(|v| v * mm).collect(), [frames, NODES, 3])?;
-    Ok(hope_eval::distance::mpjpe(&p, &g, None)?)
-}
-
 fn slug(s: &str) -> String {
     s.to_lowercase()
         .chars()
@@ -221,6 +212,9 @@ pub fn ablate(o: &AblateOptions) -> Result<serde_json::Value> {
             o.data.display()
         )));
     }
+    let gt = Keypoints::new(test.points3d.clone(), [test.len(), NODES, 3])?;
+    // MPJPE is homogeneous: errors in label units times mm per unit are errors in mm.
+    let mpjpe_mm = |pred: &[f32]| -> Result<f64> { Ok(mean_error(pred, &gt)? * o.mm_per_unit) };
     let normalization = Normalization::fit_dir(&o.data)?;
     let mut rows: Vec<RowResult> = Vec::new();
     // The paper's best model is a row of every table: the same network and seeds train to the
@@ -304,21 +298,11 @@ pub fn ablate(o: &AblateOptions) -> Result<serde_json::Value> {
                 512,
                 DeviceKind::Cpu,
             )?;
-            let e = mpjpe(
-                &runner.lift(&test.points2d)?,
-                &test.points3d,
-                test.len(),
-                o.mm_per_unit,
-            )?;
+            let e = mpjpe_mm(&runner.lift(&test.points2d)?)?;
             if variant.table == 1 {
                 for (i, &sigma) in o.noise.iter().enumerate() {
                     let x = add_noise(&test.points2d, sigma, seed);
-                    noisy[i].push(mpjpe(
-                        &runner.lift(&x)?,
-                        &test.points3d,
-                        test.len(),
-                        o.mm_per_unit,
-                    )?);
+                    noisy[i].push(mpjpe_mm(&runner.lift(&x)?)?);
                 }
             }
             if o.verbose {

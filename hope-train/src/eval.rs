@@ -69,30 +69,21 @@ fn mean_pose(values: &[f64], dim: usize) -> Vec<f64> {
     mean
 }
 
-/// EPE (px) over all nodes, the 21 hand joints, and the 8 corners.
+/// EPE (px) over all nodes, the 21 hand joints, and the 8 corners (hope-eval's breakdown).
 fn epe_parts(pred: &[f32], gt: &Keypoints) -> Result<serde_json::Value> {
-    let n = gt.shape()[0];
-    let part = |range: std::ops::Range<usize>| -> Result<f64> {
-        let k = range.len();
-        let pick = |v: &mut dyn Iterator<Item = f64>| -> Vec<f64> {
-            let all: Vec<f64> = v.collect();
-            all.chunks_exact(NODES * 2)
-                .flat_map(|f| f[range.start * 2..range.end * 2].to_vec())
-                .collect()
-        };
-        let p = Keypoints::new(pick(&mut pred.iter().map(|&v| f64::from(v))), [n, k, 2])?;
-        let g = Keypoints::new(pick(&mut gt.as_slice().iter().copied()), [n, k, 2])?;
-        Ok(hope_eval::distance::mpjpe(&p, &g, None)?)
-    };
+    let pred = Keypoints::new(pred.iter().map(|&v| f64::from(v)).collect(), gt.shape())?;
+    let measures = evaluate(&pred, gt, None, &PckRange::default_3d_mm())?;
+    let parts = hope_eval::breakdown::breakdown(&measures);
     Ok(serde_json::json!({
-        "all": part(0..NODES)?,
-        "hand": part(0..21)?,
-        "object": part(21..NODES)?,
+        "all": measures.epe_mean,
+        "hand": parts.hand,
+        "object": parts.object,
     }))
 }
 
-/// EPE in pixels of a predicted `N×29×2` array against the ground truth.
-fn epe_px(pred: &[f32], gt: &Keypoints) -> Result<f64> {
+/// Mean error (EPE / MPJPE, in the labels' units) of a predicted `N×29×dim` array against the
+/// ground truth.
+pub(crate) fn mean_error(pred: &[f32], gt: &Keypoints) -> Result<f64> {
     let pred = Keypoints::new(pred.iter().map(|&v| f64::from(v)).collect(), gt.shape())?;
     Ok(hope_eval::distance::mpjpe(&pred, gt, None)?)
 }
@@ -146,10 +137,10 @@ pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
         let paths = resolve_images(&split.images, o.image_root.as_deref());
         let out = runner.images(&paths, |_| {})?;
         let gt2d = Keypoints::new(split.points2d.clone(), [n, NODES, 2])?;
-        json["points2d_init_epe_px"] = epe_px(&out.points2d_init, &gt2d)?.into();
-        json["points2d_epe_px"] = epe_px(&out.points2d, &gt2d)?.into();
         json["points2d_init_px"] = epe_parts(&out.points2d_init, &gt2d)?;
         json["points2d_px"] = epe_parts(&out.points2d, &gt2d)?;
+        json["points2d_init_epe_px"] = json["points2d_init_px"]["all"].clone();
+        json["points2d_epe_px"] = json["points2d_px"]["all"].clone();
         #[cfg(feature = "plots")]
         if let Some(path) = paths.get(OVERLAY_FRAME) {
             json["overlay"] = draw_overlay(o, path, &split.points2d, &out.points2d)?.into();

@@ -1,11 +1,11 @@
 //! Validation during training: 2D EPE in pixels and 3D MPJPE in millimetres, through hope-eval.
 
-use hope_eval::distance::mpjpe;
 use hope_eval::Keypoints;
 use hope_model::burn::prelude::*;
 use hope_model::checkpoint::Model;
 
 use crate::batcher::{images_tensor, values, SplitData, NODES};
+use crate::eval::mean_error;
 use crate::stage::Stage;
 use crate::Result;
 
@@ -26,12 +26,12 @@ pub struct Validation {
     pub full_path: bool,
 }
 
+/// Mean error of `pred` against `gt` (`N × 29 × dim`, the split's units) times `scale`
+/// (distances are homogeneous, so this is the error in the scaled units).
 fn epe(pred: Vec<f32>, gt: &[f32], dim: usize, scale: f64) -> Result<f64> {
     let n = gt.len() / (NODES * dim);
-    let k = |v: Vec<f64>| Keypoints::new(v, [n, NODES, dim]);
-    let pred = k(pred.into_iter().map(|v| f64::from(v) * scale).collect())?;
-    let gt = k(gt.iter().map(|&v| f64::from(v) * scale).collect())?;
-    Ok(mpjpe(&pred, &gt, None)?)
+    let gt = Keypoints::new(gt.iter().map(|&v| f64::from(v)).collect(), [n, NODES, dim])?;
+    Ok(mean_error(&pred, &gt)? * scale)
 }
 
 /// Validates `model` (evaluation mode: BatchNorm on running statistics, no autodiff) on `split`
