@@ -236,104 +236,7 @@ pub fn ablate(o: &AblateOptions) -> Result<serde_json::Value> {
             });
             continue;
         }
-        let mut errors = Vec::new();
-        let mut diverged = Vec::new();
-        let mut noisy: Vec<Vec<f64>> = vec![Vec::new(); o.noise.len()];
-        for seed in 1..=o.seeds.max(1) {
-            let run = o.out.join("runs").join(format!(
-                "t{}-{:02}-{}-seed{seed}",
-                variant.table,
-                k,
-                slug(variant.name)
-            ));
-            let _ = std::fs::remove_dir_all(&run);
-            let mut config = Preset::Official
-                .config(
-                    ModelConfig::Lifter(variant.model.clone()),
-                    StageSelection::One(Stage::GraphUNet),
-                )?
-                .with_overrides(&Overrides {
-                    epochs: Some(o.epochs),
-                    batch: Some(o.batch),
-                    seed: Some(seed),
-                    val_every: Some(0),
-                    checkpoint_every: Some(o.epochs.max(1)),
-                    mm_per_unit: Some(o.mm_per_unit),
-                    ..Default::default()
-                })?;
-            config.preset = format!("ablation ({})", variant.name);
-            config.normalization = Some(normalization.clone());
-            let started = std::time::Instant::now();
-            let trained = train(
-                &config,
-                &TrainOptions {
-                    data: o.data.clone(),
-                    out: run.clone(),
-                    ..Default::default()
-                },
-            );
-            match trained {
-                Ok(_) => {}
-                Err(
-                    e @ (TrainError::NonFiniteLoss { .. } | TrainError::NonFiniteWeights { .. }),
-                ) => {
-                    if o.verbose {
-                        println!(
-                            "  table {} {:<28} seed {seed}: diverged: {e}",
-                            variant.table, variant.name
-                        );
-                    }
-                    diverged.push(format!("seed {seed}: {e}"));
-                    errors.push(f64::NAN);
-                    for v in &mut noisy {
-                        v.push(f64::NAN);
-                    }
-                    continue;
-                }
-                Err(e) => return Err(e),
-            }
-            let runner = Runner::load(
-                &run.join(crate::state::LAST),
-                &config.model,
-                512,
-                DeviceKind::Cpu,
-            )?;
-            let e = mpjpe_mm(&runner.lift(&test.points2d)?)?;
-            if variant.table == 1 {
-                for (i, &sigma) in o.noise.iter().enumerate() {
-                    let x = add_noise(&test.points2d, sigma, seed);
-                    noisy[i].push(mpjpe_mm(&runner.lift(&x)?)?);
-                }
-            }
-            if o.verbose {
-                println!(
-                    "  table {} {:<28} seed {seed}: {e:8.2} mm ({:.1} s)",
-                    variant.table,
-                    variant.name,
-                    started.elapsed().as_secs_f64()
-                );
-            }
-            errors.push(e);
-        }
-        let (mean_mm, std_mm) = mean_std(&errors);
-        let row = RowResult {
-            table: variant.table,
-            name: variant.name.into(),
-            paper_mm: variant.paper_mm,
-            mpjpe_mm: errors,
-            mean_mm,
-            std_mm,
-            noisy_mm: if variant.table == 1 {
-                o.noise
-                    .iter()
-                    .zip(&noisy)
-                    .map(|(&s, v)| (s, mean_std(v).0))
-                    .collect()
-            } else {
-                Vec::new()
-            },
-            diverged,
-        };
+        let row = run_variant(o, &variant, k, &normalization, &test.points2d, &mpjpe_mm)?;
         done.push((key, row.clone()));
         rows.push(row);
     }
@@ -362,6 +265,114 @@ pub fn ablate(o: &AblateOptions) -> Result<serde_json::Value> {
     #[cfg(feature = "plots")]
     charts(&o.out, &rows, &o.noise)?;
     Ok(json)
+}
+
+/// Trains `variant` (row `k` of [`variants`]) once per seed and scores it on the test split
+/// (`points2d` input, `mpjpe_mm` the error of a prediction); a run that diverges is recorded.
+fn run_variant(
+    o: &AblateOptions,
+    variant: &Variant,
+    k: usize,
+    normalization: &Normalization,
+    points2d: &[f64],
+    mpjpe_mm: &dyn Fn(&[f32]) -> Result<f64>,
+) -> Result<RowResult> {
+    let mut errors = Vec::new();
+    let mut diverged = Vec::new();
+    let mut noisy: Vec<Vec<f64>> = vec![Vec::new(); o.noise.len()];
+    for seed in 1..=o.seeds.max(1) {
+        let run = o.out.join("runs").join(format!(
+            "t{}-{:02}-{}-seed{seed}",
+            variant.table,
+            k,
+            slug(variant.name)
+        ));
+        let _ = std::fs::remove_dir_all(&run);
+        let mut config = Preset::Official
+            .config(
+                ModelConfig::Lifter(variant.model.clone()),
+                StageSelection::One(Stage::GraphUNet),
+            )?
+            .with_overrides(&Overrides {
+                epochs: Some(o.epochs),
+                batch: Some(o.batch),
+                seed: Some(seed),
+                val_every: Some(0),
+                checkpoint_every: Some(o.epochs.max(1)),
+                mm_per_unit: Some(o.mm_per_unit),
+                ..Default::default()
+            })?;
+        config.preset = format!("ablation ({})", variant.name);
+        config.normalization = Some(normalization.clone());
+        let started = std::time::Instant::now();
+        let trained = train(
+            &config,
+            &TrainOptions {
+                data: o.data.clone(),
+                out: run.clone(),
+                ..Default::default()
+            },
+        );
+        match trained {
+            Ok(_) => {}
+            Err(e @ (TrainError::NonFiniteLoss { .. } | TrainError::NonFiniteWeights { .. })) => {
+                if o.verbose {
+                    println!(
+                        "  table {} {:<28} seed {seed}: diverged: {e}",
+                        variant.table, variant.name
+                    );
+                }
+                diverged.push(format!("seed {seed}: {e}"));
+                errors.push(f64::NAN);
+                for v in &mut noisy {
+                    v.push(f64::NAN);
+                }
+                continue;
+            }
+            Err(e) => return Err(e),
+        }
+        let runner = Runner::load(
+            &run.join(crate::state::LAST),
+            &config.model,
+            512,
+            DeviceKind::Cpu,
+        )?;
+        let e = mpjpe_mm(&runner.lift(points2d)?)?;
+        if variant.table == 1 {
+            for (i, &sigma) in o.noise.iter().enumerate() {
+                let x = add_noise(points2d, sigma, seed);
+                noisy[i].push(mpjpe_mm(&runner.lift(&x)?)?);
+            }
+        }
+        if o.verbose {
+            println!(
+                "  table {} {:<28} seed {seed}: {e:8.2} mm ({:.1} s)",
+                variant.table,
+                variant.name,
+                started.elapsed().as_secs_f64()
+            );
+        }
+        errors.push(e);
+    }
+    let (mean_mm, std_mm) = mean_std(&errors);
+    Ok(RowResult {
+        table: variant.table,
+        name: variant.name.into(),
+        paper_mm: variant.paper_mm,
+        mpjpe_mm: errors,
+        mean_mm,
+        std_mm,
+        noisy_mm: if variant.table == 1 {
+            o.noise
+                .iter()
+                .zip(&noisy)
+                .map(|(&s, v)| (s, mean_std(v).0))
+                .collect()
+        } else {
+            Vec::new()
+        },
+        diverged,
+    })
 }
 
 /// Table `t`'s rows ordered by our mean error against the order of the paper's errors.
