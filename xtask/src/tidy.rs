@@ -5,8 +5,9 @@ mod tests {
     use std::path::{Path, PathBuf};
 
     /// The library crates of the workspace.
-    const LIBRARY_CRATES: [&str; 5] = [
+    const LIBRARY_CRATES: [&str; 6] = [
         "hope-geom",
+        "hope-pickle",
         "hope-data",
         "hope-eval",
         "hope-model",
@@ -61,9 +62,12 @@ mod tests {
                 "{krate} must not depend on Burn or hope-model: {deps:?}"
             );
         }
+        // hope-model stands alone but for the safe pickle reader it shares with hope-data.
         let model = dependencies(&read("hope-model/Cargo.toml"));
         assert!(
-            !model.iter().any(|d| d.starts_with("hope-")),
+            !model
+                .iter()
+                .any(|d| d.starts_with("hope-") && d != "hope-pickle"),
             "hope-model stands alone: {model:?}"
         );
     }
@@ -85,10 +89,22 @@ mod tests {
         );
     }
 
+    /// The pickle reader is read by every untrusted-file path: it stays tiny.
+    #[test]
+    fn hope_pickle_stays_small() {
+        for dep in dependencies(&read("hope-pickle/Cargo.toml")) {
+            assert!(
+                ["thiserror", "zip"].contains(&dep.as_str()),
+                "hope-pickle must not depend on {dep}"
+            );
+        }
+    }
+
     #[test]
     fn hope_data_has_no_deep_learning_dependency() {
         let allowed = [
             "hope-geom",
+            "hope-pickle",
             "nalgebra",
             "thiserror",
             "image",

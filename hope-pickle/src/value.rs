@@ -193,6 +193,19 @@ pub enum Value {
     Array(NdArray),
     /// A numpy scalar (e.g. `np.float32(0.5)`): dtype and raw bytes.
     Scalar(Dtype, Vec<u8>),
+    /// A reference to one of [`Options::recorded_globals`](crate::Options), uncalled
+    /// (`module.name`).
+    Global(String),
+    /// A call of one of [`Options::recorded_globals`](crate::Options), recorded, not run.
+    Call {
+        /// `module.name`.
+        name: String,
+        /// The positional arguments.
+        args: Vec<Value>,
+    },
+    /// An object the pickle asks its loader for by a persistent id (BINPERSID; PyTorch's
+    /// storages), when [`Options::persistent_ids`](crate::Options) allows them: the id.
+    PersistentId(Box<Value>),
 }
 
 impl Value {
@@ -258,6 +271,9 @@ impl Value {
             Value::FrozenSet(_) => "frozenset",
             Value::Array(_) => "ndarray",
             Value::Scalar(..) => "numpy scalar",
+            Value::Global(_) => "global",
+            Value::Call { .. } => "call",
+            Value::PersistentId(_) => "persistent id",
         }
     }
 }

@@ -9,6 +9,11 @@
 //! is refused with its name. Truncated files, lengths beyond the end of the file, arrays whose
 //! data disagrees with their shape, stack and memo misuse are errors; nothing is allocated from
 //! a declared size before it is checked against the bytes that remain; nesting is bounded.
+//! `collections.OrderedDict` decodes as a dict. With [`Options`], a caller may accept more
+//! globals — recorded as [`Value::Global`] / [`Value::Call`], still never called — and
+//! persistent ids ([`Value::PersistentId`]): that is how [`torch`] (feature `torch`) reads
+//! PyTorch checkpoints.
+#![doc = include_str!("../README.md")]
 
 mod dict;
 mod latin1;
@@ -16,8 +21,11 @@ mod value;
 mod vm;
 mod writer;
 
+#[cfg(feature = "torch")]
+pub mod torch;
+
 pub use self::value::{bigint_to_string, Dtype, NdArray, Value};
-pub use self::vm::MAX_DEPTH;
+pub use self::vm::{load_prefix, MAX_DEPTH};
 pub use self::writer::to_pickle;
 
 /// Why a pickle could not be decoded. Offsets are of the opcode at fault.
@@ -73,13 +81,18 @@ pub enum PickleError {
     },
 }
 
+/// What a decode accepts beyond the numpy allow-list.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Options<'a> {
+    /// Globals (`module.name`) that are accepted and recorded, never called: a reference
+    /// decodes to [`Value::Global`], a call to [`Value::Call`] with its arguments, for the
+    /// caller to interpret (e.g. PyTorch's `torch._utils._rebuild_tensor_v2`).
+    pub recorded_globals: &'a [&'a str],
+    /// Accept BINPERSID and decode it as [`Value::PersistentId`] (PyTorch's storages).
+    pub persistent_ids: bool,
+}
+
 /// Decodes a pickle from memory.
 pub fn from_slice(data: &[u8]) -> Result<Value, PickleError> {
     vm::load(data)
-}
-
-/// Reads and decodes a pickle file; errors name the file.
-pub fn load(path: &std::path::Path) -> crate::Result<Value> {
-    let bytes = std::fs::read(path).map_err(crate::DataError::io(path))?;
-    from_slice(&bytes).map_err(|e| crate::DataError::invalid(path, format!("pickle: {e}")))
 }

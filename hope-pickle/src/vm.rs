@@ -13,7 +13,7 @@ use std::cell::Cell;
 use super::dict::DictBuilder;
 use super::latin1::latin1_from_utf8;
 use super::value::{Dtype, NdArray, Value};
-use super::PickleError;
+use super::{Options, PickleError};
 
 /// Errors inside the VM are boxed: every opcode returns a `Result`, and a one-word error keeps
 /// those results in registers.
@@ -63,6 +63,11 @@ enum Callable {
     ByteArray,
     Bytes,
     Object,
+    /// `collections.OrderedDict`: a dict.
+    OrderedDict,
+    /// The global at this index of [`Options::recorded_globals`]: called, it is recorded as a
+    /// [`Value::Call`], never run.
+    Recorded(u16),
 }
 
 impl Callable {
@@ -81,6 +86,8 @@ impl Callable {
             Callable::ByteArray => "builtins.bytearray",
             Callable::Bytes => "builtins.bytes",
             Callable::Object => "builtins.object",
+            Callable::OrderedDict => "collections.OrderedDict",
+            Callable::Recorded(_) => "a recorded global",
         }
     }
 }
@@ -104,6 +111,7 @@ fn resolve(module: &str, name: &str) -> Option<Callable> {
         ("builtins" | "__builtin__", "bytearray") => Callable::ByteArray,
         ("builtins" | "__builtin__", "bytes") => Callable::Bytes,
         ("builtins" | "__builtin__", "object") => Callable::Object,
+        ("collections", "OrderedDict") => Callable::OrderedDict,
         _ => return None,
     })
 }
@@ -156,6 +164,10 @@ enum Node {
     Array(u32),
     /// Index in [`Vm::scalars`].
     Scalar(u32),
+    /// A call of a recorded global: index in [`Vm::seqs`] of `[global, args…]`.
+    Call(u32),
+    /// What BINPERSID made of the persistent id at this node (when the options allow them).
+    Persistent(Id),
 }
 
 impl Node {
@@ -178,6 +190,8 @@ impl Node {
             Node::PendingArray => "ndarray (not built)",
             Node::Array(_) => "ndarray",
             Node::Scalar(..) => "numpy scalar",
+            Node::Call(_) => "recorded call",
+            Node::Persistent(_) => "persistent id",
         }
     }
 }
@@ -192,6 +206,9 @@ struct ArrayParts {
 
 struct Vm<'a> {
     data: &'a [u8],
+    /// `module.name` of the globals that are recorded, not refused.
+    recorded: &'a [&'a str],
+    persistent_ids: bool,
     pos: usize,
     /// Offset of the opcode being executed (for errors).
     op_at: usize,
@@ -221,10 +238,23 @@ pub const MAX_FILE_BYTES: usize = 256 << 20;
 
 /// Decodes a pickle.
 pub fn load(data: &[u8]) -> Result<Value, PickleError> {
-    load_boxed(data).map_err(|e| *e)
+    load_prefix(data, &Options::default()).map(|(value, _)| value)
 }
 
-fn load_boxed(data: &[u8]) -> Result<Value, Fail> {
+/// Decodes the pickle at the start of `data` with `options`; also returns the bytes it took
+/// (through its STOP opcode).
+pub fn load_prefix(data: &[u8], options: &Options<'_>) -> Result<(Value, usize), PickleError> {
+    load_boxed(data, options).map_err(|e| *e)
+}
+
+fn load_boxed(data: &[u8], options: &Options<'_>) -> Result<(Value, usize), Fail> {
+    if options.recorded_globals.len() > usize::from(u16::MAX) {
+        return Err(PickleError::Invalid {
+            offset: 0,
+            message: "too many recorded globals".into(),
+        }
+        .into());
+    }
     if data.len() > MAX_FILE_BYTES {
         return Err(PickleError::Invalid {
             offset: 0,
@@ -238,6 +268,8 @@ fn load_boxed(data: &[u8]) -> Result<Value, Fail> {
     let bytes_limit = BYTES_FACTOR * data.len() + (1 << 20);
     let mut vm = Vm {
         data,
+        recorded: options.recorded_globals,
+        persistent_ids: options.persistent_ids,
         pos: 0,
         op_at: 0,
         t: SPARE.with(Cell::take).unwrap_or_default(),
@@ -252,8 +284,9 @@ fn load_boxed(data: &[u8]) -> Result<Value, Fail> {
             .set((EXPANSION_FACTOR * vm.t.nodes.len() + 1024, bytes_limit));
         vm.convert(top, 0, true)
     });
+    let used = vm.pos;
     vm.recycle();
-    result
+    result.map(|value| (value, used))
 }
 
 /// The VM's tables, kept per thread between calls (emptied) so that decoding many small files
@@ -567,7 +600,13 @@ impl<'a> Vm<'a> {
     }
 
     fn global(&mut self, module: &str, name: &str) -> Result<(), Fail> {
-        match resolve(module, name) {
+        let recorded = || {
+            self.recorded
+                .iter()
+                .position(|g| g.split_once('.').is_some() && is_global(g, module, name))
+                .map(|i| Callable::Recorded(i as u16))
+        };
+        match resolve(module, name).or_else(recorded) {
             Some(c) => {
                 self.push(Node::Global(c));
                 Ok(())
@@ -913,6 +952,10 @@ impl<'a> Vm<'a> {
                     let obj = self.top()?;
                     self.build(obj, state)?;
                 }
+                b'Q' if self.persistent_ids => {
+                    let pid = self.pop()?;
+                    self.push(Node::Persistent(pid));
+                }
                 b'P' | b'Q' => return Err(self.err("persistent ids are not supported")),
                 0x82..=0x84 => {
                     return Err(self.err("the copyreg extension registry is not supported"))
@@ -1089,6 +1132,13 @@ impl<'a> Vm<'a> {
         let Node::Global(callable) = self.t.nodes[f as usize] else {
             return Err(self.err(format!("cannot call a {}", self.t.nodes[f as usize].kind())));
         };
+        if let Callable::Recorded(_) = callable {
+            let mut items = Vec::with_capacity(args.len() + 1);
+            items.push(f);
+            items.extend_from_slice(args);
+            self.copy_items(args.len())?;
+            return Ok(Node::Call(self.new_seq(items)));
+        }
         let name = callable.name();
         let bad = |vm: &Self, what: &str| vm.err(format!("{name}: {what}"));
         let arg = |i: usize| args.get(i).copied();
@@ -1239,11 +1289,41 @@ impl<'a> Vm<'a> {
                     Node::Bytes(data)
                 }
             }
+            // OrderedDict() or OrderedDict(pairs), the pairs as 2-item tuples or lists.
+            Callable::OrderedDict => {
+                let pairs = match arg(0) {
+                    None => Vec::new(),
+                    Some(items) => {
+                        let items = self
+                            .items(items)
+                            .ok_or_else(|| bad(self, "expected a sequence of pairs"))?
+                            .to_vec();
+                        self.copy_items(items.len())?;
+                        let mut pairs = Vec::with_capacity(items.len());
+                        for item in items {
+                            match self.items(item) {
+                                Some(&[k, v]) => pairs.push((k, v)),
+                                _ => return Err(bad(self, "expected (key, value) pairs")),
+                            }
+                        }
+                        pairs
+                    }
+                };
+                Node::Dict(self.new_dict(pairs))
+            }
+            Callable::Recorded(_) => unreachable!("handled above"),
             Callable::NdArrayClass | Callable::Object => return Err(bad(self, "cannot be called")),
         })
     }
 
     fn build(&mut self, obj: Id, state: Id) -> Result<(), Fail> {
+        // A dict subclass's attributes (an OrderedDict state_dict's `_metadata` of module
+        // versions): a dict has none, so they are not kept.
+        if let (Node::Dict(_), Node::Dict(_)) =
+            (self.t.nodes[obj as usize], self.t.nodes[state as usize])
+        {
+            return Ok(());
+        }
         let st = match &self.t.nodes[state as usize] {
             Node::Tuple(..) => self.tuple_items(state)?,
             other => {
@@ -1404,6 +1484,23 @@ impl<'a> Vm<'a> {
                 let (dtype, data) = self.t.scalars[s as usize];
                 Value::Scalar(dtype, self.bytes(data).to_vec())
             }
+            Node::Global(Callable::Recorded(i)) => Value::Global(self.recorded[i as usize].into()),
+            Node::Call(s) => {
+                let ids = seq(self, s);
+                let Some((&f, args)) = ids.split_first() else {
+                    return Err(self.err("empty recorded call"));
+                };
+                let Node::Global(Callable::Recorded(i)) = self.t.nodes[f as usize] else {
+                    return Err(self.err("recorded call of something else"));
+                };
+                Value::Call {
+                    name: self.recorded[i as usize].into(),
+                    args: items(self, args)?,
+                }
+            }
+            Node::Persistent(pid) => {
+                Value::PersistentId(Box::new(self.convert(pid, depth + 1, unique)?))
+            }
             other => {
                 return Err(self.err(format!(
                     "unsupported object in the result: {}",
@@ -1412,6 +1509,14 @@ impl<'a> Vm<'a> {
             }
         })
     }
+}
+
+/// Whether `full` is `module.name`.
+fn is_global(full: &str, module: &str, name: &str) -> bool {
+    full.len() == module.len() + 1 + name.len()
+        && full.starts_with(module)
+        && full.ends_with(name)
+        && full.as_bytes()[module.len()] == b'.'
 }
 
 /// LONG1/LONG4 payload (little-endian two's complement), if it fits in an i64.

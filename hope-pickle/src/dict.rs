@@ -137,6 +137,18 @@ fn hash_value<H: Hasher>(v: &Value, h: &mut H) {
             h.write_u8(15);
             h.write(data);
         }
+        Value::Global(name) => {
+            h.write_u8(16);
+            h.write(name.as_bytes());
+        }
+        Value::Call { name, args } => {
+            h.write(name.as_bytes());
+            items(h, 17, args);
+        }
+        Value::PersistentId(pid) => {
+            h.write_u8(18);
+            hash_value(pid, h);
+        }
     }
 }
 

@@ -140,6 +140,21 @@ fn write(v: &Value, out: &mut Vec<u8>) {
             bytes(out, data);
             out.extend([0x86, b'R']);
         }
+        Value::Global(name) => {
+            let (module, name) = name.rsplit_once('.').unwrap_or(("", name));
+            global(out, module, name);
+        }
+        Value::Call { name, args } => {
+            let (module, name) = name.rsplit_once('.').unwrap_or(("", name));
+            global(out, module, name);
+            out.push(b'(');
+            args.iter().for_each(|a| write(a, out));
+            out.extend([b't', b'R']);
+        }
+        Value::PersistentId(pid) => {
+            write(pid, out);
+            out.push(b'Q');
+        }
     }
 }
 
