@@ -2,8 +2,14 @@
 
 use std::path::{Path, PathBuf};
 
+mod burnpack;
+mod fit;
+pub mod pytorch;
+
 use burn::prelude::*;
-use burn::store::{ApplyResult, BurnpackStore, ModuleSnapshot, PytorchStore};
+use burn::store::{ApplyResult, BurnpackStore, ModuleSnapshot};
+
+pub use self::burnpack::open as open_burnpack;
 
 use crate::graph_net::GraphNetConfig;
 use crate::graph_unet::GraphUNetConfig;
@@ -101,18 +107,12 @@ pub struct LoadReport {
     pub ignored: Vec<String>,
 }
 
+/// Bytes a checkpoint may materialise beyond the parameters of the model it is loaded into.
+pub const LOAD_MARGIN_BYTES: u64 = 1 << 20;
+
 /// Keys a checkpoint may carry that have no Burn counterpart.
 fn ignorable(key: &str) -> bool {
     key.ends_with("num_batches_tracked") || key.starts_with(TRAINING_STATE_PREFIX)
-}
-
-fn pytorch_store(path: &Path) -> PytorchStore {
-    PYTORCH_KEY_REMAPS.iter().fold(
-        PytorchStore::from_file(path)
-            .allow_partial(true)
-            .validate(false),
-        |store, (from, to)| store.with_key_remapping(*from, *to),
-    )
 }
 
 /// Turn an [`ApplyResult`] into an error listing every missing key, unexpected key and shape
@@ -150,18 +150,17 @@ fn check_applied(result: ApplyResult, path: &Path, model: &str) -> Result<LoadRe
 /// Load an official PyTorch `state_dict` (`torch.save` zip or legacy format, with or without the
 /// `module.` prefix) into `model`. Every key must be used and every parameter filled, else the
 /// error lists what did not fit.
+///
+/// The file is untrusted: its metadata (the pickle, the zip directory, the legacy storage
+/// records) is read and checked against the model first — keys, shapes, dtypes, each view
+/// against its storage, each storage against the file — and only then is data read, at most the
+/// model's own bytes plus [`LOAD_MARGIN_BYTES`]. See [`pytorch`].
 pub fn load_pytorch<M: ModuleSnapshot>(
     model: &mut M,
     path: impl AsRef<Path>,
     model_name: &str,
 ) -> Result<LoadReport, ModelError> {
-    let path = path.as_ref();
-    let mut store = pytorch_store(path);
-    let result = model.load_from(&mut store).map_err(|e| ModelError::Read {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    check_applied(result, path, model_name)
+    pytorch::load(model, path.as_ref(), model_name)
 }
 
 /// Save `model` as Burnpack at `path`, with `config` in the file's metadata. Written to a
@@ -198,22 +197,10 @@ fn tmp_path(path: &Path) -> PathBuf {
 /// not a Burnpack file (e.g. a PyTorch checkpoint).
 pub fn burnpack_config(path: impl AsRef<Path>) -> Result<Option<ModelConfig>, ModelError> {
     let path = path.as_ref();
-    let Ok(reader) = burn::store::burn_pack::Reader::from_file(path) else {
+    let Some(reader) = burnpack::open(path)? else {
         return Ok(None);
     };
-    let json = reader
-        .metadata()
-        .get(CONFIG_METADATA_KEY)
-        .ok_or_else(|| ModelError::Read {
-            path: path.to_path_buf(),
-            message: format!("Burnpack file without a `{CONFIG_METADATA_KEY}` metadata entry"),
-        })?;
-    serde_json::from_str(json)
-        .map(Some)
-        .map_err(|e| ModelError::Read {
-            path: path.to_path_buf(),
-            message: format!("`{CONFIG_METADATA_KEY}` is not a model config: {e}"),
-        })
+    burnpack::config(&reader, path).map(Some)
 }
 
 /// Load a Burnpack file written by [`save_burnpack`]: the network is rebuilt from the stored
@@ -223,32 +210,12 @@ pub fn load_burnpack(
     device: &Device,
 ) -> Result<(Model, ModelConfig), ModelError> {
     let path = path.as_ref();
-    let config = burnpack_config(path)?.ok_or_else(|| ModelError::Read {
+    let reader = burnpack::open(path)?.ok_or_else(|| ModelError::Read {
         path: path.to_path_buf(),
         message: "not a Burnpack file".into(),
     })?;
-    load_burnpack_as(path, config, device)
-}
-
-/// Load the tensors of the Burnpack file `path` into a network built from `config` (its stored
-/// config, already read).
-fn load_burnpack_as(
-    path: &Path,
-    config: ModelConfig,
-    device: &Device,
-) -> Result<(Model, ModelConfig), ModelError> {
-    let mut model = config.init(device);
-    // Not validated by the store, so that `check_applied` lists every problem.
-    let mut store = BurnpackStore::from_file(path)
-        .auto_extension(false)
-        .allow_partial(true)
-        .validate(false);
-    let result = model.load_from(&mut store).map_err(|e| ModelError::Read {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    check_applied(result, path, &config.describe())?;
-    Ok((model, config))
+    let config = burnpack::config(&reader, path)?;
+    burnpack::load(reader, path, config, device)
 }
 
 /// Open any checkpoint: a Burnpack file carries its own config; a PyTorch state_dict is loaded
@@ -266,8 +233,9 @@ pub fn load_checkpoint(
             message: "no such file".into(),
         });
     }
-    if let Some(config) = burnpack_config(path)? {
-        return load_burnpack_as(path, config, device);
+    if let Some(reader) = burnpack::open(path)? {
+        let config = burnpack::config(&reader, path)?;
+        return burnpack::load(reader, path, config, device);
     }
     let name = pytorch_config.describe();
     // PyTorch keys have no enum variant at the top: load into the concrete network.
