@@ -39,6 +39,9 @@ fn canonical(v: &Value) -> Json {
             json!({"t": "ndarray", "dtype": a.dtype.str(), "shape": a.shape, "fortran": a.fortran, "data_hex": hex(&a.data)})
         }
         Value::Scalar(d, b) => json!({"t": "scalar", "dtype": d.str(), "data_hex": hex(b)}),
+        Value::Global(_) | Value::Call { .. } | Value::PersistentId(_) => {
+            panic!("recorded globals and persistent ids need Options")
+        }
     }
 }
 

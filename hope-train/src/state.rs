@@ -156,7 +156,9 @@ pub fn load(path: &Path, device: &Device) -> Result<Checkpoint> {
         path: path.to_path_buf(),
         message,
     };
-    let reader = Reader::from_file(path).map_err(pack_err(path))?;
+    // The header is checked against the file before Burn's reader sees it.
+    let reader = hope_model::checkpoint::open_burnpack(path)?
+        .ok_or_else(|| bad("not a Burnpack file".into()))?;
     let meta = reader.metadata();
     let json = |key: &str| -> Result<&String> {
         meta.get(key).ok_or_else(|| {
@@ -197,7 +199,7 @@ pub fn load(path: &Path, device: &Device) -> Result<Checkpoint> {
 
 /// The training config a hope-train checkpoint carries (`None` for any other file).
 pub fn trained_config(path: &Path) -> Option<TrainingConfig> {
-    let reader = Reader::from_file(path).ok()?;
+    let reader = hope_model::checkpoint::open_burnpack(path).ok()??;
     serde_json::from_str(reader.metadata().get(CONFIG_KEY)?).ok()
 }
 

@@ -93,6 +93,8 @@ pub enum BenchTarget {
 pub enum FuzzTarget {
     /// The pickle reader.
     Pickle(fuzz::FuzzArgs),
+    /// PyTorch checkpoint loading (zip and legacy).
+    Checkpoint(fuzz::FuzzArgs),
 }
 
 /// Tasks implemented for FPHA.

@@ -42,7 +42,8 @@ fn main() -> anyhow::Result<()> {
         Task::Eval(a) => eval::run(&a),
         Task::Train(a) => train::run(&a),
         Task::Ablate(a) => ablate::run(&a),
-        Task::Fuzz(FuzzTarget::Pickle(a)) => fuzz::run_pickle(&a),
+        Task::Fuzz(FuzzTarget::Pickle(a)) => fuzz::run(&fuzz::PICKLE, &a),
+        Task::Fuzz(FuzzTarget::Checkpoint(a)) => fuzz::run(&fuzz::CHECKPOINT, &a),
         Task::Bench(BenchTarget::Fpha(a)) => bench::run(&a),
         Task::Bench(BenchTarget::Pickle(a)) => bench::run_pickle(&a),
     }

@@ -134,7 +134,9 @@ pub struct TensorRecord {
 impl TensorRecord {
     /// Elements of the tensor.
     pub fn numel(&self) -> u64 {
-        self.shape.iter().map(|&d| d as u64).product()
+        self.shape
+            .iter()
+            .fold(1u64, |n, &d| n.saturating_mul(d as u64))
     }
 }
 
@@ -267,8 +269,9 @@ impl TorchFile {
     }
 
     /// The values of `tensors` (records of this file; floating-point ones) as `f32` in C order.
-    /// Their distinct storages are read once each; their total bytes must not exceed
-    /// `max_bytes` (checked before anything is read).
+    /// Their distinct storages are read once each, one at a time. Both the storage bytes read
+    /// and the bytes of the values returned must not exceed `max_bytes` (checked before
+    /// anything is read), so the memory this takes stays under twice that.
     pub fn read(
         &mut self,
         tensors: &[&TensorRecord],
@@ -280,6 +283,22 @@ impl TorchFile {
                 "the tensors to load need {total} bytes of storage; at most {max_bytes} are allowed \
                  (the model's own size plus a margin)"
             )));
+        }
+        let values = tensors
+            .iter()
+            .try_fold(0u64, |sum, t| sum.checked_add(t.numel().checked_mul(4)?));
+        match values {
+            Some(v) if v <= max_bytes => {}
+            _ => {
+                return Err(invalid(format!(
+                    "the tensors to load hold {} values; at most {} bytes of them are allowed",
+                    tensors
+                        .iter()
+                        .map(|t| t.numel())
+                        .fold(0u64, u64::saturating_add),
+                    max_bytes
+                )))
+            }
         }
         for t in tensors {
             if !t.dtype.is_float() {

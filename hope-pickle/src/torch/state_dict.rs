@@ -109,7 +109,7 @@ impl StateDict {
                         args[0].type_name()
                     )));
                 };
-                let (storage_key, storage) = storage(pid).map_err(|m| bad(m))?;
+                let (storage_key, storage) = storage(pid).map_err(&bad)?;
                 let offset = index(&args[1]).ok_or_else(|| bad("a bad storage offset".into()))?;
                 let shape = dims(&args[2]).ok_or_else(|| bad("a bad size tuple".into()))?;
                 let stride = dims(&args[3]).ok_or_else(|| bad("a bad stride tuple".into()))?;

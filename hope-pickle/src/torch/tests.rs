@@ -73,7 +73,7 @@ fn a_legacy_file_reads_strided_views_with_offsets() {
     let records: Vec<TensorRecord> = file.tensors().to_vec();
     let refs: Vec<&TensorRecord> = records.iter().collect();
     assert_eq!(file.storage_bytes(refs.iter().copied()), 48);
-    let values = file.read(&refs, 48).unwrap();
+    let values = file.read(&refs, 72).unwrap(); // 48 bytes of storage, 72 of values
     assert_eq!(values[0], (0..12).map(|i| i as f32).collect::<Vec<_>>());
     assert_eq!(values[1], vec![1.0, 5.0, 9.0, 2.0, 6.0, 10.0]);
     // One byte under the storage's size: refused before reading.
@@ -148,4 +148,20 @@ fn other_globals_and_truncated_files_are_refused() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("not a torch checkpoint"), "{err}");
+}
+
+#[test]
+fn a_stride_zero_view_counts_by_the_values_it_makes() {
+    // One float viewed as 1000 × 1000: 4 bytes of storage, 4 MB of values.
+    let bytes = legacy(
+        vec![(text("w"), tensor("0", 1, 0, &[1000, 1000], &[0, 0]))],
+        &[("0", vec![2.5])],
+        None,
+    );
+    let mut file = TorchFile::from_bytes(bytes, "s.pt").unwrap();
+    let records = file.tensors().to_vec();
+    let err = file.read(&[&records[0]], 1 << 20).unwrap_err().to_string();
+    assert!(err.contains("1000000 values"), "{err}");
+    let values = file.read(&[&records[0]], 4_000_000).unwrap();
+    assert!(values[0].len() == 1_000_000 && values[0].iter().all(|&v| v == 2.5));
 }
