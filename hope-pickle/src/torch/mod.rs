@@ -216,17 +216,15 @@ impl TorchFile {
             }
         }
         let storages = dict.storages;
-        for t in &dict.tensors {
-            let storage = &storages[&t.storage];
-            check_view(t, storage.numel)?;
-            if t.dtype != storage.dtype {
-                return Err(invalid(format!(
-                    "{}: a {} tensor on a {} storage",
-                    t.key,
-                    t.dtype.name(),
-                    storage.dtype.name()
-                )));
-            }
+        // Every view that does not fit, in one error.
+        let problems: Vec<String> = dict
+            .tensors
+            .iter()
+            .filter_map(|t| check_view(t, storages[&t.storage].numel).err())
+            .map(|e| e.to_string())
+            .collect();
+        if !problems.is_empty() {
+            return Err(invalid(problems.join("\n")));
         }
         Ok(Self {
             path,
