@@ -37,6 +37,22 @@ pub fn resized_rgb(path: &Path, size: u32) -> Result<Vec<u8>> {
     ))
 }
 
+/// An image already in memory (`width × height` interleaved RGB bytes, row-major) as the
+/// network input of [`network_input`]: resized the same way (skipped at `size × size`), then
+/// channel-major floats in `[0, 1]`.
+///
+/// # Panics
+/// If `rgb` does not hold `width · height · 3` bytes.
+pub fn network_input_from_rgb(rgb: &[u8], width: usize, height: usize, size: u32) -> Vec<f32> {
+    assert_eq!(
+        rgb.len(),
+        width * height * 3,
+        "RGB bytes of a {width}×{height} image"
+    );
+    let s = size as usize;
+    chw_from_rgb(&resize_bilinear(rgb, width, height, s, s), size)
+}
+
 /// Interleaved RGB bytes of a `size × size` image (as [`resized_rgb`] returns) as channel-major
 /// floats in `[0, 1]` (`ToTensor()`).
 ///

@@ -169,6 +169,16 @@ impl Accumulator {
         &self.errors[j]
     }
 
+    /// The PCK at each of `thresholds` (any values, in the errors' units): the fraction of a
+    /// keypoint's errors `≤ t`, averaged over the keypoints that have samples.
+    pub fn pck(&self, thresholds: &[f64]) -> Vec<f64> {
+        let kept: Vec<&Vec<f64>> = self.errors.iter().filter(|e| !e.is_empty()).collect();
+        thresholds
+            .iter()
+            .map(|&t| kept.iter().map(|e| fraction_within(e, t)).sum::<f64>() / kept.len() as f64)
+            .collect()
+    }
+
     /// EPE, median, PCK curves and AUC over `range`.
     pub fn measures(&self, range: &PckRange) -> Result<Measures> {
         let thresholds = range.thresholds()?;
@@ -177,10 +187,8 @@ impl Accumulator {
             .iter()
             .map(|e| {
                 (!e.is_empty()).then(|| {
-                    let pck_curve: Vec<f64> = thresholds
-                        .iter()
-                        .map(|t| e.iter().filter(|&&x| x <= *t).count() as f64 / e.len() as f64)
-                        .collect();
+                    let pck_curve: Vec<f64> =
+                        thresholds.iter().map(|&t| fraction_within(e, t)).collect();
                     JointMeasures {
                         samples: e.len(),
                         epe_mean: e.iter().sum::<f64>() / e.len() as f64,
@@ -207,6 +215,11 @@ impl Accumulator {
             per_joint,
         })
     }
+}
+
+/// The fraction of `errors` (non-empty) that are `≤ t`.
+fn fraction_within(errors: &[f64], t: f64) -> f64 {
+    errors.iter().filter(|&&x| x <= t).count() as f64 / errors.len() as f64
 }
 
 /// Measures of a prediction against ground truth (optionally masked) over `range`.

@@ -9,6 +9,8 @@ use hope_model::checkpoint::{load_checkpoint, Model, ModelConfig};
 use hope_model::inference::{GraphUNetInference, HopeNetInference, HopeNetPrediction};
 use hope_model::lifter::Lifter;
 
+use rayon::prelude::*;
+
 use crate::batcher::{points_tensor, resolve_images, values, NODES};
 use crate::config::DEFAULT_IMAGE_SIZE;
 use crate::device::DeviceKind;
@@ -116,6 +118,62 @@ impl Runner {
         paths: &[PathBuf],
         mut progress: impl FnMut(usize),
     ) -> Result<Predictions> {
+        self.forward_images(
+            paths.len(),
+            |rows| {
+                let chunk = paths[rows].to_vec();
+                let all: Vec<usize> = (0..chunk.len()).collect();
+                ImageSource::new(chunk, self.image_size, None).batch(&all)
+            },
+            &mut progress,
+        )
+    }
+
+    /// HOPE-Net on `frames` RGB images held in memory (`frames × height × width × 3` bytes,
+    /// row-major), resized as image files are ([`hope_data::frame::network_input_from_rgb`]).
+    pub fn rgb_images(
+        &self,
+        rgb: &[u8],
+        frames: usize,
+        height: usize,
+        width: usize,
+    ) -> Result<Predictions> {
+        let frame = height * width * 3;
+        if rgb.len() != frames * frame {
+            return Err(TrainError::Config(format!(
+                "{} bytes of RGB for {frames} images of {width}×{height}",
+                rgb.len()
+            )));
+        }
+        let size = self.image_size;
+        self.forward_images(
+            frames,
+            |rows| {
+                let frames: Vec<Vec<f32>> = rows
+                    .into_par_iter()
+                    .map(|i| {
+                        hope_data::frame::network_input_from_rgb(
+                            &rgb[i * frame..(i + 1) * frame],
+                            width,
+                            height,
+                            size,
+                        )
+                    })
+                    .collect();
+                Ok(frames.concat())
+            },
+            &mut |_| {},
+        )
+    }
+
+    /// HOPE-Net on `frames` images whose network input `pixels(rows)` gives (`[B, 3, S, S]`
+    /// values in [0, 1]), in batches.
+    fn forward_images(
+        &self,
+        frames: usize,
+        pixels: impl Fn(std::ops::Range<usize>) -> Result<Vec<f32>>,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<Predictions> {
         let Model::HopeNet(net) = &self.model else {
             return Err(TrainError::Config(format!(
                 "images need a HOPE-Net checkpoint; {} takes 2D keypoints",
@@ -123,20 +181,19 @@ impl Runner {
             )));
         };
         let mut out = Predictions {
-            frames: paths.len(),
+            frames,
             ..Default::default()
         };
         let s = self.image_size as usize;
-        for chunk in paths.chunks(self.batch) {
-            let rows: Vec<usize> = (0..chunk.len()).collect();
-            let pixels = ImageSource::new(chunk.to_vec(), self.image_size, None).batch(&rows)?;
+        for start in (0..frames).step_by(self.batch) {
+            let rows = start..(start + self.batch).min(frames);
+            let n = rows.len();
+            let pixels = pixels(rows)?;
             let o = match &self.image_engine {
                 Some(engine) => engine.forward(&pixels, s, s),
                 None => {
-                    let images = Tensor::<4>::from_data(
-                        TensorData::new(pixels, [chunk.len(), 3, s, s]),
-                        &self.device,
-                    );
+                    let images =
+                        Tensor::<4>::from_data(TensorData::new(pixels, [n, 3, s, s]), &self.device);
                     let o = net.forward(images);
                     HopeNetPrediction {
                         points2d_init: values(o.points2d_init),
@@ -148,7 +205,7 @@ impl Runner {
             out.points2d_init.extend(o.points2d_init);
             out.points2d.extend(o.points2d);
             out.points3d.extend(o.points3d);
-            progress(chunk.len());
+            progress(n);
         }
         if let Some(n) = &self.normalization {
             n.denormalize2d(&mut out.points2d_init);

@@ -5,12 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use hope_eval::report::{method_json, write_report, MethodResult, ReportInfo};
-use hope_eval::{
-    align, evaluate,
-    pcp::{pcp, PcpConfig},
-    Alignment, JointOrder, Keypoints, Mask, PckRange,
-};
+use hope_eval::report::{score as score_keypoints, write_report, ReportInfo, Scored};
+use hope_eval::{Alignment, Keypoints};
 use hope_geom::skeleton::{HO3D_TO_HOPE, NUM_HAND_JOINTS};
 
 use crate::npy::read_keypoints;
@@ -103,26 +99,15 @@ pub fn score(args: &ScoreArgs) -> anyhow::Result<serde_json::Value> {
     let (pred, gt) = (load(&args.pred)?, load(&args.gt)?);
     pred.check_same_shape(&gt)
         .context("prediction and ground truth")?;
-    let aligned = align(&pred, &gt, args.align, JointOrder::Hope)?;
-    let mask = args.wrist_only.then(|| Mask::only(gt.n(), gt.k(), &[0]));
-    let range = PckRange::default_3d_mm();
-    let measures = evaluate(&aligned, &gt, mask.as_ref(), &range)?;
-    let pcp_curve = pcp(&aligned, &gt, mask.as_ref(), &PcpConfig::new(range))?;
     let name = args
         .pred
         .file_stem()
         .map_or("prediction".into(), |s| s.to_string_lossy().into_owned());
-    let result = MethodResult {
-        name,
-        measures,
-        pcp: Some(pcp_curve),
-    };
-
-    let mut json = method_json(&result);
-    json["frames"] = gt.n().into();
-    json["keypoints"] = gt.k().into();
-    json["alignment"] = args.align.name().into();
-    json["wrist_only"] = args.wrist_only.into();
+    let Scored {
+        result,
+        aligned,
+        json,
+    } = score_keypoints(&pred, &gt, args.align, args.wrist_only, &name)?;
 
     if let Some(dir) = &args.report {
         let info = ReportInfo {

@@ -3,6 +3,7 @@
 
 #[cfg(feature = "plots")]
 mod figures;
+mod score;
 
 use std::path::{Path, PathBuf};
 
@@ -16,6 +17,7 @@ use crate::pcp::PcpCurve;
 
 #[cfg(feature = "plots")]
 pub use figures::figures;
+pub use score::{score, Scored};
 
 /// The name of keypoint `j` in HOPE order (`corner_0` … for object corners, `kp_j` beyond).
 pub fn keypoint_name(j: usize) -> String {
