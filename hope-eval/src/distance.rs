@@ -2,7 +2,7 @@
 
 use crate::error::Result;
 use crate::keypoints::{Keypoints, Mask};
-use crate::pck::{Accumulator, PckRange};
+use crate::pck::Accumulator;
 
 /// Euclidean error of every keypoint, `[N, K]` row-major, in the keypoints' units.
 pub fn keypoint_errors(pred: &Keypoints, gt: &Keypoints) -> Result<Vec<f64>> {
@@ -26,9 +26,7 @@ pub fn keypoint_errors(pred: &Keypoints, gt: &Keypoints) -> Result<Vec<f64>> {
 /// over keypoints (keypoints that never count are left out) — FreiHAND/HO-3D's `epe_mean`.
 /// NaN when nothing counts.
 pub fn mpjpe(pred: &Keypoints, gt: &Keypoints, mask: Option<&Mask>) -> Result<f64> {
-    Ok(Accumulator::from_arrays(pred, gt, mask)?
-        .measures(&PckRange::default_3d_mm())?
-        .epe_mean)
+    Ok(Accumulator::from_arrays(pred, gt, mask)?.mean_error())
 }
 
 /// Median of a slice (mean of the two middle values for an even count, as numpy); NaN if empty.
@@ -36,13 +34,15 @@ pub fn median(values: &[f64]) -> f64 {
     if values.is_empty() {
         return f64::NAN;
     }
+    // Selection, not a sort: O(N), the same order as sorting by `total_cmp`.
     let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
     let m = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[m]
+    let (below, &mut upper, _) = v.select_nth_unstable_by(m, f64::total_cmp);
+    if values.len() % 2 == 1 {
+        upper
     } else {
-        (v[m - 1] + v[m]) / 2.0
+        let lower = below.iter().copied().max_by(f64::total_cmp).expect("m ≥ 1");
+        (lower + upper) / 2.0
     }
 }
 

@@ -169,14 +169,26 @@ impl Accumulator {
         &self.errors[j]
     }
 
+    /// The mean over keypoints (with samples) of each keypoint's mean error: EPE / MPJPE.
+    pub fn mean_error(&self) -> f64 {
+        let kept: Vec<&Vec<f64>> = self.errors.iter().filter(|e| !e.is_empty()).collect();
+        kept.iter()
+            .map(|e| e.iter().sum::<f64>() / e.len() as f64)
+            .sum::<f64>()
+            / kept.len() as f64
+    }
+
     /// The PCK at each of `thresholds` (any values, in the errors' units): the fraction of a
     /// keypoint's errors `≤ t`, averaged over the keypoints that have samples.
     pub fn pck(&self, thresholds: &[f64]) -> Vec<f64> {
         let kept: Vec<&Vec<f64>> = self.errors.iter().filter(|e| !e.is_empty()).collect();
-        thresholds
-            .iter()
-            .map(|&t| kept.iter().map(|e| fraction_within(e, t)).sum::<f64>() / kept.len() as f64)
-            .collect()
+        let mut out = vec![0.0; thresholds.len()];
+        for e in &kept {
+            for (o, f) in out.iter_mut().zip(fractions(e, thresholds, true)) {
+                *o += f;
+            }
+        }
+        out.iter().map(|o| o / kept.len() as f64).collect()
     }
 
     /// EPE, median, PCK curves and AUC over `range`.
@@ -187,8 +199,7 @@ impl Accumulator {
             .iter()
             .map(|e| {
                 (!e.is_empty()).then(|| {
-                    let pck_curve: Vec<f64> =
-                        thresholds.iter().map(|&t| fraction_within(e, t)).collect();
+                    let pck_curve: Vec<f64> = fractions(e, &thresholds, true);
                     JointMeasures {
                         samples: e.len(),
                         epe_mean: e.iter().sum::<f64>() / e.len() as f64,
@@ -217,9 +228,54 @@ impl Accumulator {
     }
 }
 
-/// The fraction of `errors` (non-empty) that are `≤ t`.
-fn fraction_within(errors: &[f64], t: f64) -> f64 {
-    errors.iter().filter(|&&x| x <= t).count() as f64 / errors.len() as f64
+/// For each of `thresholds` (any order), the fraction of `errors` (non-empty) that are `≤ t`
+/// (`inclusive`) or `< t`; a NaN error never counts. Each error is placed once, by binary search
+/// among the sorted thresholds, and the counts are accumulated: O(N log T + T log T), where a
+/// threshold-by-threshold filter is O(N·T) (`hope-py/bench/speed.py`).
+pub(crate) fn fractions(errors: &[f64], thresholds: &[f64], inclusive: bool) -> Vec<f64> {
+    let mut order: Vec<usize> = (0..thresholds.len()).collect();
+    order.sort_by(|&a, &b| thresholds[a].total_cmp(&thresholds[b]));
+    let sorted: Vec<f64> = order.iter().map(|&i| thresholds[i]).collect();
+    let counts = |e: f64, t: f64| if inclusive { e <= t } else { e < t };
+    // first[b]: the errors that count from sorted threshold b on (b = T: never).
+    let mut first = vec![0usize; sorted.len() + 1];
+    let n = sorted.len();
+    // Evenly spaced thresholds (a PckRange): guess b by arithmetic, then step to the exact
+    // place with real comparisons (a step or two at most); else a binary search.
+    let (lo, hi) = (sorted[0], sorted[n - 1]);
+    let step = if n > 1 {
+        (hi - lo) / (n - 1) as f64
+    } else {
+        0.0
+    };
+    let even = n > 2
+        && step > 0.0
+        && sorted
+            .iter()
+            .enumerate()
+            .all(|(i, &t)| (t - (lo + step * i as f64)).abs() <= 1e-9 * (hi - lo));
+    for &e in errors {
+        let b = if even && e.is_finite() {
+            let mut b = ((e - lo) / step).ceil().clamp(0.0, n as f64) as usize;
+            while b > 0 && counts(e, sorted[b - 1]) {
+                b -= 1;
+            }
+            while b < n && !counts(e, sorted[b]) {
+                b += 1;
+            }
+            b
+        } else {
+            sorted.partition_point(|&t| !counts(e, t))
+        };
+        first[b] += 1;
+    }
+    let mut out = vec![0.0; thresholds.len()];
+    let mut counted = 0usize;
+    for (b, &i) in order.iter().enumerate() {
+        counted += first[b];
+        out[i] = counted as f64 / errors.len() as f64;
+    }
+    out
 }
 
 /// Measures of a prediction against ground truth (optionally masked) over `range`.
@@ -235,6 +291,26 @@ pub fn evaluate(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fractions_equal_the_threshold_by_threshold_count() {
+        // Errors with ties on thresholds, a NaN and unsorted thresholds with a repeat.
+        let errors = [0.0, 1.0, 2.5, 2.5, 7.0, f64::NAN, 10.0, 3.0];
+        let thresholds = [2.5, 0.0, 10.0, 1.0, 2.5, -1.0, 100.0];
+        for inclusive in [true, false] {
+            let want: Vec<f64> = thresholds
+                .iter()
+                .map(|&t| {
+                    let n = errors
+                        .iter()
+                        .filter(|&&e| if inclusive { e <= t } else { e < t })
+                        .count();
+                    n as f64 / errors.len() as f64
+                })
+                .collect();
+            assert_eq!(fractions(&errors, &thresholds, inclusive), want);
+        }
+    }
 
     #[test]
     fn linspace_and_auc_by_hand() {

@@ -91,19 +91,12 @@ pub fn pcp(
         let mean = counted.iter().sum::<f64>() / counted.len() as f64;
         pose_errors.push(config.normaliser.as_ref().map_or(mean, |n| mean / n[i]));
     }
-    let fraction: Vec<f64> = thresholds
-        .iter()
-        .map(|&t| {
-            let ok = pose_errors
-                .iter()
-                .filter(|&&e| match config.comparison {
-                    Comparison::Less => e < t,
-                    Comparison::LessOrEqual => e <= t,
-                })
-                .count();
-            ok as f64 / pose_errors.len().max(1) as f64
-        })
-        .collect();
+    let fraction = if pose_errors.is_empty() {
+        vec![0.0; thresholds.len()]
+    } else {
+        let inclusive = config.comparison == Comparison::LessOrEqual;
+        crate::pck::fractions(&pose_errors, &thresholds, inclusive)
+    };
     Ok(PcpCurve {
         auc: auc(&fraction, &thresholds),
         thresholds,

@@ -3,6 +3,8 @@
 use std::path::PathBuf;
 
 use hope_data::pickle::{Dtype, NdArray, PickleError, Value};
+use numpy::npyffi::NPY_ORDER;
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -90,7 +92,47 @@ fn dtype_str(d: &Dtype) -> String {
     d.str()
 }
 
+/// A little-endian array of a type numpy and Rust share, made without calling Python.
+fn native<T: numpy::Element + Copy, const N: usize>(
+    py: Python<'_>,
+    a: &NdArray,
+    read: fn([u8; N]) -> T,
+) -> PyResult<Py<PyAny>> {
+    let values: Vec<T> = a
+        .data
+        .chunks_exact(N)
+        .map(|c| read(c.try_into().expect("N bytes")))
+        .collect();
+    let flat = PyArray1::from_vec(py, values);
+    let order = if a.fortran {
+        NPY_ORDER::NPY_FORTRANORDER
+    } else {
+        NPY_ORDER::NPY_CORDER
+    };
+    Ok(flat
+        .reshape_with_order(&a.shape[..], order)?
+        .into_any()
+        .unbind())
+}
+
 fn array(py: Python<'_>, a: &NdArray) -> PyResult<Py<PyAny>> {
+    if !a.dtype.big_endian {
+        match (a.dtype.kind, a.dtype.size) {
+            ('f', 8) => return native(py, a, f64::from_le_bytes),
+            ('f', 4) => return native(py, a, f32::from_le_bytes),
+            ('i', 8) => return native(py, a, i64::from_le_bytes),
+            ('i', 4) => return native(py, a, i32::from_le_bytes),
+            ('i', 2) => return native(py, a, i16::from_le_bytes),
+            ('i', 1) => return native(py, a, i8::from_le_bytes),
+            ('u', 8) => return native(py, a, u64::from_le_bytes),
+            ('u', 4) => return native(py, a, u32::from_le_bytes),
+            ('u', 2) => return native(py, a, u16::from_le_bytes),
+            ('u', 1) => return native(py, a, u8::from_le_bytes),
+            ('b', 1) => return native(py, a, |[b]: [u8; 1]| b != 0),
+            _ => {}
+        }
+    }
+    // Big-endian, half and complex arrays: through numpy's own frombuffer.
     let np = py.import("numpy")?;
     let dtype = np.call_method1("dtype", (dtype_str(&a.dtype),))?;
     let flat = np.call_method1("frombuffer", (PyBytes::new(py, &a.data), dtype))?;

@@ -177,6 +177,51 @@ mod tests {
         );
     }
 
+    /// Each package of `cargo tree` with its enabled features (`name vX.Y.Z` → features).
+    fn tree_features(args: &[&str]) -> std::collections::BTreeMap<String, String> {
+        let out = std::process::Command::new(env!("CARGO"))
+            .current_dir(root())
+            .args(["tree", "--offline", "--prefix", "none", "-f", "{p}|{f}"])
+            .args(args)
+            .output()
+            .expect("cargo tree runs");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .filter_map(|l| l.split_once('|'))
+            .map(|(p, f)| {
+                (
+                    p.trim_end_matches(" (*)").to_string(),
+                    f.trim_end_matches(" (*)").to_string(),
+                )
+            })
+            .collect()
+    }
+
+    /// `pip install ./hope-py` (maturin: `cargo build -p hope-py`) builds on the artifacts of
+    /// `cargo test --workspace` only if every shared dependency has the same features in both;
+    /// one differing feature deep in Burn's tree rebuilds Burn (~8 min on 2 cores, in CI too).
+    /// hope-py/Cargo.toml pins what differs.
+    #[test]
+    fn hope_py_builds_on_the_test_build() {
+        let py = tree_features(&["-p", "hope-py", "-e", "normal,build"]);
+        let ws = tree_features(&["--workspace", "-e", "normal,build,dev"]);
+        let differ: Vec<String> = py
+            .iter()
+            .filter(|(p, f)| ws.get(*p).is_some_and(|w| w != *f))
+            .map(|(p, f)| format!("{p}: hope-py [{f}], workspace [{}]", ws[p]))
+            .collect();
+        assert!(
+            differ.is_empty(),
+            "pin these in hope-py/Cargo.toml:\n{}",
+            differ.join("\n")
+        );
+    }
+
     /// xtask is a thin command-line layer: `main.rs` only dispatches.
     #[test]
     fn xtask_main_stays_small() {
