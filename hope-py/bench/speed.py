@@ -6,7 +6,9 @@ within one run on these noisy machines).
 1. load_pickle on the 2,079-byte HO-3D meta (numpy arrays created, call overhead included)
    against CPython's pickle.loads of the same bytes.
 2. metrics.score on N×21×3 (mpjpe, per-joint mean and median, the 100-threshold PCK curve and
-   its AUC, PCP) against numpy doing the same (sorted errors + searchsorted for the curves).
+   its AUC, PCP) against numpy doing the same two ways: as the official FreiHAND/HO-3D
+   evaluators do (a numpy pass per keypoint and threshold), and vectorised (sorted errors +
+   searchsorted).
 """
 import argparse
 import pathlib
@@ -52,6 +54,24 @@ def numpy_score(pred, gt):
     }
 
 
+def evalutil_score(pred, gt):
+    """The same metrics the way the official FreiHAND / HO-3D evaluators compute them
+    (`EvalUtil.get_measures`): per keypoint, a numpy pass per threshold."""
+    e = np.linalg.norm(pred - gt, axis=-1)
+    t = np.linspace(0.0, 50.0, 100)
+    curves, aucs, means, medians = [], [], [], []
+    for j in range(e.shape[1]):
+        ej = e[:, j]
+        c = np.array([np.mean(ej <= th) for th in t])
+        curves.append(c)
+        aucs.append(np.trapezoid(c, t) / 50.0)
+        means.append(ej.mean())
+        medians.append(np.median(ej))
+    pose = e.mean(axis=1)
+    pcp = np.array([np.mean(pose < th) for th in t])
+    return {"mpjpe_mm": np.mean(means), "auc": np.mean(aucs), "pcp": pcp}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="small sizes (CI: it runs, nothing asserted)")
@@ -73,10 +93,14 @@ def main():
     assert abs(ours["mpjpe_mm"] - ref["mpjpe_mm"]) < 1e-9 * ref["mpjpe_mm"]
     assert abs(ours["auc"] - ref["auc"]) < 1e-9
     reps = 2 if a.quick else 5
+    ev = evalutil_score(pred, gt)
+    assert abs(ours["auc"] - ev["auc"]) < 1e-9
     t_np = best(lambda: numpy_score(pred, gt), reps, 1)
+    t_ev = best(lambda: evalutil_score(pred, gt), reps, 1)
     t_rs = best(lambda: hope_rs.metrics.score(pred, gt), reps, 1)
-    print(f"metrics.score, {n:,}×21×3: hope_rs {t_rs * 1e3:.1f} ms, numpy {t_np * 1e3:.1f} ms "
-          f"→ {t_np / t_rs:.2f}× numpy")
+    print(f"metrics.score, {n:,}×21×3: hope_rs {t_rs * 1e3:.1f} ms; numpy as the official "
+          f"evaluators (EvalUtil) {t_ev * 1e3:.1f} ms → {t_ev / t_rs:.2f}×; vectorised numpy "
+          f"(sort + searchsorted) {t_np * 1e3:.1f} ms → {t_np / t_rs:.2f}×")
 
 
 if __name__ == "__main__":
