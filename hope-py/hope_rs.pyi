@@ -1,4 +1,4 @@
-# Submodules (ho3d, obman, geom, metrics, model) are written as classes of static methods: a
+# Submodules (fpha, ho3d, obman, geom, metrics, model) are written as classes of static methods: a
 # pure-Rust module ships one stub file.
 """hope-rs from Python: the toolkit of HOPE-Net (Doosti et al., CVPR 2020) as numpy.
 
@@ -22,6 +22,12 @@ def load_pickle(source: Union[str, PathLike, bytes], encoding: str = "bytes") ->
     numpy arrays (dtype, shape, byte and memory order kept) and numpy scalars. A refused global
     raises UnsafePickleError naming it; a truncated or lying file, ValueError with the offset.
     encoding="latin1" decodes Python 2 strings (and every bytes value) to str."""
+
+class fpha:
+    @staticmethod
+    def check(root: Union[str, PathLike]) -> dict:
+        """Validates an FPHA tree as `cargo xtask check fpha`: "ok", "errors" (file:line: what),
+        counts per (subject, action), missing poses/skeleton lines, bone lengths (mm), "text"."""
 
 class ho3d:
     @staticmethod

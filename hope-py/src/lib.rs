@@ -3,7 +3,7 @@
 //! Python exceptions, never a crash.
 //!
 //! - [`pickle`]: `load_pickle`, the safe reader (`UnsafePickleError` for a refused global).
-//! - `ho3d` / `obman`: `load_meta`.
+//! - `fpha`: `check`; `ho3d` / `obman`: `load_meta`.
 //! - `geom`: `obb`, `corners`, `project`, `transform`.
 //! - `metrics`: `mpjpe`, `pck`, `auc`, `pcp`, `score`.
 //! - `model`: `Predictor`.
@@ -36,9 +36,10 @@ fn hope_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
     pickle::register(m)?;
     for (name, register) in [
         (
-            "ho3d",
-            datasets::register_ho3d as fn(&Bound<'_, PyModule>) -> PyResult<()>,
+            "fpha",
+            datasets::register_fpha as fn(&Bound<'_, PyModule>) -> PyResult<()>,
         ),
+        ("ho3d", datasets::register_ho3d),
         ("obman", datasets::register_obman),
         ("geom", geom::register),
         ("metrics", metrics::register),

@@ -108,3 +108,25 @@ def test_obman_meta_names_the_missing_key():
     del meta["affine_transform"]
     with pytest.raises(ValueError, match="affine_transform"):
         hope_rs.obman.load_meta(pickle.dumps(meta, protocol=2))
+
+
+def test_fpha_check_reports_a_tree_and_names_a_malformed_line(root, tmp_path):
+    import shutil
+
+    tree = root / "hope-data/tests/fixtures/fpha_official/tree"
+    r = hope_rs.fpha.check(tree)
+    assert r["ok"] and r["errors"] == []
+    assert sum(c["skeleton_frames"] for c in r["counts"]) > 0
+    assert r["bones"] and all(len(b) == 20 for b in r["bones"].values())
+    assert "Subject_1" in r["text"] or "subject" in r["text"].lower()
+    bad = tmp_path / "tree"
+    shutil.copytree(tree, bad)
+    skeleton = next((bad / "Hand_pose_annotation_v1").rglob("skeleton.txt"))
+    lines = skeleton.read_text().splitlines()
+    lines[1] = "1 2 3"
+    skeleton.write_text("\n".join(lines) + "\n")
+    r = hope_rs.fpha.check(bad)
+    assert not r["ok"]
+    assert any(f"{skeleton}:2:" in e and "64 fields" in e for e in r["errors"]), r["errors"]
+    with pytest.raises(ValueError):
+        hope_rs.fpha.check(tmp_path / "absent")
