@@ -93,24 +93,16 @@ impl TorchDtype {
         match self {
             Self::F32 => f32::from_le_bytes(at(4).try_into().expect("4 bytes")),
             Self::F64 => f64::from_le_bytes(at(8).try_into().expect("8 bytes")) as f32,
-            Self::F16 => half_to_f32(u16::from_le_bytes(at(2).try_into().expect("2 bytes"))),
+            // Every half is exactly a float: through the pickle reader's f64 decoder.
+            Self::F16 => {
+                crate::value::half_to_f64(u16::from_le_bytes(at(2).try_into().expect("2 bytes")))
+                    as f32
+            }
             Self::BF16 => {
                 f32::from_bits(u32::from(u16::from_le_bytes(at(2).try_into().expect("2"))) << 16)
             }
             _ => f32::NAN,
         }
-    }
-}
-
-fn half_to_f32(h: u16) -> f32 {
-    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
-    let exp = i32::from((h >> 10) & 0x1f);
-    let frac = f32::from(h & 0x3ff);
-    match exp {
-        0 => sign * frac * 2f32.powi(-24),
-        31 if frac == 0.0 => sign * f32::INFINITY,
-        31 => f32::NAN,
-        e => sign * (1.0 + frac / 1024.0) * 2f32.powi(e - 15),
     }
 }
 
