@@ -71,11 +71,6 @@ pub fn load(
 ) -> Result<(Model, ModelConfig), ModelError> {
     let name = config.describe();
     let mut model = config.init(device);
-    let expected_dtypes: std::collections::BTreeMap<String, burn::tensor::DType> = model
-        .collect(None, None, false)
-        .into_iter()
-        .map(|t| (t.name.clone(), t.dtype))
-        .collect();
     let expected = Expected::of(&model, None, false);
     let tensors = reader.into_tensors().map_err(|e| ModelError::Read {
         path: path.to_path_buf(),
@@ -87,7 +82,7 @@ pub fn load(
             key: t.name.clone(),
             shape: t.shape.to_vec(),
             dtype: format!("{:?}", t.dtype),
-            fits_dtype: expected_dtypes.get(&t.name).is_none_or(|d| *d == t.dtype),
+            fits_dtype: expected.dtypes.get(&t.name).is_none_or(|d| *d == t.dtype),
         })
         .collect();
     let plan = fit::plan(&found, &expected, path, &name)?;

@@ -4,6 +4,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use burn::store::{ModuleAdapter, ModuleSnapshot};
+use burn::tensor::DType;
 
 use super::ignorable;
 use crate::ModelError;
@@ -18,9 +19,10 @@ pub(super) struct Found {
     pub fits_dtype: bool,
 }
 
-/// The model's tensors: name → shape, and their bytes in all.
+/// The model's tensors: name → shape and dtype, and their bytes in all.
 pub(super) struct Expected {
     pub shapes: BTreeMap<String, Vec<usize>>,
+    pub dtypes: BTreeMap<String, DType>,
     pub bytes: u64,
 }
 
@@ -32,13 +34,18 @@ impl Expected {
         adapter: Option<Box<dyn ModuleAdapter>>,
         skip_enum_variants: bool,
     ) -> Self {
-        let mut shapes = BTreeMap::new();
+        let (mut shapes, mut dtypes) = (BTreeMap::new(), BTreeMap::new());
         let mut bytes = 0u64;
         for t in model.collect(None, adapter, skip_enum_variants) {
             bytes += t.byte_len() as u64;
             shapes.insert(t.name.clone(), t.shape.to_vec());
+            dtypes.insert(t.name.clone(), t.dtype);
         }
-        Self { shapes, bytes }
+        Self {
+            shapes,
+            dtypes,
+            bytes,
+        }
     }
 }
 
