@@ -1,4 +1,5 @@
-//! numpy arrays in and out: float arrays of a given rank and trailing shape.
+//! Arguments in and out: float arrays of a given rank and trailing shape, named options, and
+//! library errors as `ValueError`.
 
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -44,4 +45,20 @@ pub fn to_numpy<'py>(
     shape: &[usize],
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     PyArray1::from_vec(py, values).reshape(shape)
+}
+
+/// A library error as a Python `ValueError` (its message names the file, key or argument).
+pub fn value_err(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// A named option (`align="procrustes"`, `method="pca"`) parsed by its library type; the error
+/// names the argument.
+pub fn parsed<T: std::str::FromStr>(what: &str, value: &str) -> PyResult<T>
+where
+    T::Err: std::fmt::Display,
+{
+    value
+        .parse()
+        .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
 }

@@ -9,7 +9,7 @@ use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::arrays::{floats, to_numpy};
+use crate::arrays::{floats, parsed, to_numpy, value_err};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(obb, m)?)?;
@@ -17,15 +17,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(project, m)?)?;
     m.add_function(wrap_pyfunction!(transform, m)?)?;
     Ok(())
-}
-
-fn value_err(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
-}
-
-fn method(name: &str) -> PyResult<ObbMethod> {
-    name.parse()
-        .map_err(|e| PyValueError::new_err(format!("method: {e}")))
 }
 
 fn points3(values: &[f64]) -> Vec<Point3<f64>> {
@@ -56,7 +47,7 @@ fn obb<'py>(
     points: &Bound<'py, PyAny>,
     method: &str,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    let m = self::method(method)?;
+    let m: ObbMethod = parsed("method", method)?;
     let (values, _) = floats(points, "points", &[None, Some(3)])?;
     let pts = points3(&values);
     let b = py.detach(|| m.compute(&pts)).map_err(value_err)?;
@@ -75,7 +66,7 @@ fn corners<'py>(
     scale: f64,
     method: &str,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    let m = self::method(method)?;
+    let m: ObbMethod = parsed("method", method)?;
     let b = py
         .detach(|| {
             let mesh = Mesh::load(&mesh_path, scale)?;

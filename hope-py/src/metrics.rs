@@ -7,7 +7,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arrays::{floats, to_numpy};
+use crate::arrays::{floats, parsed, to_numpy, value_err};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mpjpe, m)?)?;
@@ -18,10 +18,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-fn value_err(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
-}
-
 /// `pred` and `gt` (N×K×D, D = 2 or 3) as keypoints, `pred` aligned to `gt` (3D only).
 fn pair(
     pred: &Bound<'_, PyAny>,
@@ -29,9 +25,7 @@ fn pair(
     alignment: &str,
     scale: f64,
 ) -> PyResult<(Keypoints, Keypoints)> {
-    let alignment: Alignment = alignment
-        .parse()
-        .map_err(|e| PyValueError::new_err(format!("align: {e}")))?;
+    let alignment: Alignment = parsed("align", alignment)?;
     let load = |a: &Bound<'_, PyAny>, what: &str| -> PyResult<Keypoints> {
         let (v, d) = floats(a, what, &[None, None, None])?;
         let kp = Keypoints::new(v, [d[0], d[1], d[2]]).map_err(value_err)?;
@@ -165,9 +159,7 @@ fn score(
             p.shape()
         )));
     }
-    let alignment: Alignment = align
-        .parse()
-        .map_err(|e| PyValueError::new_err(format!("align: {e}")))?;
+    let alignment: Alignment = parsed("align", align)?;
     let scored = py
         .detach(|| hope_eval::report::score(&p, &g, alignment, wrist_only, "prediction"))
         .map_err(value_err)?;

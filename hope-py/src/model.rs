@@ -11,14 +11,10 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arrays::{floats, to_numpy};
+use crate::arrays::{floats, to_numpy, value_err};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Predictor>()
-}
-
-fn value_err(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
 }
 
 /// Predictor(checkpoint, model="hopenet", encoder="resnet50", batch=16, image_size=None)

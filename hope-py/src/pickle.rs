@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use hope_data::pickle::{Dtype, NdArray, PickleError, Value};
+use hope_data::pickle::{NdArray, PickleError, Value};
 use numpy::npyffi::NPY_ORDER;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::create_exception;
@@ -87,11 +87,6 @@ fn load_pickle(py: Python<'_>, source: Source, encoding: &str) -> PyResult<Py<Py
     to_python(py, &value, latin1)
 }
 
-/// numpy's name of a dtype (`<f8`, `>i4`, `|u1`, `|b1`).
-fn dtype_str(d: &Dtype) -> String {
-    d.str()
-}
-
 /// A little-endian array of a type numpy and Rust share, made without calling Python.
 fn native<T: numpy::Element + Copy, const N: usize>(
     py: Python<'_>,
@@ -134,7 +129,7 @@ fn array(py: Python<'_>, a: &NdArray) -> PyResult<Py<PyAny>> {
     }
     // Big-endian, half and complex arrays: through numpy's own frombuffer.
     let np = py.import("numpy")?;
-    let dtype = np.call_method1("dtype", (dtype_str(&a.dtype),))?;
+    let dtype = np.call_method1("dtype", (a.dtype.str(),))?;
     let flat = np.call_method1("frombuffer", (PyBytes::new(py, &a.data), dtype))?;
     let shape = PyTuple::new(py, &a.shape)?;
     let order = if a.fortran { "F" } else { "C" };
