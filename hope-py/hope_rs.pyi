@@ -7,7 +7,7 @@ Units: FPHA in mm and pixels of the 1920×1080 colour image; HO-3D and ObMan met
 thumb..little, MCP→TIP), then 8 box corners in binary order.
 """
 from os import PathLike
-from typing import Any, Union
+from typing import Any, Optional, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -28,16 +28,51 @@ class fpha:
     def check(root: Union[str, PathLike]) -> dict:
         """Validates an FPHA tree as `cargo xtask check fpha`: "ok", "errors" (file:line: what),
         counts per (subject, action), missing poses/skeleton lines, bone lengths (mm), "text"."""
+    @staticmethod
+    def prepare(
+        root: Union[str, PathLike],
+        out: Union[str, PathLike],
+        obb: str = "pca",
+        split: str = "hope",
+        strict: bool = False,
+        exact: bool = False,
+    ) -> dict:
+        """`cargo xtask prepare fpha`: writes images-/points2d- (px)/points3d-{train,val,test}.npy
+        (mm, colour camera; N×29 = 21 joints + 8 corners) and summary.json into `out`; returns the
+        summary. obb "pca" | "min-volume" | "min-volume-exact" | "aabb"; split "hope" | "action" |
+        "cross-subject". ValueError when every frame of a split was refused (files written)."""
 
 class ho3d:
     @staticmethod
     def load_meta(source: Union[str, PathLike, bytes]) -> dict:
         """An HO-3D meta pickle, checked, as pickle.load(f, encoding="latin1") gives it."""
+    @staticmethod
+    def check(root: Union[str, PathLike], models: Optional[Union[str, PathLike]] = None) -> dict:
+        """Validates an HO-3D tree as `cargo xtask check ho3d`: "ok", "errors", per-sequence
+        counts, corner consistency (m); with the YCB `models` folder, rest corners vs models."""
+    @staticmethod
+    def prepare(root: Union[str, PathLike], out: Union[str, PathLike], strict: bool = False) -> dict:
+        """`cargo xtask prepare ho3d` (the official make_data.py's arrays, metres, float32 where the
+        metas are, plus wrist_only-{part}.npy and summary.json); returns the summary."""
 
 class obman:
     @staticmethod
     def load_meta(source: Union[str, PathLike, bytes]) -> dict:
         """An ObMan meta pickle, checked (coords_3d 21×3, affine_transform 4×4, obj_path)."""
+    @staticmethod
+    def check(root: Union[str, PathLike], shapenet: Optional[Union[str, PathLike]] = None) -> dict:
+        """Validates an ObMan tree as `cargo xtask check obman`: "ok", "errors", "frames" per part;
+        with `shapenet`, the frames whose model is missing."""
+    @staticmethod
+    def prepare(
+        root: Union[str, PathLike],
+        shapenet: Union[str, PathLike],
+        out: Union[str, PathLike],
+        obb: str = "pca",
+        strict: bool = False,
+    ) -> dict:
+        """`cargo xtask prepare obman` with the models of the local ShapeNetCore.v2 folder
+        `shapenet`: the .npy files (metres, px) and summary.json in `out`; returns the summary."""
 
 class geom:
     @staticmethod

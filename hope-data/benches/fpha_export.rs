@@ -4,7 +4,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use hope_data::fpha::synth::{write_tree, SynthConfig};
-use hope_data::fpha::{prepare, FrameIndex, PrepareOptions};
+use hope_data::fpha::{prepare, Index, PrepareOptions};
+use hope_data::Export;
 use hope_geom::ObbMethod;
 
 fn export(c: &mut Criterion) {
@@ -17,7 +18,7 @@ fn export(c: &mut Criterion) {
     for obb in [ObbMethod::Pca, ObbMethod::MinVolume] {
         group.bench_function(format!("{} frames, {obb}", report.frames), |b| {
             b.iter(|| {
-                let index = FrameIndex::build(&root.join("tree")).unwrap();
+                let index = Index::build(&root.join("tree")).unwrap();
                 let prepared = prepare(
                     &index,
                     &PrepareOptions {

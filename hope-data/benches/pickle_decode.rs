@@ -4,7 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use hope_data::ho3d::meta::Meta;
-use hope_data::ho3d::synth::{write_tree, Ho3dSynthConfig};
+use hope_data::ho3d::synth::{write_tree, SynthConfig};
 use hope_data::pickle::from_slice;
 
 const FILES: usize = 10_000;
@@ -12,10 +12,10 @@ const FILES: usize = 10_000;
 fn decode(c: &mut Criterion) {
     let root = std::env::temp_dir().join(format!("hope-bench-pickle-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
-    let config = Ho3dSynthConfig {
+    let config = SynthConfig {
         frames: 50,
         quirks: false,
-        ..Ho3dSynthConfig::tiny()
+        ..SynthConfig::tiny()
     };
     write_tree(&root, &config).unwrap();
     let metas: Vec<Vec<u8>> = std::fs::read_dir(root.join("train/ABF10/meta"))

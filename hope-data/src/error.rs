@@ -44,6 +44,21 @@ pub enum DataError {
         #[source]
         source: hope_geom::GeomError,
     },
+    /// Frames of a split part were met and every one was refused (`prepare` without `strict`).
+    #[error(
+        "every frame of the {part} split was refused ({skipped} skipped, none kept); the first: {}: {reason}",
+        image.display()
+    )]
+    Refused {
+        /// `train`, `val` or `test`.
+        part: &'static str,
+        /// Frames of the part left out.
+        skipped: usize,
+        /// The first one's image.
+        image: PathBuf,
+        /// The first one's reason.
+        reason: String,
+    },
 }
 
 impl DataError {

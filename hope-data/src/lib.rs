@@ -16,12 +16,17 @@ pub mod error;
 pub mod fpha;
 pub mod frame;
 pub mod ho3d;
+pub mod listing;
 pub mod npy;
 pub mod obman;
+pub mod part;
 pub mod pickle;
+pub mod prepared;
 pub mod render;
 pub mod resample;
 pub mod synth_rng;
 
 pub use crate::error::{DataError, Result};
 pub use crate::npy::HopeSplit;
+pub use crate::part::Part;
+pub use crate::prepared::{Export, Skipped};

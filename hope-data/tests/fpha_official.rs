@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use hope_data::fpha::{prepare, Arithmetic, FrameIndex, Part, PrepareOptions};
+use hope_data::fpha::{prepare, Arithmetic, Index, Part, PrepareOptions};
 use hope_data::HopeSplit;
 use hope_geom::ObbMethod;
 
@@ -12,7 +12,7 @@ use hope_geom::ObbMethod;
 fn export_equals_the_official_script() {
     let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fpha_official");
     let root = fixture.join("tree");
-    let index = FrameIndex::build(&root).unwrap();
+    let index = Index::build(&root).unwrap();
     let options = PrepareOptions {
         obb: ObbMethod::MinVolume,
         arithmetic: Arithmetic::Official,

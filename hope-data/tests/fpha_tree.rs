@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 
 use hope_data::fpha::synth::{write_tree, SynthConfig};
-use hope_data::fpha::{check, prepare, FrameIndex, Part, PrepareOptions, SplitKind};
+use hope_data::fpha::{check, prepare, Index, Part, PrepareOptions, SplitKind};
+use hope_data::Export;
 use hope_data::HopeSplit;
 use hope_geom::ObbMethod;
 
@@ -17,7 +18,7 @@ fn tree(name: &str) -> (PathBuf, hope_data::fpha::synth::SynthReport) {
 #[test]
 fn index_is_sorted_and_complete() {
     let (root, report) = tree("index");
-    let index = FrameIndex::build(&root).unwrap();
+    let index = Index::build(&root).unwrap();
     assert_eq!(index.frames.len(), report.frames);
     // 2 subjects × 3 actions × 3 sequences.
     assert_eq!(index.sequences.len(), 18);
@@ -36,7 +37,7 @@ fn index_is_sorted_and_complete() {
 #[test]
 fn prepare_skips_and_reports_missing_annotations() {
     let (root, report) = tree("prepare");
-    let index = FrameIndex::build(&root).unwrap();
+    let index = Index::build(&root).unwrap();
     let prepared = prepare(&index, &PrepareOptions::default(), |_| {}).unwrap();
     assert_eq!(
         prepared.frames() + prepared.skipped.len(),
@@ -87,7 +88,7 @@ fn corners_keep_their_meaning_in_every_frame() {
     // The distance between corners 0 and 7 (a body diagonal) is the same in every frame of an
     // object, for every box method.
     let (root, _) = tree("corners");
-    let index = FrameIndex::build(&root).unwrap();
+    let index = Index::build(&root).unwrap();
     for obb in ObbMethod::ALL {
         let prepared = prepare(
             &index,
@@ -124,7 +125,7 @@ fn corners_keep_their_meaning_in_every_frame() {
 #[test]
 fn splits() {
     let (root, report) = tree("splits");
-    let index = FrameIndex::build(&root).unwrap();
+    let index = Index::build(&root).unwrap();
     for split in [SplitKind::Action, SplitKind::CrossSubject] {
         let p = prepare(
             &index,

@@ -5,15 +5,21 @@
 use std::path::Path;
 
 use hope_data::fpha::Part;
-use hope_data::ho3d::prepare::prepare;
-use hope_data::ho3d::Ho3dIndex;
+use hope_data::ho3d::Index;
+use hope_data::ho3d::{prepare, PrepareOptions};
+use hope_data::Export;
 use hope_data::HopeSplit;
 
 #[test]
 fn export_equals_the_official_script() {
     let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/ho3d_official");
     let root = fixture.join("tree");
-    let prepared = prepare(&Ho3dIndex::build(&root).unwrap(), true, |_| {}).unwrap();
+    let prepared = prepare(
+        &Index::build(&root).unwrap(),
+        &PrepareOptions { strict: true },
+        |_| {},
+    )
+    .unwrap();
     let out = std::env::temp_dir().join(format!("hope-ho3d-official-{}", std::process::id()));
     prepared.write_npy(&out).unwrap();
     let prefix = format!("{}/", root.display());

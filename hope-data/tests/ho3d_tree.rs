@@ -1,23 +1,25 @@
 //! HO-3D end to end on a synthetic tree whose meta pickles our writer made.
 
 use hope_data::fpha::Part;
-use hope_data::ho3d::prepare::{annotate, prepare};
-use hope_data::ho3d::synth::{write_tree, Ho3dSynthConfig};
-use hope_data::ho3d::{meta::Meta, Ho3dIndex};
+use hope_data::ho3d::annotate::annotate;
+use hope_data::ho3d::synth::{write_tree, SynthConfig};
+use hope_data::ho3d::{meta::Meta, Index};
+use hope_data::ho3d::{prepare, PrepareOptions};
+use hope_data::Export;
 use hope_data::{pickle, HopeSplit};
 
 #[test]
 fn prepare_splits_flips_and_reports() {
     let root = std::env::temp_dir().join(format!("hope-data-ho3d-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
-    let synth = write_tree(&root, &Ho3dSynthConfig::tiny()).unwrap();
-    let index = Ho3dIndex::build(&root).unwrap();
+    let synth = write_tree(&root, &SynthConfig::tiny()).unwrap();
+    let index = Index::build(&root).unwrap();
     assert_eq!(
         index.frames.len(),
         synth.train_frames + synth.evaluation_frames
     );
     assert_eq!(index.from_lists.len(), 2);
-    let p = prepare(&index, false, |_| {}).unwrap();
+    let p = prepare(&index, &PrepareOptions::default(), |_| {}).unwrap();
     assert_eq!(p.skipped.len(), synth.frames_without_annotation);
     assert!(
         p.skipped[0].reason.contains("handJoints3D"),
@@ -55,16 +57,18 @@ fn prepare_splits_flips_and_reports() {
     let (p3, _, wrist_only, _, _) = annotate(&meta).unwrap();
     assert!(wrist_only && p3[..21].iter().all(|j| *j == p3[0]));
     // The rest corners are the corners of the YCB model's axis-aligned box.
-    let path = hope_data::ho3d::prepare::ycb_model_path(
+    let path = hope_data::ho3d::annotate::ycb_model_path(
         &root.join("models"),
         meta.obj_name.as_deref().unwrap(),
     );
     let model = hope_geom::mesh::load_obj(&path, hope_geom::mesh::ObjObjects::Merged, 1.0).unwrap();
     let corners = hope_geom::obb::aabb(&model.vertices).unwrap().corners();
-    assert!(hope_data::ho3d::prepare::rest_corners_vs_model(&meta, &corners).unwrap() < 1e-6);
+    assert!(hope_data::ho3d::annotate::rest_corners_vs_model(&meta, &corners).unwrap() < 1e-6);
     let shifted = corners.map(|c| c + hope_geom::nalgebra::Vector3::new(0.01, 0.0, 0.0));
-    assert!(hope_data::ho3d::prepare::rest_corners_vs_model(&meta, &shifted).unwrap() > 0.005);
+    assert!(hope_data::ho3d::annotate::rest_corners_vs_model(&meta, &shifted).unwrap() > 0.005);
     // Strict mode: the first frame without annotation is an error naming it.
-    let err = prepare(&index, true, |_| {}).unwrap_err().to_string();
+    let err = prepare(&index, &PrepareOptions { strict: true }, |_| {})
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("ABF10") && err.contains("--strict"), "{err}");
 }

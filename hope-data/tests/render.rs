@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use hope_data::fpha::index::COLOR_SIZE;
 use hope_data::fpha::synth::{object_model, write_tree, SynthConfig, SynthImages};
-use hope_data::fpha::{check, prepare, FrameIndex, Part, PrepareOptions};
+use hope_data::fpha::{check, prepare, Index, Part, PrepareOptions};
 use hope_data::render::background::Background;
 use hope_data::render::mesh::TriMesh;
 use hope_data::render::{
@@ -14,6 +14,7 @@ use hope_data::render::{
     SequenceLook, Shading, SubjectLook,
 };
 use hope_data::synth_rng::SynthRng;
+use hope_data::Export;
 use hope_geom::camera::FPHA_COLOR_INTRINSICS;
 use hope_geom::nalgebra::{Point3, Vector3};
 use hope_geom::{PinholeIntrinsics, RigidTransform};
@@ -205,7 +206,7 @@ fn a_rendered_tree_reads_checks_and_prepares_like_any_fpha_tree() {
     assert_eq!(report.frames, 2 * 2 * 3 * 4);
     let checked = check(&root).unwrap();
     assert!(!checked.has_errors(), "{checked:?}");
-    let index = FrameIndex::build(&root).unwrap();
+    let index = Index::build(&root).unwrap();
     let prepared = prepare(&index, &PrepareOptions::default(), |_| {}).unwrap();
     assert!(prepared.skipped.is_empty(), "{:?}", prepared.skipped);
     // put_salt has poses (2 subjects × 3 sequences × 4 frames); charge_cell_phone is hand-only.
@@ -223,19 +224,19 @@ fn a_rendered_tree_reads_checks_and_prepares_like_any_fpha_tree() {
 #[test]
 fn a_rendered_ho3d_tree_shows_its_annotated_hand_where_prepare_projects_it() {
     use hope_data::ho3d::prepare::prepare as prepare_ho3d;
-    use hope_data::ho3d::synth::{write_tree as write_ho3d, Ho3dSynthConfig, HO3D_IMAGE_SIZE};
+    use hope_data::ho3d::synth::{write_tree as write_ho3d, SynthConfig, HO3D_IMAGE_SIZE};
     let root = temp("ho3d");
     write_ho3d(
         &root,
-        &Ho3dSynthConfig {
+        &SynthConfig {
             quirks: false,
             render: true,
-            ..Ho3dSynthConfig::tiny()
+            ..SynthConfig::tiny()
         },
     )
     .unwrap();
-    let index = hope_data::ho3d::Ho3dIndex::build(&root).unwrap();
-    let prepared = prepare_ho3d(&index, false, |_| {}).unwrap();
+    let index = hope_data::ho3d::Index::build(&root).unwrap();
+    let prepared = prepare_ho3d(&index, &Default::default(), |_| {}).unwrap();
     let train = &prepared.parts[&Part::Train];
     let mut on_the_hand = 0;
     for (f, image) in train.images.iter().enumerate() {
@@ -263,8 +264,13 @@ fn a_rendered_ho3d_tree_shows_its_annotated_hand_where_prepare_projects_it() {
 #[test]
 fn a_rendered_obman_tree_has_a_frame_for_every_meta() {
     let (root, shapenet) = (temp("obman"), temp("shapenet"));
-    let n = hope_data::obman::write_synthetic(&root, &shapenet, 3, false, true).unwrap();
-    let frames = hope_data::obman::index(&root).unwrap();
+    let config = hope_data::obman::SynthConfig {
+        frames: 3,
+        render: true,
+        ..hope_data::obman::SynthConfig::tiny(&shapenet)
+    };
+    let n = hope_data::obman::write_tree(&root, &config).unwrap().frames;
+    let frames = hope_data::obman::Index::build(&root).unwrap().frames;
     assert_eq!(frames.len(), n);
     for f in &frames {
         let img = image::open(&f.rgb).unwrap().to_rgb8();

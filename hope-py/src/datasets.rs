@@ -1,23 +1,200 @@
-//! `hope_rs.ho3d` and `hope_rs.obman`: their annotation pickles, read safely and checked.
+//! `hope_rs.fpha`, `hope_rs.ho3d` and `hope_rs.obman`: `prepare` and `check` of a dataset tree
+//! (as `cargo xtask prepare|check`), and the HO-3D / ObMan annotation pickles, read safely.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
+use hope_data::Export;
+use hope_geom::ObbMethod;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
+use crate::arrays::{parsed, value_err};
 use crate::pickle::{decode, to_python, Source};
 
 pub fn register_fpha(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(fpha_check, m)?)
+    m.add_function(wrap_pyfunction!(fpha_check, m)?)?;
+    m.add_function(wrap_pyfunction!(fpha_prepare, m)?)
 }
 
 pub fn register_ho3d(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(ho3d_load_meta, m)?)
+    m.add_function(wrap_pyfunction!(ho3d_load_meta, m)?)?;
+    m.add_function(wrap_pyfunction!(ho3d_check, m)?)?;
+    m.add_function(wrap_pyfunction!(ho3d_prepare, m)?)
 }
 
 pub fn register_obman(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(obman_load_meta, m)?)
+    m.add_function(wrap_pyfunction!(obman_load_meta, m)?)?;
+    m.add_function(wrap_pyfunction!(obman_check, m)?)?;
+    m.add_function(wrap_pyfunction!(obman_prepare, m)?)
+}
+
+/// The summary of a written `prepare` as a Python dict (the `summary.json` beside the arrays,
+/// parsed by Python's `json`), or ValueError when every frame of a split was refused (the files
+/// and the summary, with every reason, are written first).
+fn summary(py: Python<'_>, prepared: &impl Export) -> PyResult<Py<PyAny>> {
+    prepared.check_refusals().map_err(value_err)?;
+    let text = prepared.summary().to_string();
+    Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
+}
+
+/// prepare(root, out, obb="pca", split="hope", strict=False, exact=False) -> dict
+///
+/// `cargo xtask prepare fpha`: writes `images-`, `points2d-` (px, 1920×1080 colour image) and
+/// `points3d-{train,val,test}.npy` (mm, colour camera; N×29, 21 joints in HOPE order then the
+/// 8 box corners) and `summary.json` into `out`, and returns the summary. `obb`: "pca" (the
+/// paper's), "min-volume" (the official script's, trimesh), "min-volume-exact" or "aabb";
+/// `split`: "hope", "action" or "cross-subject"; `strict`: a frame without its skeleton or pose
+/// line raises instead of being reported in `summary["skipped"]`; `exact`: f64 throughout
+/// instead of the official float32 rounding. Raises ValueError naming the file on bad input,
+/// and when every frame of a split was refused.
+#[pyfunction(name = "prepare")]
+#[pyo3(signature = (root, out, obb = "pca", split = "hope", strict = false, exact = false))]
+fn fpha_prepare(
+    py: Python<'_>,
+    root: PathBuf,
+    out: PathBuf,
+    obb: &str,
+    split: &str,
+    strict: bool,
+    exact: bool,
+) -> PyResult<Py<PyAny>> {
+    use hope_data::fpha::{prepare_tree, Arithmetic, PrepareOptions};
+    let options = PrepareOptions {
+        obb: parsed::<ObbMethod>("obb", obb)?,
+        split: parsed("split", split)?,
+        strict,
+        arithmetic: if exact {
+            Arithmetic::Exact
+        } else {
+            Arithmetic::Official
+        },
+    };
+    let prepared = py
+        .detach(|| prepare_tree(&root, &out, &options, |_| {}))
+        .map_err(value_err)?;
+    summary(py, &prepared)
+}
+
+/// prepare(root, out, strict=False) -> dict
+///
+/// `cargo xtask prepare ho3d`, as the official `datasets/ho/make_data.py`: train (all
+/// sequences but MC6), val (MC6) and test (evaluation/, the wrist repeated for the 21 hand
+/// nodes) as `images-`, `points2d-` (px), `points3d-` (metres, OpenCV camera) and
+/// `wrist_only-{part}.npy` plus `summary.json` in `out`; float32 where the metas are. Returns
+/// the summary. Frames whose meta is unreadable or unannotated are reported in
+/// `summary["skipped"]` (raise with `strict`).
+#[pyfunction(name = "prepare")]
+#[pyo3(signature = (root, out, strict = false))]
+fn ho3d_prepare(py: Python<'_>, root: PathBuf, out: PathBuf, strict: bool) -> PyResult<Py<PyAny>> {
+    use hope_data::ho3d::{prepare_tree, PrepareOptions};
+    let options = PrepareOptions { strict };
+    let prepared = py
+        .detach(|| prepare_tree(&root, &out, &options, |_| {}))
+        .map_err(value_err)?;
+    summary(py, &prepared)
+}
+
+/// prepare(root, shapenet, out, obb="pca", strict=False) -> dict
+///
+/// `cargo xtask prepare obman`: each frame's joints and the 8 corners of its ShapeNet model's
+/// box (models from the local ShapeNetCore.v2 folder `shapenet`) in the camera (metres) and
+/// projected (px), as `images-`, `points2d-`, `points3d-{part}.npy` plus `summary.json` in
+/// `out`. Returns the summary; frames whose model is missing are in `summary["skipped"]`
+/// (raise with `strict`).
+#[pyfunction(name = "prepare")]
+#[pyo3(signature = (root, shapenet, out, obb = "pca", strict = false))]
+fn obman_prepare(
+    py: Python<'_>,
+    root: PathBuf,
+    shapenet: PathBuf,
+    out: PathBuf,
+    obb: &str,
+    strict: bool,
+) -> PyResult<Py<PyAny>> {
+    use hope_data::obman::{prepare_tree, PrepareOptions};
+    let options = PrepareOptions {
+        obb: parsed::<ObbMethod>("obb", obb)?,
+        strict,
+    };
+    let prepared = py
+        .detach(|| prepare_tree(&root, &shapenet, &out, &options, |_| {}))
+        .map_err(value_err)?;
+    summary(py, &prepared)
+}
+
+fn paths(v: impl IntoIterator<Item = impl AsRef<Path>>) -> Vec<String> {
+    v.into_iter()
+        .map(|p| p.as_ref().display().to_string())
+        .collect()
+}
+
+/// check(root, models=None) -> dict
+///
+/// Validates an HO-3D tree as `cargo xtask check ho3d`: every meta parsed (`errors`, each
+/// naming its file; `ok` is False when there are any), per-sequence counts (`sequences`: subset,
+/// sequence, frames, with_none, wrist_only), frames with None values, listed frames without
+/// RGB, the largest |objCorners3D − (Rest·R(objRot)ᵀ + objTrans)| in metres; with `models`
+/// (the YCB folder, `<objName>/textured_simple.obj`) also the rest corners against each model's
+/// axis-aligned box (metres). `text` is the report the command prints.
+#[pyfunction(name = "check")]
+#[pyo3(signature = (root, models = None))]
+fn ho3d_check(py: Python<'_>, root: PathBuf, models: Option<PathBuf>) -> PyResult<Py<PyDict>> {
+    let r = py
+        .detach(|| hope_data::ho3d::check(&root, models.as_deref()))
+        .map_err(value_err)?;
+    let d = PyDict::new(py);
+    d.set_item("ok", !r.has_errors())?;
+    d.set_item("root", r.root.display().to_string())?;
+    d.set_item("absent", r.absent.clone())?;
+    let seqs = PyList::empty(py);
+    for ((subset, sequence), c) in &r.sequences {
+        let e = PyDict::new(py);
+        e.set_item("subset", subset)?;
+        e.set_item("sequence", sequence)?;
+        e.set_item("frames", c.frames)?;
+        e.set_item("with_none", c.with_none)?;
+        e.set_item("wrist_only", c.wrist_only)?;
+        seqs.append(e)?;
+    }
+    d.set_item("sequences", seqs)?;
+    d.set_item("errors", r.errors.clone())?;
+    d.set_item("frames_with_none", r.frames_with_none)?;
+    d.set_item("missing_rgb", r.missing_rgb)?;
+    d.set_item("corner_check_max_m", r.corner_check_max_m)?;
+    d.set_item("models_checked", r.models_checked)?;
+    d.set_item("missing_models", r.missing_models.clone())?;
+    d.set_item("rest_vs_model_max_m", r.rest_vs_model_max_m)?;
+    d.set_item("text", r.to_string())?;
+    Ok(d.unbind())
+}
+
+/// check(root, shapenet=None) -> dict
+///
+/// Validates an ObMan tree as `cargo xtask check obman`: every meta parsed (`errors`, each
+/// naming its file and key; `ok` is False when there are any), `frames` per part; with
+/// `shapenet` (the local ShapeNetCore.v2 folder) the frames whose model file is missing and
+/// those paths. `text` is the report the command prints.
+#[pyfunction(name = "check")]
+#[pyo3(signature = (root, shapenet = None))]
+fn obman_check(py: Python<'_>, root: PathBuf, shapenet: Option<PathBuf>) -> PyResult<Py<PyDict>> {
+    let r = py
+        .detach(|| hope_data::obman::check(&root, shapenet.as_deref()))
+        .map_err(value_err)?;
+    let d = PyDict::new(py);
+    d.set_item("ok", !r.has_errors())?;
+    d.set_item("root", r.root.display().to_string())?;
+    let frames = PyDict::new(py);
+    for part in hope_data::Part::ALL {
+        frames.set_item(part.name(), r.frames[part as usize])?;
+    }
+    d.set_item("frames", frames)?;
+    d.set_item("errors", r.errors.clone())?;
+    d.set_item("shapenet_checked", r.shapenet_checked)?;
+    d.set_item("frames_without_model", r.frames_without_model)?;
+    d.set_item("missing_models", paths(&r.missing_models))?;
+    d.set_item("text", r.to_string())?;
+    Ok(d.unbind())
 }
 
 /// load_meta(source) -> dict
@@ -44,7 +221,7 @@ fn ho3d_load_meta(py: Python<'_>, source: Source) -> PyResult<Py<PyAny>> {
 #[pyfunction(name = "load_meta")]
 fn obman_load_meta(py: Python<'_>, source: Source) -> PyResult<Py<PyAny>> {
     let (value, what) = decode(py, source)?;
-    hope_data::obman::ObmanMeta::from_value(&value)
+    hope_data::obman::Meta::from_value(&value)
         .map_err(|e| PyValueError::new_err(format!("{what}: {e}")))?;
     to_python(py, &value, true)
 }
@@ -62,8 +239,6 @@ fn fpha_check(py: Python<'_>, root: PathBuf) -> PyResult<Py<PyDict>> {
     let r = py
         .detach(|| hope_data::fpha::check(&root))
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let paths =
-        |v: &[PathBuf]| -> Vec<String> { v.iter().map(|p| p.display().to_string()).collect() };
     let d = PyDict::new(py);
     d.set_item("ok", !r.has_errors())?;
     d.set_item("root", r.root.display().to_string())?;

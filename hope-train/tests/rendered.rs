@@ -4,7 +4,8 @@
 mod common;
 
 use hope_data::fpha::synth::{write_tree, SynthConfig, SynthImages};
-use hope_data::fpha::{prepare, FrameIndex, PrepareOptions};
+use hope_data::fpha::{prepare, Index, PrepareOptions};
+use hope_data::Export;
 use hope_model::resnet::ResNetDepth;
 use hope_train::{ModelKind, Normalization, Preset, Stage, StageSelection, TrainOptions};
 
@@ -26,7 +27,7 @@ fn a_short_hopenet_training_on_rendered_frames_lowers_the_2d_loss() {
         },
     )
     .unwrap();
-    let index = FrameIndex::build(&tree).unwrap();
+    let index = Index::build(&tree).unwrap();
     let prepared = prepare(&index, &PrepareOptions::default(), |_| {}).unwrap();
     let npy = dir.join("npy");
     prepared.write_npy(&npy).unwrap();

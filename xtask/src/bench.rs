@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use hope_data::fpha::synth::{write_tree, SynthConfig};
-use hope_data::fpha::{prepare, FrameIndex, PrepareOptions};
+use hope_data::fpha::{prepare, Index, PrepareOptions};
+use hope_data::Export;
 use hope_geom::ObbMethod;
 
 /// Flags of `bench fpha`.
@@ -37,7 +38,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<()> {
     let mut best = f64::INFINITY;
     for _ in 0..5 {
         let start = Instant::now();
-        let index = FrameIndex::build(&tree)?;
+        let index = Index::build(&tree)?;
         let prepared = prepare(
             &index,
             &PrepareOptions {
@@ -110,14 +111,14 @@ pub struct PickleBenchArgs {
 /// synthetic metas — ours against CPython's `pickle.loads` (with numpy) on the same bytes in the
 /// same run.
 pub fn run_pickle(a: &PickleBenchArgs) -> anyhow::Result<()> {
-    use hope_data::ho3d::synth::{write_tree, Ho3dSynthConfig};
+    use hope_data::ho3d::synth::{write_tree, SynthConfig};
     let _ = std::fs::remove_dir_all(&a.out);
     write_tree(
         &a.out,
-        &Ho3dSynthConfig {
+        &SynthConfig {
             frames: 1,
             quirks: false,
-            ..Ho3dSynthConfig::tiny()
+            ..SynthConfig::tiny()
         },
     )?;
     let sets = [

@@ -6,13 +6,13 @@ use anyhow::{bail, Context};
 use hope_data::fpha::index::{COLOR_SIZE, MODELS_DIR, OBJECT_ANNOTATION_DIRS, POSED_OBJECTS};
 use hope_data::fpha::synth::{write_tree, SynthConfig, SynthImages};
 use hope_data::fpha::{
-    check, prepare, Arithmetic, FrameIndex, Part, PrepareOptions, Prepared, SplitKind,
+    check, prepare_tree, Arithmetic, Index, Part, PrepareOptions, Prepared, SplitKind,
 };
 use hope_eval::plots::{overlay_2d, Overlay2d};
 use hope_geom::camera::rescale_pixel;
 use hope_geom::ObbMethod;
 
-use crate::fsutil::{frames_bar, report_skipped, skipped_json, write_summary};
+use crate::fsutil::{finish_prepare, frames_bar};
 
 /// Flags of `prepare fpha`.
 #[derive(clap::Args, Debug, Clone)]
@@ -38,7 +38,6 @@ pub struct PrepareArgs {
 }
 
 pub fn run_prepare(args: &PrepareArgs) -> anyhow::Result<Prepared> {
-    let index = FrameIndex::build(&args.root)?;
     let options = PrepareOptions {
         obb: args.obb,
         split: args.split,
@@ -49,64 +48,24 @@ pub fn run_prepare(args: &PrepareArgs) -> anyhow::Result<Prepared> {
             Arithmetic::Official
         },
     };
-    let bar = frames_bar(index.frames.len())?;
-    let prepared = prepare(&index, &options, |n| bar.inc(n as u64))?;
+    let bar = frames_bar(Index::build(&args.root)?.frames.len())?;
+    let prepared = prepare_tree(&args.root, &args.out, &options, |n| bar.inc(n as u64))?;
     bar.finish_and_clear();
-    prepared.write_npy(&args.out)?;
-    let summary = summary(args, &prepared);
-    write_summary(&args.out, &summary)?;
     for part in Part::ALL {
         let d = &prepared.parts[&part];
         println!(
             "{:<5} {:>7} frames, {:>5.1}% with a keypoint outside the image",
             part.name(),
             d.images.len(),
-            percent(d.outside_image, d.images.len())
+            if d.images.is_empty() {
+                0.0
+            } else {
+                100.0 * d.outside_image as f64 / d.images.len() as f64
+            }
         );
     }
-    report_skipped(&prepared.skipped, prepared.frames(), "")?;
-    println!("wrote {}", args.out.display());
+    finish_prepare(&prepared, &args.out)?;
     Ok(prepared)
-}
-
-fn percent(a: usize, b: usize) -> f64 {
-    if b == 0 {
-        0.0
-    } else {
-        100.0 * a as f64 / b as f64
-    }
-}
-
-fn summary(args: &PrepareArgs, p: &Prepared) -> serde_json::Value {
-    let parts: serde_json::Map<_, _> = Part::ALL
-        .iter()
-        .map(|part| (part.name().to_string(), p.parts[part].images.len().into()))
-        .collect();
-    let outside: serde_json::Map<_, _> = Part::ALL
-        .iter()
-        .map(|part| {
-            (
-                part.name().to_string(),
-                (percent(p.parts[part].outside_image, p.parts[part].images.len()) / 100.0).into(),
-            )
-        })
-        .collect();
-    let all_outside: usize = p.parts.values().map(|d| d.outside_image).sum();
-    serde_json::json!({
-        "root": args.root.display().to_string(),
-        "obb": args.obb.name(),
-        "split": args.split.name(),
-        "arithmetic": if args.exact { "exact" } else { "official" },
-        "corner_order": "binary: node 21 + i, i = 4*[axis0 max] + 2*[axis1 max] + [axis2 max]",
-        "frames": parts,
-        "fraction_with_keypoint_outside_image": outside,
-        "fraction_with_keypoint_outside_image_all": percent(all_outside, p.frames()) / 100.0,
-        "skipped_frames": p.skipped.len(),
-        "skipped": skipped_json(&p.skipped),
-        "sequences_without_object_pose": p.sequences_without_pose.iter().map(|s| s.display().to_string()).collect::<Vec<_>>(),
-        "frames_not_in_split": p.frames_not_in_split,
-        "models": p.models.iter().map(|(o, (path, _))| (o.clone(), serde_json::Value::from(path.display().to_string()))).collect::<serde_json::Map<_, _>>(),
-    })
 }
 
 /// `check fpha --root DIR`: prints the report; fails when a file is malformed.
@@ -135,7 +94,7 @@ pub fn run_overlay(
     let [subject, action, seq, n] = parts[..] else {
         bail!("--frame: expected Subject_N/<action>/<seq>/<frame>, got '{frame}'");
     };
-    let index = FrameIndex::build(root)?;
+    let index = Index::build(root)?;
     let (s, seq_data) = index
         .sequences
         .iter()

@@ -1,34 +1,7 @@
-//! Atomic output: write to a temporary file beside the target, then rename into place, so an
-//! interrupted run never leaves a half-written file under the final name.
+//! Small pieces the commands share: progress bars, the end of every `prepare`, and the demo's
+//! deterministic noise. (Atomic writes are hope-data's `npy::write_atomic`.)
 
 use std::path::Path;
-
-use anyhow::Context;
-
-/// Writes `bytes` to `path` atomically, creating parent folders.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let parent = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
-    let name = path
-        .file_name()
-        .context("output path has no file name")?
-        .to_string_lossy();
-    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming into {}", path.display()))?;
-    Ok(())
-}
-
-/// Writes `summary.json` (pretty-printed) into `dir`, atomically.
-pub fn write_summary(dir: &Path, summary: &serde_json::Value) -> anyhow::Result<()> {
-    write_atomic(
-        &dir.join("summary.json"),
-        serde_json::to_string_pretty(summary)?.as_bytes(),
-    )
-}
 
 /// A progress bar over `n` frames, drawn only for long runs.
 pub fn frames_bar(n: usize) -> anyhow::Result<indicatif::ProgressBar> {
@@ -42,53 +15,13 @@ pub fn frames_bar(n: usize) -> anyhow::Result<indicatif::ProgressBar> {
     Ok(bar)
 }
 
-/// Skipped frames as JSON rows `{image, reason}`.
-pub fn skipped_json(skipped: &[hope_data::fpha::Skipped]) -> serde_json::Value {
-    skipped
-        .iter()
-        .map(|s| serde_json::json!({"image": s.image.display().to_string(), "reason": s.reason}))
-        .collect()
-}
-
-/// Skip reasons printed by `prepare` (all of them are in `summary.json`).
-pub const SKIPS_PRINTED: usize = 5;
-
-/// What every `prepare` prints about skipped frames: the count, the first [`SKIPS_PRINTED`]
-/// reasons; and an error when frames were refused and none was kept.
-pub fn report_skipped(
-    skipped: &[hope_data::fpha::Skipped],
-    kept: usize,
-    extra: &str,
-) -> anyhow::Result<()> {
-    println!(
-        "skipped {} frames{extra} (all reasons in summary.json)",
-        skipped.len()
-    );
-    for s in skipped.iter().take(SKIPS_PRINTED) {
-        println!("  {}: {}", s.image.display(), s.reason);
-    }
-    if skipped.len() > SKIPS_PRINTED {
-        println!("  … and {} more", skipped.len() - SKIPS_PRINTED);
-    }
-    if kept == 0 && !skipped.is_empty() {
-        anyhow::bail!(
-            "every frame was refused ({} skipped, none kept); the first reason: {}",
-            skipped.len(),
-            skipped[0].reason
-        );
-    }
-    Ok(())
-}
-
-/// Prints the first errors of a check and fails if there is any; prints OK otherwise.
-pub fn finish_check(errors: &[String], what: &str) -> anyhow::Result<()> {
-    for e in errors.iter().take(20) {
-        println!("error: {e}");
-    }
-    if !errors.is_empty() {
-        anyhow::bail!("{} {what}", errors.len());
-    }
-    println!("OK");
+/// What every `prepare` prints after its table: the skipped frames (the first reasons; all of
+/// them are in `summary.json`) and where it wrote; an error when every frame of a split was
+/// refused (the files are written first, so the summary has every reason).
+pub fn finish_prepare(prepared: &impl hope_data::Export, out: &Path) -> anyhow::Result<()> {
+    print!("{}", prepared.skip_report());
+    println!("wrote {}", out.display());
+    prepared.check_refusals()?;
     Ok(())
 }
 

@@ -2,12 +2,10 @@
 
 use std::path::PathBuf;
 
-use hope_data::fpha::Part;
-use hope_data::ho3d::prepare::{prepare, Ho3dPrepared};
-use hope_data::ho3d::synth::{write_tree, Ho3dSynthConfig};
-use hope_data::ho3d::Ho3dIndex;
+use hope_data::ho3d::{prepare_tree, write_tree, Index, PrepareOptions, Prepared, SynthConfig};
+use hope_data::Part;
 
-use crate::fsutil::{frames_bar, report_skipped, skipped_json, write_summary};
+use crate::fsutil::{finish_prepare, frames_bar};
 
 /// Flags of `prepare ho3d`.
 #[derive(clap::Args, Debug, Clone)]
@@ -23,24 +21,11 @@ pub struct PrepareArgs {
     pub strict: bool,
 }
 
-pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Ho3dPrepared> {
-    let index = Ho3dIndex::build(&a.root)?;
-    let bar = frames_bar(index.frames.len())?;
-    let p = prepare(&index, a.strict, |n| bar.inc(n as u64))?;
+pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Prepared> {
+    let options = PrepareOptions { strict: a.strict };
+    let bar = frames_bar(Index::build(&a.root)?.frames.len())?;
+    let p = prepare_tree(&a.root, &a.out, &options, |n| bar.inc(n as u64))?;
     bar.finish_and_clear();
-    p.write_npy(&a.out)?;
-    let summary = serde_json::json!({
-        "root": a.root.display().to_string(),
-        "frames": Part::ALL.iter().map(|part| (part.name().to_string(), p.parts[part].images.len().into())).collect::<serde_json::Map<_, _>>(),
-        "dtype_points3d": Part::ALL.iter().map(|part| (part.name().to_string(), (if p.parts[part].single { "float32" } else { "float64" }).into())).collect::<serde_json::Map<_, _>>(),
-        "wrist_only_frames": p.parts.values().map(|d| d.wrist_only.iter().filter(|&&w| w).count()).sum::<usize>(),
-        "skipped_frames": p.skipped.len(),
-        "skipped": skipped_json(&p.skipped),
-        "frames_with_none_values": p.frames_with_none.iter().map(|(m, k)| serde_json::json!({"meta": m.display().to_string(), "keys": k})).collect::<Vec<_>>(),
-        "corner_check_max_m": p.corner_check_max_m,
-        "listed_rgb_missing": index.missing_rgb,
-    });
-    write_summary(&a.out, &summary)?;
     for part in Part::ALL {
         let d = &p.parts[&part];
         println!(
@@ -50,18 +35,14 @@ pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Ho3dPrepared> {
             if d.single { "float32" } else { "float64" }
         );
     }
-    report_skipped(
-        &p.skipped,
-        p.frames(),
-        &format!(", {} with None values", p.frames_with_none.len()),
-    )?;
+    println!("frames with None values: {}", p.frames_with_none.len());
     if let Some(m) = p.corner_check_max_m {
         println!(
             "objCorners3D vs Rest·R(objRot)ᵀ + objTrans: max difference {:.2e} m",
             m
         );
     }
-    println!("wrote {}", a.out.display());
+    finish_prepare(&p, &a.out)?;
     Ok(p)
 }
 
@@ -79,7 +60,7 @@ pub struct CheckArgs {
 
 /// `check ho3d --root DIR [--models DIR]`: prints the report; fails when a meta is malformed.
 pub fn run_check(a: &CheckArgs) -> anyhow::Result<()> {
-    let report = hope_data::ho3d::check::check(&a.root, a.models.as_deref())?;
+    let report = hope_data::ho3d::check(&a.root, a.models.as_deref())?;
     print!("{report}");
     if report.has_errors() {
         anyhow::bail!(
@@ -119,11 +100,11 @@ pub fn parse_render_flag(s: &str) -> Result<bool, String> {
 }
 
 pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
-    let config = Ho3dSynthConfig {
+    let config = SynthConfig {
         frames: a.frames,
         quirks: a.quirks,
         render: a.images,
-        ..Ho3dSynthConfig::tiny()
+        ..SynthConfig::tiny()
     };
     let r = write_tree(&a.out, &config)?;
     println!(

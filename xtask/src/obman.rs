@@ -2,12 +2,13 @@
 
 use std::path::PathBuf;
 
-use hope_data::fpha::Part;
-use hope_data::obman::{index, prepare, write_synthetic, ObmanMeta, ObmanPrepared};
-use hope_data::pickle;
+use hope_data::obman::{
+    check, prepare_tree, write_tree, Index, PrepareOptions, Prepared, SynthConfig,
+};
+use hope_data::Part;
 use hope_geom::ObbMethod;
 
-use crate::fsutil::{finish_check, report_skipped, skipped_json, write_summary};
+use crate::fsutil::{finish_prepare, frames_bar};
 
 /// Flags of `prepare obman`.
 #[derive(clap::Args, Debug, Clone)]
@@ -29,27 +30,21 @@ pub struct PrepareArgs {
     pub strict: bool,
 }
 
-pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<ObmanPrepared> {
-    let frames = index(&a.root)?;
-    let p = prepare(&frames, &a.shapenet, a.obb, a.strict)?;
-    p.write_npy(&a.out)?;
-    let summary = serde_json::json!({
-        "root": a.root.display().to_string(),
-        "shapenet": a.shapenet.display().to_string(),
-        "obb": a.obb.name(),
-        "frames": Part::ALL.iter().map(|part| (part.name().to_string(), p.parts[part].0.len().into())).collect::<serde_json::Map<_, _>>(),
-        "skipped_frames": p.skipped.len(),
-        "skipped": skipped_json(&p.skipped),
-        "models": p.models.len(),
-        "projected_joints_vs_coords_2d_max_px": p.joints_2d_check_px,
-    });
-    write_summary(&a.out, &summary)?;
+pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Prepared> {
+    let options = PrepareOptions {
+        obb: a.obb,
+        strict: a.strict,
+    };
+    let bar = frames_bar(Index::build(&a.root)?.frames.len())?;
+    let p = prepare_tree(&a.root, &a.shapenet, &a.out, &options, |n| {
+        bar.inc(n as u64)
+    })?;
+    bar.finish_and_clear();
     for part in Part::ALL {
         println!("{:<5} {:>7} frames", part.name(), p.parts[&part].0.len());
     }
-    let kept: usize = Part::ALL.iter().map(|part| p.parts[part].0.len()).sum();
-    report_skipped(&p.skipped, kept, &format!("; {} models", p.models.len()))?;
-    println!("wrote {}", a.out.display());
+    println!("{} models", p.models.len());
+    finish_prepare(&p, &a.out)?;
     Ok(p)
 }
 
@@ -64,35 +59,19 @@ pub struct CheckArgs {
     pub shapenet: Option<PathBuf>,
 }
 
+/// `check obman --root DIR [--shapenet DIR]`: prints the report; fails when a meta is malformed.
 pub fn run_check(a: &CheckArgs) -> anyhow::Result<()> {
-    let frames = index(&a.root)?;
-    let (mut errors, mut missing_models) = (Vec::new(), 0usize);
-    for f in &frames {
-        match pickle::load(&f.meta)
-            .map_err(|e| e.to_string())
-            .and_then(|v| ObmanMeta::from_value(&v))
-        {
-            Err(e) => errors.push(format!("{}: {e}", f.meta.display())),
-            Ok(m) => {
-                if let Some(sn) = &a.shapenet {
-                    if !m.model_path(sn).is_ok_and(|p| p.is_file()) {
-                        missing_models += 1;
-                    }
-                }
-            }
-        }
-    }
-    for part in Part::ALL {
-        println!(
-            "{:<5} {:>7} frames",
-            part.name(),
-            frames.iter().filter(|f| f.part == part).count()
+    let report = check(&a.root, a.shapenet.as_deref())?;
+    print!("{report}");
+    if report.has_errors() {
+        anyhow::bail!(
+            "{} unreadable or malformed meta file(s) in {}",
+            report.errors.len(),
+            a.root.display()
         );
     }
-    if a.shapenet.is_some() {
-        println!("frames whose ShapeNet model is missing: {missing_models}");
-    }
-    finish_check(&errors, "unreadable or malformed meta file(s)")
+    println!("OK");
+    Ok(())
 }
 
 /// Flags of `synth obman`.
@@ -121,7 +100,13 @@ pub struct SynthArgs {
 }
 
 pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
-    let n = write_synthetic(&a.out, &a.shapenet, a.frames, a.quirks, a.images)?;
+    let config = SynthConfig {
+        shapenet: a.shapenet.clone(),
+        frames: a.frames,
+        quirks: a.quirks,
+        render: a.images,
+    };
+    let n = write_tree(&a.out, &config)?.frames;
     println!(
         "wrote {n} ObMan frames to {} (models in {})",
         a.out.display(),
@@ -139,7 +124,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("hope-xtask-obman-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let (root, shapenet) = (dir.join("obman"), dir.join("ShapeNetCore.v2"));
-        write_synthetic(&root, &shapenet, 2, false, false).unwrap();
+        write_tree(&root, &SynthConfig::tiny(&shapenet)).unwrap();
         let args = PrepareArgs {
             root,
             shapenet: shapenet.clone(),
@@ -151,7 +136,7 @@ mod tests {
         std::fs::remove_dir_all(&shapenet).unwrap();
         let e = run_prepare(&args).unwrap_err().to_string();
         assert!(
-            e.contains("every frame was refused") && e.contains("not found"),
+            e.contains("every frame of the train split was refused") && e.contains("not found"),
             "{e}"
         );
         // The reasons are in the summary.

@@ -109,6 +109,8 @@ mod tests {
             "thiserror",
             "image",
             "jpeg-encoder",
+            // summary.json
+            "serde_json",
         ];
         for dep in dependencies(&read("hope-data/Cargo.toml")) {
             assert!(

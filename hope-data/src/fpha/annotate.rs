@@ -25,6 +25,16 @@ pub enum Arithmetic {
     Exact,
 }
 
+impl Arithmetic {
+    /// `official` or `exact` (as `summary.json` and the command line name them).
+    pub fn name(self) -> &'static str {
+        match self {
+            Arithmetic::Official => "official",
+            Arithmetic::Exact => "exact",
+        }
+    }
+}
+
 /// The 29 nodes of one frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Annotation {

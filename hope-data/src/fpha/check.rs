@@ -10,7 +10,7 @@ use hope_geom::skeleton::{HAND_BONES, HOPE_JOINT_NAMES};
 use hope_geom::Camera;
 
 use crate::error::Result;
-use crate::fpha::index::FrameIndex;
+use crate::fpha::index::Index;
 use crate::fpha::parse::{parse_object_pose, parse_skeleton};
 
 /// Length statistics of one bone over a subject's frames, mm.
@@ -85,6 +85,13 @@ pub struct CheckReport {
     pub frames_projected: usize,
     /// … of which with a joint outside the 1920×1080 image.
     pub frames_outside_image: usize,
+}
+
+impl std::fmt::Display for CheckReport {
+    /// The report as [`CheckReport::to_text`] writes it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.to_text())
+    }
 }
 
 impl CheckReport {
@@ -183,7 +190,7 @@ impl CheckReport {
 
 /// Checks a tree (complete or partial).
 pub fn check(root: &Path) -> Result<CheckReport> {
-    let index = FrameIndex::build(root)?;
+    let index = Index::build(root)?;
     let camera = Camera::fpha_color();
     let mut r = CheckReport {
         root: root.to_path_buf(),

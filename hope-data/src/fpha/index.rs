@@ -1,11 +1,12 @@
 //! The FPHA tree and a flat, deterministic index of its sequences and frames. Annotation files
-//! are read only when a sequence's data is asked for ([`FrameIndex::load`]).
+//! are read only when a sequence's data is asked for ([`Index::load`]).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::error::{DataError, Result};
 use crate::fpha::parse::{parse_object_pose, parse_skeleton, PoseFile, SkeletonFile};
+use crate::listing::sorted_dirs;
 
 /// Colour frames: `Video_files/Subject_N/<action>/<seq>/color/color_%04d.jpeg`.
 pub const VIDEO_DIR: &str = "Video_files";
@@ -157,7 +158,7 @@ pub struct Sequence {
 /// One colour frame.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct FrameRef {
-    /// Index into [`FrameIndex::sequences`].
+    /// Index into [`Index::sequences`].
     pub sequence: usize,
     /// Frame index (image suffix, = skeleton frame index).
     pub frame: u32,
@@ -179,7 +180,7 @@ pub struct SequenceData {
 /// Every sequence found in any of the three trees, and every colour frame, sorted by subject
 /// (numerically), action, sequence (numerically) and frame.
 #[derive(Debug, Clone)]
-pub struct FrameIndex {
+pub struct Index {
     /// The root.
     pub root: FphaRoot,
     /// Sequences, sorted.
@@ -190,7 +191,7 @@ pub struct FrameIndex {
     pub ignored: Vec<PathBuf>,
 }
 
-impl FrameIndex {
+impl Index {
     /// Lists the tree (folders and image names only; no annotation is parsed).
     pub fn build(root: &Path) -> Result<Self> {
         let root = FphaRoot::open(root)?;
@@ -245,7 +246,7 @@ impl FrameIndex {
             }));
         }
         ignored.sort();
-        Ok(FrameIndex {
+        Ok(Index {
             root,
             sequences,
             frames,
@@ -266,7 +267,7 @@ impl FrameIndex {
         })
     }
 
-    /// The frames of one sequence (a contiguous range of [`FrameIndex::frames`]).
+    /// The frames of one sequence (a contiguous range of [`Index::frames`]).
     pub fn frames_of(&self, sequence: usize) -> &[FrameRef] {
         let start = self.frames.partition_point(|f| f.sequence < sequence);
         let end = self.frames.partition_point(|f| f.sequence <= sequence);
@@ -321,19 +322,6 @@ fn list_sequences(base: &Path, ignored: &mut Vec<PathBuf>) -> Result<Vec<(Sequen
             }
         }
     }
-    Ok(out)
-}
-
-/// The sub-folders of `path`, sorted by name.
-pub(crate) fn sorted_dirs(path: &Path) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for entry in std::fs::read_dir(path).map_err(DataError::io(path))? {
-        let p = entry.map_err(DataError::io(path))?.path();
-        if p.is_dir() {
-            out.push(p);
-        }
-    }
-    out.sort();
     Ok(out)
 }
 

@@ -15,6 +15,7 @@ pub mod synth;
 
 pub use self::annotate::{annotate_frame, Annotation, Arithmetic};
 pub use self::check::{check, CheckReport};
-pub use self::index::{FphaRoot, FrameIndex, FrameRef, Sequence, SequenceKey};
-pub use self::prepare::{prepare, PrepareOptions, Prepared, Skipped};
+pub use self::index::{FphaRoot, FrameRef, Index, Sequence, SequenceKey};
+pub use self::prepare::{prepare, prepare_tree, PrepareOptions, Prepared};
 pub use self::split::{Part, Split, SplitKind};
+pub use crate::prepared::{Export, Skipped};

@@ -15,10 +15,11 @@ use hope_geom::ObbMethod;
 
 use crate::error::{DataError, Result};
 use crate::fpha::annotate::{annotate_frame, object_corners_mm, Arithmetic};
-use crate::fpha::index::{model_candidates, FrameIndex, ACTION_SPLIT_FILE};
+use crate::fpha::index::{model_candidates, Index, ACTION_SPLIT_FILE};
 use crate::fpha::parse::parse_action_split;
 use crate::fpha::split::{Part, Split, SplitKind};
 use crate::npy::write_split;
+use crate::prepared::{Export, Skipped};
 
 /// Options of [`prepare`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -31,15 +32,6 @@ pub struct PrepareOptions {
     pub strict: bool,
     /// Official float32 rounding or f64 throughout.
     pub arithmetic: Arithmetic,
-}
-
-/// A frame left out, with the reason.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Skipped {
-    /// Its colour image.
-    pub image: PathBuf,
-    /// Why.
-    pub reason: String,
 }
 
 /// The arrays of one split part.
@@ -58,6 +50,10 @@ pub struct PartData {
 /// Everything [`prepare`] computed.
 #[derive(Debug, Clone, Default)]
 pub struct Prepared {
+    /// The FPHA root.
+    pub root: PathBuf,
+    /// The options the frames were prepared with.
+    pub options: PrepareOptions,
     /// Train, val and test arrays.
     pub parts: BTreeMap<Part, PartData>,
     /// Frames skipped, with reasons.
@@ -72,7 +68,7 @@ pub struct Prepared {
 
 /// Computes the annotations of every frame.
 pub fn prepare(
-    index: &FrameIndex,
+    index: &Index,
     options: &PrepareOptions,
     mut progress: impl FnMut(usize),
 ) -> Result<Prepared> {
@@ -83,7 +79,11 @@ pub fn prepare(
         _ => None,
     };
     let split = Split::new(options.split, action_file.as_ref())?;
-    let mut out = Prepared::default();
+    let mut out = Prepared {
+        root: index.root.root.clone(),
+        options: *options,
+        ..Prepared::default()
+    };
     for part in Part::ALL {
         out.parts.insert(part, PartData::default());
     }
@@ -160,6 +160,7 @@ pub fn prepare(
                         return Err(DataError::invalid(&f.color, format!("{reason} (--strict)")));
                     }
                     out.skipped.push(Skipped {
+                        part,
                         image: f.color.clone(),
                         reason,
                     });
@@ -183,14 +184,77 @@ pub fn prepare(
     Ok(out)
 }
 
-impl Prepared {
-    /// Frames kept in all parts.
-    pub fn frames(&self) -> usize {
-        self.parts.values().map(|p| p.images.len()).sum()
+/// `cargo xtask prepare fpha` as one call: indexes the tree at `root`, prepares every frame and
+/// writes the `.npy` files and `summary.json` into `out` ([`Export::write`]). A part whose
+/// every frame was refused is listed in the summary's `refused_parts`; call
+/// [`Export::check_refusals`] to make that an error.
+pub fn prepare_tree(
+    root: &Path,
+    out: &Path,
+    options: &PrepareOptions,
+    progress: impl FnMut(usize),
+) -> Result<Prepared> {
+    let index = Index::build(root)?;
+    let prepared = prepare(&index, options, progress)?;
+    prepared.write(out)?;
+    Ok(prepared)
+}
+
+impl Export for Prepared {
+    fn kept(&self, part: Part) -> usize {
+        self.parts.get(&part).map_or(0, |d| d.images.len())
+    }
+
+    fn skipped(&self) -> &[Skipped] {
+        &self.skipped
+    }
+
+    fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// `obb`, `split`, `arithmetic`, `corner_order`, the fraction of frames with a keypoint
+    /// outside the 1920×1080 image (per part and in all), `sequences_without_object_pose`,
+    /// `frames_not_in_split`, and the model file of each object.
+    fn summary_fields(&self) -> serde_json::Map<String, serde_json::Value> {
+        let fraction = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+        let outside: serde_json::Map<_, _> = self
+            .parts
+            .iter()
+            .map(|(part, d)| {
+                (
+                    part.name().to_string(),
+                    fraction(d.outside_image, d.images.len()).into(),
+                )
+            })
+            .collect();
+        let all_outside: usize = self.parts.values().map(|d| d.outside_image).sum();
+        serde_json::json!({
+            "obb": self.options.obb.name(),
+            "split": self.options.split.name(),
+            "arithmetic": self.options.arithmetic.name(),
+            "corner_order": CORNER_ORDER,
+            "fraction_with_keypoint_outside_image": outside,
+            "fraction_with_keypoint_outside_image_all": fraction(all_outside, self.frames()),
+            "sequences_without_object_pose": self
+                .sequences_without_pose
+                .iter()
+                .map(|s| s.display().to_string())
+                .collect::<Vec<_>>(),
+            "frames_not_in_split": self.frames_not_in_split,
+            "models": self
+                .models
+                .iter()
+                .map(|(o, (path, _))| (o.clone(), path.display().to_string().into()))
+                .collect::<serde_json::Map<_, _>>(),
+        })
+        .as_object()
+        .cloned()
+        .expect("an object")
     }
 
     /// Writes `images-`, `points2d-`, `points3d-{part}.npy` for every part into `dir`.
-    pub fn write_npy(&self, dir: &Path) -> Result<Vec<PathBuf>> {
+    fn write_npy(&self, dir: &Path) -> Result<Vec<PathBuf>> {
         let mut written = Vec::new();
         for (part, d) in &self.parts {
             written.extend(write_split(
@@ -205,3 +269,7 @@ impl Prepared {
         Ok(written)
     }
 }
+
+/// How the 8 box corners are ordered after the 21 joints (`summary.json`'s `corner_order`).
+pub const CORNER_ORDER: &str =
+    "binary: node 21 + i, i = 4*[axis0 max] + 2*[axis1 max] + [axis2 max]";

@@ -7,6 +7,7 @@ use std::str::FromStr;
 use crate::error::{DataError, Result};
 use crate::fpha::index::SequenceKey;
 use crate::fpha::parse::ActionSplitFile;
+pub use crate::part::Part;
 
 /// HOPE-Net's split (the official `make_data.py`): sequence 1 is validation …
 pub const HOPE_VAL_SEQ: u32 = 1;
@@ -14,31 +15,6 @@ pub const HOPE_VAL_SEQ: u32 = 1;
 pub const HOPE_TEST_SEQ: u32 = 3;
 /// The cross-subject protocol trains on these subjects and tests on the others.
 pub const CROSS_SUBJECT_TRAIN: [u32; 3] = [1, 3, 4];
-
-/// A split part; file names use [`Part::name`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Part {
-    /// Training.
-    Train,
-    /// Validation.
-    Val,
-    /// Test.
-    Test,
-}
-
-impl Part {
-    /// All parts in output order.
-    pub const ALL: [Part; 3] = [Part::Train, Part::Val, Part::Test];
-
-    /// `train`, `val` or `test`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Part::Train => "train",
-            Part::Val => "val",
-            Part::Test => "test",
-        }
-    }
-}
 
 /// Which split scheme; parsed from `hope`, `action` or `cross-subject`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

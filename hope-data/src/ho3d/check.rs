@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 
 use hope_geom::nalgebra::Point3;
 
+use super::annotate::{corner_consistency, rest_corners_vs_model, ycb_model_path};
 use super::meta::{HandJoints, Meta};
-use super::prepare::{corner_consistency, rest_corners_vs_model, ycb_model_path};
-use super::Ho3dIndex;
+use super::Index;
 use crate::error::{DataError, Result};
 use crate::pickle;
 
@@ -27,7 +27,7 @@ pub struct SequenceCounts {
 
 /// What [`check`] found.
 #[derive(Debug, Clone, Default)]
-pub struct Ho3dCheckReport {
+pub struct CheckReport {
     /// The root.
     pub root: PathBuf,
     /// Top-level parts that are absent.
@@ -51,7 +51,7 @@ pub struct Ho3dCheckReport {
     pub models_checked: bool,
 }
 
-impl Ho3dCheckReport {
+impl CheckReport {
     /// Whether any meta file is malformed.
     pub fn has_errors(&self) -> bool {
         !self.errors.is_empty()
@@ -60,9 +60,9 @@ impl Ho3dCheckReport {
 
 /// Checks the HO-3D tree at `root`; with `models` (the YCB models folder,
 /// `<objName>/textured_simple.obj`) also the rest corners against each model's box.
-pub fn check(root: &Path, models: Option<&Path>) -> Result<Ho3dCheckReport> {
-    let index = Ho3dIndex::build(root)?;
-    let mut report = Ho3dCheckReport {
+pub fn check(root: &Path, models: Option<&Path>) -> Result<CheckReport> {
+    let index = Index::build(root)?;
+    let mut report = CheckReport {
         root: root.to_path_buf(),
         absent: index.absent.iter().map(|s| s.to_string()).collect(),
         missing_rgb: index.missing_rgb.len(),
@@ -123,7 +123,7 @@ pub fn check(root: &Path, models: Option<&Path>) -> Result<Ho3dCheckReport> {
     Ok(report)
 }
 
-impl fmt::Display for Ho3dCheckReport {
+impl fmt::Display for CheckReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "HO-3D tree {}", self.root.display())?;
         if !self.absent.is_empty() {
@@ -180,13 +180,13 @@ impl fmt::Display for Ho3dCheckReport {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ho3d::synth::{write_tree, Ho3dSynthConfig};
+    use crate::ho3d::synth::{write_tree, SynthConfig};
 
     #[test]
     fn a_synthetic_tree_checks_and_a_broken_meta_is_named() {
         let root = std::env::temp_dir().join(format!("hope-ho3d-check-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
-        let synth = write_tree(&root, &Ho3dSynthConfig::tiny()).unwrap();
+        let synth = write_tree(&root, &SynthConfig::tiny()).unwrap();
         let report = check(&root, Some(&root.join("models"))).unwrap();
         assert!(!report.has_errors(), "{report}");
         let frames: usize = report.sequences.values().map(|c| c.frames).sum();

@@ -3,14 +3,12 @@
 //! trees. Layout: `{train,evaluation}/SEQ/{rgb,meta}/NNNN.{png|jpg,pkl}`, optional
 //! `train.txt` / `evaluation.txt` listing `SEQ/NNNN`.
 
+pub mod annotate;
 pub mod check;
+pub mod index;
 pub mod meta;
 pub mod prepare;
 pub mod synth;
-
-use std::path::{Path, PathBuf};
-
-use crate::error::{DataError, Result};
 
 /// Training frames.
 pub const TRAIN_DIR: &str = "train";
@@ -40,125 +38,7 @@ impl Subset {
     }
 }
 
-/// One frame.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Ho3dFrame {
-    /// Train or evaluation.
-    pub subset: Subset,
-    /// Sequence name (e.g. `ABF10`).
-    pub sequence: String,
-    /// Frame name (e.g. `0000`).
-    pub frame: String,
-    /// The RGB image (it may be missing; see [`Ho3dIndex::missing_rgb`]).
-    pub rgb: PathBuf,
-    /// The meta pickle.
-    pub meta: PathBuf,
-}
-
-/// All frames, sorted by subset, sequence and frame.
-#[derive(Debug, Clone, Default)]
-pub struct Ho3dIndex {
-    /// The root.
-    pub root: PathBuf,
-    /// Frames.
-    pub frames: Vec<Ho3dFrame>,
-    /// Subsets whose frame list came from `train.txt` / `evaluation.txt`.
-    pub from_lists: Vec<Subset>,
-    /// Listed frames whose RGB image is missing.
-    pub missing_rgb: Vec<String>,
-    /// Subsets that are absent.
-    pub absent: Vec<&'static str>,
-}
-
-impl Ho3dIndex {
-    /// Lists a tree.
-    pub fn build(root: &Path) -> Result<Self> {
-        if !root.is_dir() {
-            return Err(DataError::invalid(root, "not a folder"));
-        }
-        let mut index = Ho3dIndex {
-            root: root.to_path_buf(),
-            ..Default::default()
-        };
-        for subset in [Subset::Train, Subset::Evaluation] {
-            let dir = root.join(subset.dir());
-            if !dir.is_dir() {
-                index.absent.push(subset.dir());
-                continue;
-            }
-            let list = root.join(format!("{}.txt", subset.dir()));
-            let mut entries: Vec<(String, String)> = Vec::new();
-            if list.is_file() {
-                index.from_lists.push(subset);
-                let text = std::fs::read_to_string(&list).map_err(DataError::io(&list))?;
-                for (i, line) in text.lines().enumerate() {
-                    let line = line.trim();
-                    if line.is_empty() {
-                        continue;
-                    }
-                    let (seq, frame) = line.split_once('/').ok_or_else(|| DataError::Parse {
-                        path: list.clone(),
-                        line: i + 1,
-                        message: format!("expected SEQ/NNNN, got '{line}'"),
-                    })?;
-                    entries.push((seq.to_string(), frame.to_string()));
-                }
-            } else {
-                for seq_dir in crate::fpha::index::sorted_dirs(&dir)? {
-                    let seq = seq_dir
-                        .file_name()
-                        .map(|n| n.to_string_lossy().into_owned())
-                        .unwrap_or_default();
-                    let rgb = seq_dir.join("rgb");
-                    if !rgb.is_dir() {
-                        continue;
-                    }
-                    for entry in std::fs::read_dir(&rgb).map_err(DataError::io(&rgb))? {
-                        let p = entry.map_err(DataError::io(&rgb))?.path();
-                        let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
-                        if RGB_EXTENSIONS.contains(&ext) {
-                            if let Some(stem) = p.file_stem() {
-                                entries.push((seq.clone(), stem.to_string_lossy().into_owned()));
-                            }
-                        }
-                    }
-                }
-            }
-            entries.sort();
-            entries.dedup();
-            for (sequence, frame) in entries {
-                let seq_dir = dir.join(&sequence);
-                let rgb = RGB_EXTENSIONS
-                    .iter()
-                    .map(|e| seq_dir.join("rgb").join(format!("{frame}.{e}")))
-                    .find(|p| p.is_file());
-                let rgb = match rgb {
-                    Some(p) => p,
-                    None => {
-                        index
-                            .missing_rgb
-                            .push(format!("{}/{sequence}/rgb/{frame}.png|jpg", subset.dir()));
-                        seq_dir
-                            .join("rgb")
-                            .join(format!("{frame}.{}", RGB_EXTENSIONS[0]))
-                    }
-                };
-                let meta = seq_dir.join("meta").join(format!("{frame}.pkl"));
-                index.frames.push(Ho3dFrame {
-                    subset,
-                    sequence,
-                    frame,
-                    rgb,
-                    meta,
-                });
-            }
-        }
-        if index.absent.len() == 2 {
-            return Err(DataError::invalid(
-                root,
-                "no HO-3D folder found (expected train/ or evaluation/)",
-            ));
-        }
-        Ok(index)
-    }
-}
+pub use self::check::{check, CheckReport};
+pub use self::index::{Frame, Index};
+pub use self::prepare::{prepare, prepare_tree, PrepareOptions, Prepared};
+pub use self::synth::{write_tree, SynthConfig, SynthReport};

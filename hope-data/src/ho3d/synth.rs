@@ -17,7 +17,7 @@ use crate::synth_rng::SynthRng;
 
 /// What tree to write.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Ho3dSynthConfig {
+pub struct SynthConfig {
     /// Training sequences (include `MC6` for a validation split).
     pub train: Vec<String>,
     /// Evaluation sequences.
@@ -36,10 +36,10 @@ pub struct Ho3dSynthConfig {
 /// HO-3D's image size (px).
 pub const HO3D_IMAGE_SIZE: (u32, u32) = (640, 480);
 
-impl Ho3dSynthConfig {
+impl SynthConfig {
     /// Two training sequences (one is MC6), one evaluation sequence, 5 frames each, quirks on.
     pub fn tiny() -> Self {
-        Ho3dSynthConfig {
+        SynthConfig {
             train: vec!["ABF10".into(), "MC6".into()],
             evaluation: vec!["SM1".into()],
             frames: 5,
@@ -228,7 +228,7 @@ fn render_png(
 
 /// What was written.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct Ho3dSynthReport {
+pub struct SynthReport {
     /// Training frames.
     pub train_frames: usize,
     /// Evaluation frames.
@@ -245,8 +245,8 @@ fn write(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Writes the tree under `root`.
-pub fn write_tree(root: &Path, config: &Ho3dSynthConfig) -> Result<Ho3dSynthReport> {
-    let mut report = Ho3dSynthReport::default();
+pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
+    let mut report = SynthReport::default();
     let model = box_model();
     for (dir, seqs, evaluation) in [
         (TRAIN_DIR, &config.train, false),
