@@ -7,7 +7,7 @@ use hope_geom::skeleton::{HO3D_NATIVE_MIDDLE_MCP, MIDDLE_MCP, WRIST};
 use nalgebra::{DMatrix, Matrix3};
 
 use crate::error::{EvalError, Result};
-use crate::keypoints::Keypoints;
+use crate::keypoints::{Keypoints, KeypointsView};
 
 /// Added to the Frobenius norms, as FreiHAND/HO-3D `align_w_scale` does (input units).
 pub const PROCRUSTES_NORM_EPS: f64 = 1e-8;
@@ -94,13 +94,14 @@ impl FromStr for Alignment {
 }
 
 /// Aligns every predicted pose to its ground truth (3D keypoints).
-pub fn align(
-    pred: &Keypoints,
-    gt: &Keypoints,
+pub fn align<'a>(
+    pred: impl Into<KeypointsView<'a>>,
+    gt: impl Into<KeypointsView<'a>>,
     alignment: Alignment,
     order: JointOrder,
 ) -> Result<Keypoints> {
-    pred.check_same_shape(gt)?;
+    let (pred, gt) = (pred.into(), gt.into());
+    pred.check_same_shape(&gt)?;
     if gt.d() != 3 {
         return Err(EvalError::Shape(format!(
             "alignment needs 3D keypoints, got {}D",
@@ -108,7 +109,7 @@ pub fn align(
         )));
     }
     let needed = match alignment {
-        Alignment::None => return Ok(pred.clone()),
+        Alignment::None => return Ok(pred.to_keypoints()),
         Alignment::Root => order.wrist() + 1,
         Alignment::Procrustes => 1,
         Alignment::ScaleTranslation => order.middle_mcp().max(order.wrist()) + 1,

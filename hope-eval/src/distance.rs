@@ -1,12 +1,16 @@
 //! Per-keypoint Euclidean errors and the mean errors built on them.
 
 use crate::error::Result;
-use crate::keypoints::{Keypoints, Mask};
+use crate::keypoints::{KeypointsView, Mask};
 use crate::pck::Accumulator;
 
 /// Euclidean error of every keypoint, `[N, K]` row-major, in the keypoints' units.
-pub fn keypoint_errors(pred: &Keypoints, gt: &Keypoints) -> Result<Vec<f64>> {
-    pred.check_same_shape(gt)?;
+pub fn keypoint_errors<'a>(
+    pred: impl Into<KeypointsView<'a>>,
+    gt: impl Into<KeypointsView<'a>>,
+) -> Result<Vec<f64>> {
+    let (pred, gt) = (pred.into(), gt.into());
+    pred.check_same_shape(&gt)?;
     let d = pred.d();
     Ok(pred
         .as_slice()
@@ -25,7 +29,11 @@ pub fn keypoint_errors(pred: &Keypoints, gt: &Keypoints) -> Result<Vec<f64>> {
 /// EPE / MPJPE: the mean error of each keypoint over the poses where it counts, then the mean
 /// over keypoints (keypoints that never count are left out) — FreiHAND/HO-3D's `epe_mean`.
 /// NaN when nothing counts.
-pub fn mpjpe(pred: &Keypoints, gt: &Keypoints, mask: Option<&Mask>) -> Result<f64> {
+pub fn mpjpe<'a>(
+    pred: impl Into<KeypointsView<'a>>,
+    gt: impl Into<KeypointsView<'a>>,
+    mask: Option<&Mask>,
+) -> Result<f64> {
     Ok(Accumulator::from_arrays(pred, gt, mask)?.mean_error())
 }
 
@@ -49,6 +57,7 @@ pub fn median(values: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Keypoints;
 
     #[test]
     fn tiny_hand_built_case() {

@@ -13,26 +13,16 @@ pub struct Keypoints {
 impl Keypoints {
     /// Wraps row-major data of the given shape; every value must be finite.
     pub fn new(data: Vec<f64>, shape: [usize; 3]) -> Result<Self> {
-        let [n, k, d] = shape;
-        if data.len() != n * k * d {
-            return Err(EvalError::Shape(format!(
-                "{} values cannot have shape [{n}, {k}, {d}]",
-                data.len()
-            )));
-        }
-        if d == 0 || k == 0 {
-            return Err(EvalError::Shape(format!(
-                "shape [{n}, {k}, {d}] has no coordinates"
-            )));
-        }
-        if let Some((index, &value)) = data.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(EvalError::NonFinite {
-                what: "keypoints",
-                index,
-                value,
-            });
-        }
+        KeypointsView::new(&data, shape)?;
         Ok(Self { data, shape })
+    }
+
+    /// A borrowed view of the same values.
+    pub fn view(&self) -> KeypointsView<'_> {
+        KeypointsView {
+            data: &self.data,
+            shape: self.shape,
+        }
     }
 
     /// From poses of 3D points.
@@ -118,6 +108,91 @@ impl Keypoints {
 
     /// Checks that `other` has the same shape.
     pub fn check_same_shape(&self, other: &Keypoints) -> Result<()> {
+        self.view().check_same_shape(&other.view())
+    }
+}
+
+/// [`Keypoints`] borrowed: the same row-major `[N, K, D]` values, checked the same way, in memory
+/// the caller owns (e.g. a numpy array). Every function that measures keypoints takes
+/// `impl Into<KeypointsView>`, so a `&Keypoints` or a view both work, and a view is never copied.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeypointsView<'a> {
+    data: &'a [f64],
+    shape: [usize; 3],
+}
+
+impl<'a> KeypointsView<'a> {
+    /// Wraps row-major data of the given shape; every value must be finite.
+    pub fn new(data: &'a [f64], shape: [usize; 3]) -> Result<Self> {
+        let [n, k, d] = shape;
+        if data.len() != n * k * d {
+            return Err(EvalError::Shape(format!(
+                "{} values cannot have shape [{n}, {k}, {d}]",
+                data.len()
+            )));
+        }
+        if d == 0 || k == 0 {
+            return Err(EvalError::Shape(format!(
+                "shape [{n}, {k}, {d}] has no coordinates"
+            )));
+        }
+        // A branch-free pass first (it vectorises); the index only when something is wrong.
+        if !data.iter().fold(true, |ok, v| ok & v.is_finite()) {
+            let (index, &value) = data
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !v.is_finite())
+                .expect("a non-finite value");
+            return Err(EvalError::NonFinite {
+                what: "keypoints",
+                index,
+                value,
+            });
+        }
+        Ok(Self { data, shape })
+    }
+
+    /// `[N, K, D]`.
+    pub fn shape(&self) -> [usize; 3] {
+        self.shape
+    }
+
+    /// Number of poses `N`.
+    pub fn n(&self) -> usize {
+        self.shape[0]
+    }
+
+    /// Keypoints per pose `K`.
+    pub fn k(&self) -> usize {
+        self.shape[1]
+    }
+
+    /// Dimension `D`.
+    pub fn d(&self) -> usize {
+        self.shape[2]
+    }
+
+    /// All values, row-major.
+    pub fn as_slice(&self) -> &'a [f64] {
+        self.data
+    }
+
+    /// Pose `i` as `K·D` values.
+    pub fn pose(&self, i: usize) -> &'a [f64] {
+        let len = self.k() * self.d();
+        &self.data[i * len..(i + 1) * len]
+    }
+
+    /// The values copied into an owned [`Keypoints`].
+    pub fn to_keypoints(&self) -> Keypoints {
+        Keypoints {
+            data: self.data.to_vec(),
+            shape: self.shape,
+        }
+    }
+
+    /// Checks that `other` has the same shape.
+    pub fn check_same_shape(&self, other: &KeypointsView<'_>) -> Result<()> {
         if self.shape != other.shape {
             return Err(EvalError::Shape(format!(
                 "prediction {:?} vs ground truth {:?}",
@@ -125,6 +200,12 @@ impl Keypoints {
             )));
         }
         Ok(())
+    }
+}
+
+impl<'a> From<&'a Keypoints> for KeypointsView<'a> {
+    fn from(kp: &'a Keypoints) -> Self {
+        kp.view()
     }
 }
 
@@ -172,7 +253,7 @@ impl Mask {
         &self.data[i * self.shape[1]..(i + 1) * self.shape[1]]
     }
 
-    pub(crate) fn check_fits(&self, kp: &Keypoints) -> Result<()> {
+    pub(crate) fn check_fits(&self, kp: &KeypointsView<'_>) -> Result<()> {
         if self.shape != [kp.n(), kp.k()] {
             return Err(EvalError::Shape(format!(
                 "mask {:?} vs keypoints [{}, {}]",
@@ -198,6 +279,11 @@ mod tests {
         assert_eq!(a.point(1, 0), &[6.0, 7.0, 8.0]);
         assert_eq!(a.reordered(&[1, 0]).unwrap().point(0, 0), &[3.0, 4.0, 5.0]);
         assert!(a.reordered(&[2]).is_err());
+        let v = KeypointsView::new(a.as_slice(), [2, 2, 3]).unwrap();
+        assert_eq!(v.pose(1), a.pose(1));
+        assert_eq!(v.to_keypoints(), a);
+        let e = KeypointsView::new(&[0.0, 1.0, f64::INFINITY], [1, 1, 3]).unwrap_err();
+        assert!(e.to_string().contains("index 2"), "{e}");
         let m = Mask::only(2, 3, &[0]);
         assert!(m.get(1, 0) && !m.get(1, 2));
     }

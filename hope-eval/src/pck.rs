@@ -7,7 +7,7 @@
 
 use crate::distance::median;
 use crate::error::{EvalError, Result};
-use crate::keypoints::{Keypoints, Mask};
+use crate::keypoints::{KeypointsView, Mask};
 
 /// Lower end of the default 3D PCK range, mm.
 pub const AUC_MIN_MM: f64 = 0.0;
@@ -151,17 +151,48 @@ impl Accumulator {
         Ok(())
     }
 
-    /// An accumulator fed with every pose of two arrays.
-    pub fn from_arrays(pred: &Keypoints, gt: &Keypoints, mask: Option<&Mask>) -> Result<Self> {
-        pred.check_same_shape(gt)?;
+    /// An accumulator fed with every pose of two arrays (`&Keypoints` or views).
+    pub fn from_arrays<'a>(
+        pred: impl Into<KeypointsView<'a>>,
+        gt: impl Into<KeypointsView<'a>>,
+        mask: Option<&Mask>,
+    ) -> Result<Self> {
+        let (pred, gt) = (pred.into(), gt.into());
+        pred.check_same_shape(&gt)?;
         if let Some(m) = mask {
-            m.check_fits(gt)?;
+            m.check_fits(&gt)?;
         }
         let mut acc = Self::new(gt.k(), gt.d());
+        if mask.is_none() {
+            // Every pose records every keypoint: no reallocation while feeding.
+            for e in &mut acc.errors {
+                e.reserve_exact(gt.n());
+            }
+        }
         for i in 0..gt.n() {
             acc.feed(pred.pose(i), gt.pose(i), mask.map(|m| m.pose(i)))?;
         }
         Ok(acc)
+    }
+
+    /// Each pose's mean keypoint error, for an accumulator in which every pose recorded every
+    /// keypoint (fed without a mask): `out[i]` is the mean over `j` of `errors(j)[i]`, summed in
+    /// keypoint order as [`pcp`](crate::pcp::pcp) sums them. `None` when the keypoints
+    /// recorded different numbers of poses (a mask was used), so poses cannot be told apart.
+    pub fn pose_mean_errors(&self) -> Option<Vec<f64>> {
+        let n = self.errors.first().map_or(0, Vec::len);
+        if self.errors.iter().any(|e| e.len() != n) {
+            return None;
+        }
+        let mut sums = vec![0.0; n];
+        for e in &self.errors {
+            for (s, v) in sums.iter_mut().zip(e) {
+                *s += v;
+            }
+        }
+        let k = self.errors.len() as f64;
+        sums.iter_mut().for_each(|s| *s /= k);
+        Some(sums)
     }
 
     /// The recorded errors of keypoint `j`.
@@ -254,9 +285,13 @@ pub(crate) fn fractions(errors: &[f64], thresholds: &[f64], inclusive: bool) -> 
             .iter()
             .enumerate()
             .all(|(i, &t)| (t - (lo + step * i as f64)).abs() <= 1e-9 * (hi - lo));
-    for &e in errors {
+    let inv_step = if step > 0.0 { 1.0 / step } else { 0.0 };
+    // Four interleaved histograms: consecutive errors often fall in the same bin, and one
+    // counter would make each increment wait for the one before.
+    let mut lanes = vec![[0usize; 4]; n + 1];
+    for (i, &e) in errors.iter().enumerate() {
         let b = if even && e.is_finite() {
-            let mut b = ((e - lo) / step).ceil().clamp(0.0, n as f64) as usize;
+            let mut b = ((e - lo) * inv_step).ceil().clamp(0.0, n as f64) as usize;
             while b > 0 && counts(e, sorted[b - 1]) {
                 b -= 1;
             }
@@ -267,7 +302,10 @@ pub(crate) fn fractions(errors: &[f64], thresholds: &[f64], inclusive: bool) -> 
         } else {
             sorted.partition_point(|&t| !counts(e, t))
         };
-        first[b] += 1;
+        lanes[b][i % 4] += 1;
+    }
+    for (f, l) in first.iter_mut().zip(&lanes) {
+        *f = l.iter().sum();
     }
     let mut out = vec![0.0; thresholds.len()];
     let mut counted = 0usize;
@@ -279,9 +317,9 @@ pub(crate) fn fractions(errors: &[f64], thresholds: &[f64], inclusive: bool) -> 
 }
 
 /// Measures of a prediction against ground truth (optionally masked) over `range`.
-pub fn evaluate(
-    pred: &Keypoints,
-    gt: &Keypoints,
+pub fn evaluate<'a>(
+    pred: impl Into<KeypointsView<'a>>,
+    gt: impl Into<KeypointsView<'a>>,
     mask: Option<&Mask>,
     range: &PckRange,
 ) -> Result<Measures> {

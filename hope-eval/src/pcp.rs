@@ -5,7 +5,7 @@
 
 use crate::distance::keypoint_errors;
 use crate::error::{EvalError, Result};
-use crate::keypoints::{Keypoints, Mask};
+use crate::keypoints::{KeypointsView, Mask};
 use crate::pck::{auc, PckRange};
 
 /// How a pose's mean error is compared with a threshold.
@@ -56,26 +56,18 @@ pub struct PcpCurve {
 }
 
 /// The PCP curve of a prediction.
-pub fn pcp(
-    pred: &Keypoints,
-    gt: &Keypoints,
+pub fn pcp<'a>(
+    pred: impl Into<KeypointsView<'a>>,
+    gt: impl Into<KeypointsView<'a>>,
     mask: Option<&Mask>,
     config: &PcpConfig,
 ) -> Result<PcpCurve> {
-    let thresholds = config.range.thresholds()?;
+    let (pred, gt) = (pred.into(), gt.into());
     let errors = keypoint_errors(pred, gt)?;
     if let Some(m) = mask {
-        m.check_fits(gt)?;
+        m.check_fits(&gt)?;
     }
-    if let Some(norm) = &config.normaliser {
-        if norm.len() != gt.n() || norm.iter().any(|v| !(*v > 0.0)) {
-            return Err(EvalError::Parameter(format!(
-                "normaliser needs {} positive values, got {}",
-                gt.n(),
-                norm.len()
-            )));
-        }
-    }
+    check_normaliser(config, gt.n())?;
     let k = gt.k();
     let mut pose_errors = Vec::with_capacity(gt.n());
     let mut skipped_poses = 0;
@@ -91,6 +83,36 @@ pub fn pcp(
         let mean = counted.iter().sum::<f64>() / counted.len() as f64;
         pose_errors.push(config.normaliser.as_ref().map_or(mean, |n| mean / n[i]));
     }
+    curve(pose_errors, skipped_poses, config)
+}
+
+/// The PCP curve from every pose's mean keypoint error, when those are known already (e.g. from
+/// an [`Accumulator`](crate::pck::Accumulator) fed without a mask): `pose_errors[i]` is pose
+/// `i`'s, before the normaliser.
+pub fn pcp_of_pose_errors(mut pose_errors: Vec<f64>, config: &PcpConfig) -> Result<PcpCurve> {
+    check_normaliser(config, pose_errors.len())?;
+    if let Some(norm) = &config.normaliser {
+        for (e, n) in pose_errors.iter_mut().zip(norm) {
+            *e /= n;
+        }
+    }
+    curve(pose_errors, 0, config)
+}
+
+fn check_normaliser(config: &PcpConfig, poses: usize) -> Result<()> {
+    match &config.normaliser {
+        Some(norm) if norm.len() != poses || norm.iter().any(|v| !(*v > 0.0)) => {
+            Err(EvalError::Parameter(format!(
+                "normaliser needs {poses} positive values, got {}",
+                norm.len()
+            )))
+        }
+        _ => Ok(()),
+    }
+}
+
+fn curve(pose_errors: Vec<f64>, skipped_poses: usize, config: &PcpConfig) -> Result<PcpCurve> {
+    let thresholds = config.range.thresholds()?;
     let fraction = if pose_errors.is_empty() {
         vec![0.0; thresholds.len()]
     } else {
@@ -109,6 +131,24 @@ pub fn pcp(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Keypoints;
+
+    #[test]
+    fn from_pose_errors_equals_from_keypoints_with_a_normaliser() {
+        let gt = Keypoints::new(vec![0.0; 6], [3, 2, 1]).unwrap();
+        let pred = Keypoints::new(vec![1.0, 3.0, 10.0, 20.0, 0.5, 0.5], [3, 2, 1]).unwrap();
+        let mut config = PcpConfig::new(PckRange {
+            min: 0.0,
+            max: 4.0,
+            steps: 5,
+        });
+        config.normaliser = Some(vec![1.0, 5.0, 2.0]);
+        let a = pcp(&pred, &gt, None, &config).unwrap();
+        let b = pcp_of_pose_errors(vec![2.0, 15.0, 0.5], &config).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(b.pose_errors, vec![2.0, 3.0, 0.25]);
+        assert!(pcp_of_pose_errors(vec![1.0], &config).is_err());
+    }
 
     #[test]
     fn comparison_and_normalisation() {

@@ -5,19 +5,40 @@ use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedA
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-/// A float array (any float dtype, any memory order) as row-major f64 values and its shape.
-/// `what` names the argument in errors; `shape` gives the expected dims (`None`: any).
-pub fn floats(
-    a: &Bound<'_, PyAny>,
+/// A float array borrowed from Python as row-major f64 values: numpy converts it only when
+/// its dtype or memory order needs it (`ascontiguousarray`), and a C-contiguous float64 array
+/// is read in place. Python cannot resize or free it while this is alive.
+pub struct FloatArray<'py> {
+    array: PyReadonlyArrayDyn<'py, f64>,
+}
+
+impl FloatArray<'_> {
+    /// The array's dims.
+    pub fn shape(&self) -> &[usize] {
+        self.array.shape()
+    }
+
+    /// Its values, row-major.
+    pub fn values(&self) -> &[f64] {
+        self.array
+            .as_slice()
+            .expect("ascontiguousarray returns a C-contiguous array")
+    }
+}
+
+/// A float array (any float dtype, any memory order) of a given shape, borrowed. `what` names
+/// the argument in errors; `shape` gives the expected dims (`None`: any).
+pub fn float_array<'py>(
+    a: &Bound<'py, PyAny>,
     what: &str,
     shape: &[Option<usize>],
-) -> PyResult<(Vec<f64>, Vec<usize>)> {
+) -> PyResult<FloatArray<'py>> {
     let np = a.py().import("numpy")?;
     let a = np.call_method1("ascontiguousarray", (a, "float64"))?;
-    let a: PyReadonlyArrayDyn<'_, f64> = a
+    let array: PyReadonlyArrayDyn<'py, f64> = a
         .extract()
         .map_err(|_| PyValueError::new_err(format!("{what}: expected a float array")))?;
-    let dims = a.shape().to_vec();
+    let dims = array.shape();
     let fits = dims.len() == shape.len()
         && dims
             .iter()
@@ -34,8 +55,17 @@ pub fn floats(
             dims
         )));
     }
-    let values = a.as_slice()?.to_vec();
-    Ok((values, dims))
+    Ok(FloatArray { array })
+}
+
+/// [`float_array`]'s values copied, with the shape.
+pub fn floats(
+    a: &Bound<'_, PyAny>,
+    what: &str,
+    shape: &[Option<usize>],
+) -> PyResult<(Vec<f64>, Vec<usize>)> {
+    let a = float_array(a, what, shape)?;
+    Ok((a.values().to_vec(), a.shape().to_vec()))
 }
 
 /// Row-major f64 values as a numpy array of `shape`.

@@ -1,13 +1,14 @@
 //! `hope_rs.metrics`: hope-eval's errors, PCK/PCP curves and the `cargo xtask score` summary.
 
 use hope_eval::pcp::{pcp as pcp_curve, PcpConfig};
+use hope_eval::keypoints::KeypointsView;
 use hope_eval::{align, Accumulator, Alignment, JointOrder, Keypoints, PckRange};
 use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arrays::{floats, parsed, to_numpy, value_err};
+use crate::arrays::{float_array, floats, parsed, to_numpy, value_err, FloatArray};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mpjpe, m)?)?;
@@ -18,26 +19,52 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// `pred` and `gt` (N×K×D, D = 2 or 3) as keypoints, `pred` aligned to `gt` (3D only).
-fn pair(
-    pred: &Bound<'_, PyAny>,
-    gt: &Bound<'_, PyAny>,
-    alignment: &str,
-    scale: f64,
-) -> PyResult<(Keypoints, Keypoints)> {
-    let alignment: Alignment = parsed("align", alignment)?;
-    let load = |a: &Bound<'_, PyAny>, what: &str| -> PyResult<Keypoints> {
-        let (v, d) = floats(a, what, &[None, None, None])?;
-        let kp = Keypoints::new(v, [d[0], d[1], d[2]]).map_err(value_err)?;
-        Ok(if scale == 1.0 { kp } else { kp.scaled(scale) })
-    };
-    let (p, g) = (load(pred, "pred")?, load(gt, "gt")?);
-    p.check_same_shape(&g).map_err(value_err)?;
-    if alignment == Alignment::None {
-        return Ok((p, g));
+/// `pred` and `gt` (N×K×D, D = 2 or 3) borrowed from Python.
+struct Pair<'py> {
+    pred: FloatArray<'py>,
+    gt: FloatArray<'py>,
+}
+
+fn pair<'py>(pred: &Bound<'py, PyAny>, gt: &Bound<'py, PyAny>) -> PyResult<Pair<'py>> {
+    Ok(Pair {
+        pred: float_array(pred, "pred", &[None, None, None])?,
+        gt: float_array(gt, "gt", &[None, None, None])?,
+    })
+}
+
+impl Pair<'_> {
+    /// Both as keypoints (every value checked finite once), same shape.
+    fn views(&self) -> PyResult<(KeypointsView<'_>, KeypointsView<'_>)> {
+        let (p, g) = (view(&self.pred)?, view(&self.gt)?);
+        p.check_same_shape(&g).map_err(value_err)?;
+        Ok((p, g))
     }
-    let aligned = align(&p, &g, alignment, JointOrder::Hope).map_err(value_err)?;
-    Ok((aligned, g))
+}
+
+fn view<'a>(a: &'a FloatArray<'_>) -> PyResult<KeypointsView<'a>> {
+    let d = a.shape();
+    KeypointsView::new(a.values(), [d[0], d[1], d[2]]).map_err(value_err)
+}
+
+/// `pred` aligned to `gt` (3D only), or `None` for `align="none"` (measure `pred` itself).
+fn aligned(
+    py: Python<'_>,
+    pred: KeypointsView<'_>,
+    gt: KeypointsView<'_>,
+    alignment: &str,
+) -> PyResult<Option<Keypoints>> {
+    let alignment: Alignment = parsed("align", alignment)?;
+    if alignment == Alignment::None {
+        return Ok(None);
+    }
+    py.detach(|| align(pred, gt, alignment, JointOrder::Hope))
+        .map(Some)
+        .map_err(value_err)
+}
+
+/// What to measure: the aligned copy if there is one, else the prediction.
+fn measured<'a>(aligned: &'a Option<Keypoints>, pred: KeypointsView<'a>) -> KeypointsView<'a> {
+    aligned.as_ref().map_or(pred, Keypoints::view)
 }
 
 /// mpjpe(pred, gt, align="none") -> float
@@ -53,8 +80,11 @@ fn mpjpe(
     gt: &Bound<'_, PyAny>,
     align: &str,
 ) -> PyResult<f64> {
-    let (p, g) = pair(pred, gt, align, 1.0)?;
-    py.detach(|| hope_eval::distance::mpjpe(&p, &g, None))
+    let arrays = pair(pred, gt)?;
+    let (p, g) = arrays.views()?;
+    let a = aligned(py, p, g, align)?;
+    let p = measured(&a, p);
+    py.detach(|| hope_eval::distance::mpjpe(p, g, None))
         .map_err(value_err)
 }
 
@@ -71,10 +101,13 @@ fn pck<'py>(
     thresholds: &Bound<'py, PyAny>,
     align: &str,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    let (p, g) = pair(pred, gt, align, 1.0)?;
+    let arrays = pair(pred, gt)?;
+    let (p, g) = arrays.views()?;
+    let a = aligned(py, p, g, align)?;
+    let p = measured(&a, p);
     let (t, _) = floats(thresholds, "thresholds", &[None])?;
     let curve = py
-        .detach(|| Accumulator::from_arrays(&p, &g, None).map(|a| a.pck(&t)))
+        .detach(|| Accumulator::from_arrays(p, g, None).map(|a| a.pck(&t)))
         .map_err(value_err)?;
     let n = curve.len();
     to_numpy(py, curve, &[n])
@@ -113,10 +146,13 @@ fn pcp<'py>(
     min: f64,
     align: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (p, g) = pair(pred, gt, align, 1.0)?;
+    let arrays = pair(pred, gt)?;
+    let (p, g) = arrays.views()?;
+    let a = aligned(py, p, g, align)?;
+    let p = measured(&a, p);
     let config = PcpConfig::new(PckRange { min, max, steps });
     let c = py
-        .detach(|| pcp_curve(&p, &g, None, &config))
+        .detach(|| pcp_curve(p, g, None, &config))
         .map_err(value_err)?;
     let d = PyDict::new(py);
     let n = c.thresholds.len();
@@ -152,7 +188,8 @@ fn score(
             )))
         }
     };
-    let (p, g) = pair(pred, gt, "none", scale)?;
+    let arrays = pair(pred, gt)?;
+    let (p, g) = arrays.views()?;
     if p.d() != 3 || ![21, 29].contains(&p.k()) {
         return Err(PyValueError::new_err(format!(
             "score needs N×21×3 or N×29×3 arrays, got {:?}",
@@ -160,9 +197,15 @@ fn score(
         )));
     }
     let alignment: Alignment = parsed("align", align)?;
-    let scored = py
-        .detach(|| hope_eval::report::score(&p, &g, alignment, wrist_only, "prediction"))
-        .map_err(value_err)?;
+    let run = |p, g| hope_eval::report::score(p, g, alignment, wrist_only, "prediction");
+    let scored = if scale == 1.0 {
+        py.detach(|| run(p, g))
+    } else {
+        // Metres → mm: scaled copies.
+        let (p, g) = (p.to_keypoints().scaled(scale), g.to_keypoints().scaled(scale));
+        py.detach(|| run(p.view(), g.view()))
+    }
+    .map_err(value_err)?;
     let text = serde_json::to_string(&scored.json).map_err(value_err)?;
     Ok(py.import("json")?.call_method1("loads", (text,))?.unbind())
 }

@@ -130,7 +130,7 @@ pub fn score(args: &ScoreArgs) -> anyhow::Result<serde_json::Value> {
         files.extend(hope_eval::report::figures(
             dir,
             std::slice::from_ref(&result),
-            &aligned,
+            aligned.as_ref().unwrap_or(&pred),
             &gt,
         )?);
         eprintln!("report: {} files in {}", files.len(), dir.display());
