@@ -1,10 +1,10 @@
 //! `hope_rs.load_pickle`: hope-pickle's reader, its values as Python objects.
 
+use std::borrow::Cow;
 use std::path::PathBuf;
 
 use hope_data::pickle::{NdArray, PickleError, Value};
-use numpy::npyffi::NPY_ORDER;
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::{PyArrayDyn, PyArrayMethods};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -31,33 +31,41 @@ pub fn pickle_err(what: &str, e: PickleError) -> PyErr {
     }
 }
 
-/// A path (str or os.PathLike) or the pickle's bytes.
+/// A path (str or os.PathLike) or the pickle's bytes (read in place, not copied).
 #[derive(FromPyObject)]
-pub enum Source {
-    Bytes(Vec<u8>),
+pub enum Source<'py> {
+    Bytes(Bound<'py, PyBytes>),
     Path(PathBuf),
 }
 
-impl Source {
-    /// The bytes and a name for messages.
-    pub fn read(self) -> PyResult<(Vec<u8>, String)> {
+/// Below this size a pickle is decoded without releasing the GIL: releasing and taking it back
+/// costs more than the decoding it would let other threads overlap.
+const DETACH_BYTES: usize = 64 * 1024;
+
+impl Source<'_> {
+    /// The bytes (borrowed from Python, or read from the file) and a name for messages.
+    pub fn read(&self) -> PyResult<(Cow<'_, [u8]>, String)> {
         match self {
-            Source::Bytes(b) => Ok((b, "bytes".into())),
+            Source::Bytes(b) => Ok((Cow::Borrowed(b.as_bytes()), "bytes".into())),
             Source::Path(p) => {
-                let bytes = std::fs::read(&p)
+                let bytes = std::fs::read(p)
                     .map_err(|e| PyOSError::new_err(format!("{}: {e}", p.display())))?;
-                Ok((bytes, p.display().to_string()))
+                Ok((Cow::Owned(bytes), p.display().to_string()))
             }
         }
     }
 }
 
 /// Decodes a pickle without executing anything; the GIL is released while decoding.
-pub fn decode(py: Python<'_>, source: Source) -> PyResult<(Value, String)> {
+pub fn decode(py: Python<'_>, source: Source<'_>) -> PyResult<(Value, String)> {
     let (bytes, what) = source.read()?;
-    let value = py
-        .detach(|| hope_data::pickle::from_slice(&bytes))
-        .map_err(|e| pickle_err(&what, e))?;
+    let bytes: &[u8] = &bytes;
+    let value = if bytes.len() < DETACH_BYTES {
+        hope_data::pickle::from_slice(bytes)
+    } else {
+        py.detach(|| hope_data::pickle::from_slice(bytes))
+    }
+    .map_err(|e| pickle_err(&what, e))?;
     Ok((value, what))
 }
 
@@ -73,7 +81,7 @@ pub fn decode(py: Python<'_>, source: Source) -> PyResult<(Value, String)> {
 /// not tell Python 2 str from Python 3 bytes, so "latin1" decodes every bytes value.
 #[pyfunction]
 #[pyo3(signature = (source, encoding = "bytes"))]
-fn load_pickle(py: Python<'_>, source: Source, encoding: &str) -> PyResult<Py<PyAny>> {
+fn load_pickle(py: Python<'_>, source: Source<'_>, encoding: &str) -> PyResult<Py<PyAny>> {
     let latin1 = match encoding {
         "bytes" => false,
         "latin1" | "latin-1" => true,
@@ -87,43 +95,41 @@ fn load_pickle(py: Python<'_>, source: Source, encoding: &str) -> PyResult<Py<Py
     to_python(py, &value, latin1)
 }
 
-/// A little-endian array of a type numpy and Rust share, made without calling Python.
-fn native<T: numpy::Element + Copy, const N: usize>(
-    py: Python<'_>,
-    a: &NdArray,
-    read: fn([u8; N]) -> T,
-) -> PyResult<Py<PyAny>> {
-    let values: Vec<T> = a
-        .data
-        .chunks_exact(N)
-        .map(|c| read(c.try_into().expect("N bytes")))
-        .collect();
-    let flat = PyArray1::from_vec(py, values);
-    let order = if a.fortran {
-        NPY_ORDER::NPY_FORTRANORDER
-    } else {
-        NPY_ORDER::NPY_CORDER
-    };
-    Ok(flat
-        .reshape_with_order(&a.shape[..], order)?
-        .into_any()
-        .unbind())
+/// A little-endian array of a type numpy and Rust share, made without calling Python: a new
+/// numpy array of the right shape and memory order, its buffer filled with the pickle's bytes.
+fn native<T: numpy::Element>(py: Python<'_>, a: &NdArray) -> PyResult<Py<PyAny>> {
+    let elements: usize = a.shape.iter().product();
+    if a.data.len() != elements * std::mem::size_of::<T>() {
+        return Err(PyValueError::new_err(format!(
+            "array of shape {:?} with {} data bytes",
+            a.shape,
+            a.data.len()
+        )));
+    }
+    // SAFETY: the array is new (no other reference to its buffer exists), its buffer holds
+    // `elements` values of `T` (checked above to be `a.data.len()` bytes), and every bit
+    // pattern is a valid value of the integer and float types this is called with.
+    unsafe {
+        let out = PyArrayDyn::<T>::new(py, &a.shape[..], a.fortran);
+        std::ptr::copy_nonoverlapping(a.data.as_ptr(), out.data().cast::<u8>(), a.data.len());
+        Ok(out.into_any().unbind())
+    }
 }
 
 fn array(py: Python<'_>, a: &NdArray) -> PyResult<Py<PyAny>> {
     if !a.dtype.big_endian {
         match (a.dtype.kind, a.dtype.size) {
-            ('f', 8) => return native(py, a, f64::from_le_bytes),
-            ('f', 4) => return native(py, a, f32::from_le_bytes),
-            ('i', 8) => return native(py, a, i64::from_le_bytes),
-            ('i', 4) => return native(py, a, i32::from_le_bytes),
-            ('i', 2) => return native(py, a, i16::from_le_bytes),
-            ('i', 1) => return native(py, a, i8::from_le_bytes),
-            ('u', 8) => return native(py, a, u64::from_le_bytes),
-            ('u', 4) => return native(py, a, u32::from_le_bytes),
-            ('u', 2) => return native(py, a, u16::from_le_bytes),
-            ('u', 1) => return native(py, a, u8::from_le_bytes),
-            ('b', 1) => return native(py, a, |[b]: [u8; 1]| b != 0),
+            ('f', 8) => return native::<f64>(py, a),
+            ('f', 4) => return native::<f32>(py, a),
+            ('i', 8) => return native::<i64>(py, a),
+            ('i', 4) => return native::<i32>(py, a),
+            ('i', 2) => return native::<i16>(py, a),
+            ('i', 1) => return native::<i8>(py, a),
+            ('u', 8) => return native::<u64>(py, a),
+            ('u', 4) => return native::<u32>(py, a),
+            ('u', 2) => return native::<u16>(py, a),
+            ('u', 1) => return native::<u8>(py, a),
+            // bool: through numpy (it keeps the bytes as they are, as pickle.load does).
             _ => {}
         }
     }
