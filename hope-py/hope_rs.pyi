@@ -21,7 +21,7 @@ def load_pickle(source: Union[str, PathLike, bytes], encoding: str = "bytes") ->
     """Decodes a pickle without executing anything: containers, numbers, strings, bytes, None,
     numpy arrays (dtype, shape, byte and memory order kept) and numpy scalars. A refused global
     raises UnsafePickleError naming it; a truncated or lying file, ValueError with the offset.
-    encoding="latin1" decodes Python 2 strings (and every bytes value) to str."""
+    encoding="latin1" decodes Python 2 strings to str (Python 3 bytes stay bytes), as pickle.load."""
 
 class fpha:
     @staticmethod

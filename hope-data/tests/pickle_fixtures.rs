@@ -26,7 +26,7 @@ fn canonical(v: &Value) -> Json {
         Value::BigInt(b) => json!({"t": "int", "v": bigint_to_string(b)}),
         Value::Float(f) => json!({"t": "float", "v": f}),
         Value::Str(s) => json!({"t": "str", "v": s}),
-        Value::Bytes(b) => json!({"t": "bytes", "hex": hex(b)}),
+        Value::Bytes(b) | Value::Py2Str(b) => json!({"t": "bytes", "hex": hex(b)}),
         Value::ByteArray(b) => json!({"t": "bytearray", "hex": hex(b)}),
         Value::List(v) => json!({"t": "list", "items": items(v)}),
         Value::Tuple(v) => json!({"t": "tuple", "items": items(v)}),

@@ -111,7 +111,8 @@ fn hash_value<H: Hasher>(v: &Value, h: &mut H) {
             h.write_u8(6);
             h.write(s.as_bytes());
         }
-        Value::Bytes(b) => {
+        // Equal as keys when loaded as bytes: one hash.
+        Value::Bytes(b) | Value::Py2Str(b) => {
             h.write_u8(7);
             h.write(b);
         }

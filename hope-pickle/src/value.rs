@@ -175,8 +175,12 @@ pub enum Value {
     Float(f64),
     /// A Python 3 `str`.
     Str(String),
-    /// `bytes` — also Python 2 `str` (SHORT_BINSTRING/BINSTRING), readable as latin-1.
+    /// Python 3 `bytes` (BINBYTES, SHORT_BINBYTES, BINBYTES8).
     Bytes(Vec<u8>),
+    /// A Python 2 `str` (STRING, BINSTRING, SHORT_BINSTRING): bytes, which `pickle.load` gives
+    /// as `bytes` with `encoding="bytes"` and decodes to `str` with `encoding="latin1"`; read as
+    /// latin-1 text by [`Value::as_text`].
+    Py2Str(Vec<u8>),
     /// `bytearray`.
     ByteArray(Vec<u8>),
     /// `list`.
@@ -220,11 +224,11 @@ impl Value {
             .map(|(_, v)| v)
     }
 
-    /// Text of a `str`, or of `bytes` read as latin-1 (Python 2 strings).
+    /// Text of a `str`, or of a Python 2 `str` or `bytes` read as latin-1.
     pub fn as_text(&self) -> Option<String> {
         match self {
             Value::Str(s) => Some(s.clone()),
-            Value::Bytes(b) => Some(b.iter().map(|&c| c as char).collect()),
+            Value::Bytes(b) | Value::Py2Str(b) => Some(b.iter().map(|&c| c as char).collect()),
             _ => None,
         }
     }
@@ -263,6 +267,7 @@ impl Value {
             Value::Float(_) => "float",
             Value::Str(_) => "str",
             Value::Bytes(_) => "bytes",
+            Value::Py2Str(_) => "str (Python 2)",
             Value::ByteArray(_) => "bytearray",
             Value::List(_) => "list",
             Value::Tuple(_) => "tuple",

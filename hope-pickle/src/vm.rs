@@ -144,6 +144,8 @@ enum Node {
     /// UTF-8 text as stored (validated when read as text).
     Str(Buf),
     Bytes(Buf),
+    /// A Python 2 `str` (STRING, BINSTRING, SHORT_BINSTRING): bytes wherever bytes are read.
+    Str2(Buf),
     ByteArray(Buf),
     /// Index in [`Vm::seqs`].
     List(u32),
@@ -179,6 +181,7 @@ impl Node {
             Node::Float(_) => "float",
             Node::Str(_) => "str",
             Node::Bytes(_) => "bytes",
+            Node::Str2(_) => "str (Python 2)",
             Node::ByteArray(_) => "bytearray",
             Node::List(_) => "list",
             Node::Tuple(..) => "tuple",
@@ -731,7 +734,7 @@ impl<'a> Vm<'a> {
                     let bytes = unquote(l)
                         .ok_or_else(|| self.err(format!("STRING {l} is not a quoted string")))?;
                     let buf = self.store(&bytes)?;
-                    self.push(Node::Bytes(buf));
+                    self.push(Node::Str2(buf));
                 }
                 b'V' => {
                     let l = self.line()?;
@@ -746,7 +749,7 @@ impl<'a> Vm<'a> {
                         u64::from(u32::from_le_bytes(self.le()?))
                     };
                     let buf = self.take_buf(n)?;
-                    self.push(Node::Bytes(buf));
+                    self.push(Node::Str2(buf));
                 }
                 b'B' | b'C' | 0x8e | 0x96 => {
                     let n = match op {
@@ -1033,7 +1036,7 @@ impl<'a> Vm<'a> {
 
     fn bytes_of(&self, id: Id) -> Option<Buf> {
         match self.t.nodes[id as usize] {
-            Node::Bytes(b) | Node::ByteArray(b) => Some(b),
+            Node::Bytes(b) | Node::Str2(b) | Node::ByteArray(b) => Some(b),
             _ => None,
         }
     }
@@ -1042,7 +1045,7 @@ impl<'a> Vm<'a> {
     /// comparing with ASCII names.
     fn raw_text(&self, id: Id) -> Option<&[u8]> {
         match self.t.nodes[id as usize] {
-            Node::Str(b) | Node::Bytes(b) => Some(self.bytes(b)),
+            Node::Str(b) | Node::Bytes(b) | Node::Str2(b) => Some(self.bytes(b)),
             _ => None,
         }
     }
@@ -1051,7 +1054,7 @@ impl<'a> Vm<'a> {
     fn text_of(&self, id: Id) -> Option<Cow<'_, str>> {
         match self.t.nodes[id as usize] {
             Node::Str(s) => std::str::from_utf8(self.bytes(s)).ok().map(Cow::Borrowed),
-            Node::Bytes(b) => Some(Cow::Owned(
+            Node::Bytes(b) | Node::Str2(b) => Some(Cow::Owned(
                 self.bytes(b).iter().map(|&c| c as char).collect(),
             )),
             _ => None,
@@ -1221,7 +1224,7 @@ impl<'a> Vm<'a> {
                 }
                 let bytes = match arg(0).map(|a| self.t.nodes[a as usize]) {
                     Some(Node::Str(raw)) => self.latin1(raw),
-                    Some(Node::Bytes(b)) => Some(b),
+                    Some(Node::Bytes(b) | Node::Str2(b)) => Some(b),
                     _ => return Err(bad(self, "expected text")),
                 };
                 let bytes = bytes
@@ -1258,7 +1261,7 @@ impl<'a> Vm<'a> {
                 let data = match arg(0) {
                     None => Buf::EMPTY,
                     Some(a) => match self.t.nodes[a as usize] {
-                        Node::Bytes(b) | Node::ByteArray(b) => b,
+                        Node::Bytes(b) | Node::Str2(b) | Node::ByteArray(b) => b,
                         Node::Str(raw) => self.latin1(raw).ok_or_else(|| {
                             bad(self, "text is not UTF-8 or has a code point above 0xFF")
                         })?,
@@ -1349,7 +1352,7 @@ impl<'a> Vm<'a> {
                     .ok_or_else(|| self.err("ndarray state: expected a bool"))?
                     != 0;
                 let data = match self.t.nodes[data as usize] {
-                    Node::Bytes(b) | Node::ByteArray(b) => b,
+                    Node::Bytes(b) | Node::Str2(b) | Node::ByteArray(b) => b,
                     Node::Str(raw) => self
                         .latin1(raw)
                         .ok_or_else(|| self.err("ndarray state: text data is not latin-1"))?,
@@ -1403,7 +1406,11 @@ impl<'a> Vm<'a> {
         }
         let node = self.t.nodes[id as usize];
         let bytes = match node {
-            Node::Str(b) | Node::Bytes(b) | Node::ByteArray(b) | Node::BigInt(b) => b.len,
+            Node::Str(b)
+            | Node::Bytes(b)
+            | Node::Str2(b)
+            | Node::ByteArray(b)
+            | Node::BigInt(b) => b.len,
             Node::Scalar(s) => self.t.scalars[s as usize].1.len,
             Node::Array(a) => self.t.arrays[a as usize].data.len,
             _ => 0,
@@ -1430,6 +1437,7 @@ impl<'a> Vm<'a> {
             Node::Float(f) => Value::Float(f),
             Node::Str(s) => Value::Str(self.utf8(self.bytes(s))?.to_string()),
             Node::Bytes(b) => Value::Bytes(self.bytes(b).to_vec()),
+            Node::Str2(b) => Value::Py2Str(self.bytes(b).to_vec()),
             Node::ByteArray(b) => Value::ByteArray(self.bytes(b).to_vec()),
             Node::List(s) => {
                 let ids = seq(self, s);
@@ -1604,6 +1612,25 @@ mod tests {
             .chain([b'.'])
             .collect();
         assert!(load(&few).is_ok());
+    }
+
+    #[test]
+    fn python2_strings_are_told_from_python3_bytes() {
+        // [SHORT_BINSTRING 'ab', SHORT_BINBYTES b'cd', STRING 'ef', BINSTRING 'g']
+        let p = b"\x80\x03](U\x02abC\x02cdS'ef'\nT\x01\x00\x00\x00ge.";
+        let v = load(p).unwrap();
+        assert_eq!(
+            v,
+            Value::List(vec![
+                Value::Py2Str(b"ab".to_vec()),
+                Value::Bytes(b"cd".to_vec()),
+                Value::Py2Str(b"ef".to_vec()),
+                Value::Py2Str(b"g".to_vec()),
+            ])
+        );
+        let Value::List(items) = &v else { panic!() };
+        assert_eq!(items[0].as_text().as_deref(), Some("ab"));
+        assert_eq!(items[0].type_name(), "str (Python 2)");
     }
 
     #[test]

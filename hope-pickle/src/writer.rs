@@ -73,6 +73,12 @@ fn write(v: &Value, out: &mut Vec<u8>) {
         }
         Value::Str(s) => unicode(out, s),
         Value::Bytes(b) => bytes(out, b),
+        Value::Py2Str(b) => {
+            // BINSTRING: what Python 2 writes for its str.
+            out.push(b'T');
+            out.extend((b.len() as u32).to_le_bytes());
+            out.extend(b);
+        }
         Value::ByteArray(b) => {
             global(out, "__builtin__", "bytearray");
             let text: String = b.iter().map(|&c| c as char).collect();
@@ -188,7 +194,11 @@ mod tests {
             ),
             (
                 Value::Str("t".into()),
-                Value::Tuple(vec![Value::Bool(true), Value::Bytes(vec![0, 255, 10])]),
+                Value::Tuple(vec![
+                    Value::Bool(true),
+                    Value::Bytes(vec![0, 255, 10]),
+                    Value::Py2Str(b"old \xe9".to_vec()),
+                ]),
             ),
             (Value::Str("s".into()), Value::Set(vec![Value::Int(1)])),
             (

@@ -1,7 +1,7 @@
 //! `hope_rs.metrics`: hope-eval's errors, PCK/PCP curves and the `cargo xtask score` summary.
 
-use hope_eval::pcp::{pcp as pcp_curve, PcpConfig};
 use hope_eval::keypoints::KeypointsView;
+use hope_eval::pcp::{pcp as pcp_curve, PcpConfig};
 use hope_eval::{align, Accumulator, Alignment, JointOrder, Keypoints, PckRange};
 use numpy::PyArrayDyn;
 use pyo3::exceptions::PyValueError;
@@ -202,7 +202,10 @@ fn score(
         py.detach(|| run(p, g))
     } else {
         // Metres → mm: scaled copies.
-        let (p, g) = (p.to_keypoints().scaled(scale), g.to_keypoints().scaled(scale));
+        let (p, g) = (
+            p.to_keypoints().scaled(scale),
+            g.to_keypoints().scaled(scale),
+        );
         py.detach(|| run(p.view(), g.view()))
     }
     .map_err(value_err)?;

@@ -77,8 +77,8 @@ pub fn decode(py: Python<'_>, source: Source<'_>) -> PyResult<(Value, String)> {
 /// raises UnsafePickleError naming it; truncated or lying files raise ValueError with the offset.
 ///
 /// `encoding` is pickle.load's for Python 2 strings (HO-3D v2's metas): "bytes" keeps them as
-/// bytes, "latin1" decodes them to str (as `pickle.load(f, encoding="latin1")`). The reader does
-/// not tell Python 2 str from Python 3 bytes, so "latin1" decodes every bytes value.
+/// bytes, "latin1" decodes them to str (as `pickle.load(f, encoding="latin1")`); Python 3
+/// bytes stay bytes either way.
 #[pyfunction]
 #[pyo3(signature = (source, encoding = "bytes"))]
 fn load_pickle(py: Python<'_>, source: Source<'_>, encoding: &str) -> PyResult<Py<PyAny>> {
@@ -148,8 +148,8 @@ fn array(py: Python<'_>, a: &NdArray) -> PyResult<Py<PyAny>> {
     Ok(out.unbind())
 }
 
-/// A decoded value as the Python object `pickle.load` would give (`latin1`: bytes values as
-/// latin-1 str, as `pickle.load(f, encoding="latin1")` gives Python 2 strings).
+/// A decoded value as the Python object `pickle.load` would give (`latin1`: Python 2 strings
+/// as latin-1 str, as `pickle.load(f, encoding="latin1")` gives them).
 pub fn to_python(py: Python<'_>, v: &Value, latin1: bool) -> PyResult<Py<PyAny>> {
     let items = |v: &[Value]| -> PyResult<Vec<Py<PyAny>>> {
         v.iter().map(|x| to_python(py, x, latin1)).collect()
@@ -167,11 +167,11 @@ pub fn to_python(py: Python<'_>, v: &Value, latin1: bool) -> PyResult<Py<PyAny>>
         }
         Value::Float(f) => f.into_pyobject(py)?.into_any().unbind(),
         Value::Str(s) => s.into_pyobject(py)?.into_any().unbind(),
-        Value::Bytes(b) if latin1 => {
+        Value::Py2Str(b) if latin1 => {
             let text: String = b.iter().map(|&c| char::from(c)).collect();
             text.into_pyobject(py)?.into_any().unbind()
         }
-        Value::Bytes(b) => PyBytes::new(py, b).into_any().unbind(),
+        Value::Bytes(b) | Value::Py2Str(b) => PyBytes::new(py, b).into_any().unbind(),
         Value::ByteArray(b) => pyo3::types::PyByteArray::new(py, b).into_any().unbind(),
         Value::List(v) => PyList::new(py, items(v)?)?.into_any().unbind(),
         Value::Tuple(v) => PyTuple::new(py, items(v)?)?.into_any().unbind(),

@@ -130,3 +130,14 @@ def test_fpha_check_reports_a_tree_and_names_a_malformed_line(root, tmp_path):
     assert any(f"{skeleton}:2:" in e and "64 fields" in e for e in r["errors"]), r["errors"]
     with pytest.raises(ValueError):
         hope_rs.fpha.check(tmp_path / "absent")
+
+
+def test_latin1_decodes_python2_strings_and_keeps_python3_bytes():
+    # [py2 str 'abc', py3 bytes b'xyz', py2 str 'é' (latin-1 byte 0xe9)]: SHORT_BINSTRING,
+    # SHORT_BINBYTES, BINSTRING.
+    data = b"\x80\x03](U\x03abcC\x03xyzT\x01\x00\x00\x00\xe9e."
+    for encoding in ("latin1", "bytes"):
+        want = pickle.loads(data, encoding=encoding)
+        got = hope_rs.load_pickle(data, encoding=encoding)
+        assert same(got, want), (encoding, got, want)
+    assert hope_rs.load_pickle(data, encoding="latin1") == ["abc", b"xyz", "é"]

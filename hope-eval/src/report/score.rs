@@ -73,7 +73,9 @@ mod tests {
     fn arrays(n: usize) -> (Keypoints, Keypoints) {
         let mut state = 7u64;
         let mut next = move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
         let gt: Vec<f64> = (0..n * 21 * 3).map(|_| next() * 300.0 - 150.0).collect();
@@ -96,14 +98,16 @@ mod tests {
                 let mask = wrist_only.then(|| Mask::only(gt.n(), gt.k(), &[0]));
                 let want = evaluate(&measured, &gt, mask.as_ref(), &range).unwrap();
                 assert_eq!(s.result.measures, want, "{alignment} {wrist_only}");
-                let pcp_want =
-                    pcp(&measured, &gt, mask.as_ref(), &PcpConfig::new(range)).unwrap();
+                let pcp_want = pcp(&measured, &gt, mask.as_ref(), &PcpConfig::new(range)).unwrap();
                 assert_eq!(s.result.pcp.as_ref(), Some(&pcp_want), "{alignment}");
             }
         }
         // A view of the same values scores the same.
         let view = KeypointsView::new(pred.as_slice(), pred.shape()).unwrap();
         let s = score(view, &gt, Alignment::None, false, "p").unwrap();
-        assert_eq!(s.json, score(&pred, &gt, Alignment::None, false, "p").unwrap().json);
+        assert_eq!(
+            s.json,
+            score(&pred, &gt, Alignment::None, false, "p").unwrap().json
+        );
     }
 }
