@@ -41,7 +41,7 @@ mod tests {
 
     #[test]
     fn hope_geom_stays_small_and_burn_free() {
-        let allowed = ["nalgebra", "thiserror", "ply-rs-bw", "tobj"];
+        let allowed = ["nalgebra", "thiserror", "ply-rs-bw"];
         for dep in dependencies(&read("hope-geom/Cargo.toml")) {
             assert!(
                 allowed.contains(&dep.as_str()),

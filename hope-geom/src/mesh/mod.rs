@@ -10,7 +10,7 @@ use std::path::Path;
 
 use nalgebra::Point3;
 
-pub use self::obj::{load_obj, ObjObjects};
+pub use self::obj::{load_obj, parse_obj, ObjObjects};
 pub use self::ply::{load_ply, parse_ply};
 use crate::error::{check_finite_points, GeomError, Result};
 use crate::transform::RigidTransform;
