@@ -31,6 +31,7 @@ pub mod pcp;
 pub mod plots;
 #[cfg(feature = "report")]
 pub mod report;
+pub mod stats;
 
 pub use crate::align::{align, Alignment, JointOrder};
 pub use crate::error::{EvalError, Result};

@@ -5,9 +5,9 @@
 //! - AUC = trapezoid of the curve over the thresholds / (max − min), per keypoint, then averaged;
 //! - every reported number is an unweighted mean over keypoints that have at least one sample.
 
-use crate::distance::median;
 use crate::error::{EvalError, Result};
 use crate::keypoints::{KeypointsView, Mask};
+use crate::stats::median;
 
 /// Lower end of the default 3D PCK range, mm.
 pub const AUC_MIN_MM: f64 = 0.0;

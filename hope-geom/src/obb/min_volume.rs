@@ -33,13 +33,10 @@ use std::collections::{HashMap, HashSet};
 
 use nalgebra::{Matrix3, Point2, Point3, Vector2, Vector3};
 
-use super::trimesh::{grid_key, spherical, spherical_frame};
+use super::frames::{grid_key, hemisphere, hull_2d, ordered, spherical, spherical_frame};
 use super::{check_points, fit_to_axes, pca, Obb};
 use crate::error::{GeomError, Result};
 use crate::hull::{convex_hull, ConvexHull, Flat};
-
-/// Tolerance of trimesh's hemisphere rule.
-const HEMISPHERE_TOL: f64 = 1e-13;
 
 /// A face counts as turned towards a candidate normal when their dot product exceeds this.
 const SILHOUETTE_TOL: f64 = 1e-12;
@@ -257,28 +254,6 @@ fn frame_from_rectangle(
     }
 }
 
-/// trimesh's `ordered=True`: axes sorted by ascending extent (stable), all negated when the
-/// permutation is odd so the frame stays right-handed.
-pub(super) fn ordered(axes: Matrix3<f64>, extents: Vector3<f64>) -> Matrix3<f64> {
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&i, &j| extents[i].total_cmp(&extents[j]));
-    let odd = matches!(order, [0, 2, 1] | [1, 0, 2] | [2, 1, 0]);
-    let sign = if odd { -1.0 } else { 1.0 };
-    Matrix3::from_columns(&order.map(|k| axes.column(k) * sign))
-}
-
-/// trimesh's `vector_hemisphere`: flip so z > 0, or (z ≈ 0) y > 0, or (both ≈ 0) x > 0.
-pub(super) fn hemisphere(n: Vector3<f64>) -> Vector3<f64> {
-    let t = HEMISPHERE_TOL;
-    let flip =
-        n.z < -t || (n.z.abs() <= t && n.y < -t) || (n.z.abs() <= t && n.y.abs() <= t && n.x < -t);
-    if flip {
-        -n
-    } else {
-        n
-    }
-}
-
 /// An orthonormal basis `(e1, e2)` of the plane ⊥ `n` with `e1 × e2 = n` — trimesh's
 /// spherical-angle frame `Rz(θ)·Ry(φ)`, with the grid-free `n` itself as third axis.
 fn plane_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
@@ -287,38 +262,6 @@ fn plane_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     // Project out the (round-off) difference between the frame's third row and `n`.
     let e1 = (e1 - n * n.dot(&e1)).normalize();
     (e1, n.cross(&e1))
-}
-
-/// Convex hull of 2D points, counter-clockwise, no collinear points (Andrew's monotone chain).
-pub(super) fn hull_2d(points: &[Point2<f64>]) -> Vec<Point2<f64>> {
-    let mut pts: Vec<Point2<f64>> = points.to_vec();
-    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    pts.dedup();
-    if pts.len() < 3 {
-        return pts;
-    }
-    let cross = |o: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>| {
-        (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
-    };
-    let mut hull: Vec<Point2<f64>> = Vec::with_capacity(2 * pts.len());
-    for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &Point2<f64>>> = if pass == 0 {
-            Box::new(pts.iter())
-        } else {
-            Box::new(pts.iter().rev())
-        };
-        for p in iter {
-            while hull.len() >= start + 2
-                && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0
-            {
-                hull.pop();
-            }
-            hull.push(*p);
-        }
-        hull.pop();
-    }
-    hull
 }
 
 /// A rectangle: unit direction of its first side and the extents along it and its perpendicular.
@@ -444,60 +387,6 @@ mod tests {
                 "trial {trial}: {area} vs {brute}"
             );
         }
-    }
-
-    #[test]
-    fn hull_2d_is_ccw_without_collinear_points() {
-        let pts: Vec<Point2<f64>> = [
-            (0., 0.),
-            (1., 0.),
-            (2., 0.),
-            (2., 2.),
-            (0., 2.),
-            (1., 1.),
-            (0., 1.),
-        ]
-        .iter()
-        .map(|&(x, y)| Point2::new(x, y))
-        .collect();
-        let h = hull_2d(&pts);
-        assert_eq!(h.len(), 4);
-        let area: f64 = (0..4)
-            .map(|i| h[i].x * h[(i + 1) % 4].y - h[(i + 1) % 4].x * h[i].y)
-            .sum();
-        assert!(area > 0.0);
-    }
-
-    #[test]
-    fn ordered_keeps_a_proper_rotation() {
-        let axes = Matrix3::identity();
-        for ext in [
-            [3.0, 2.0, 1.0],
-            [1.0, 3.0, 2.0],
-            [2.0, 1.0, 3.0],
-            [1.0, 2.0, 3.0],
-        ] {
-            let r = ordered(axes, Vector3::from(ext));
-            assert!((r.determinant() - 1.0).abs() < 1e-12, "{ext:?}");
-        }
-        // (L, M, H) with H smallest → (−n, −b, −a), trimesh's typical case.
-        let r = ordered(axes, Vector3::new(3.0, 2.0, 1.0));
-        assert_eq!(r.column(0).into_owned(), -Vector3::z());
-        assert_eq!(r.column(2).into_owned(), -Vector3::x());
-    }
-
-    #[test]
-    fn hemisphere_rule() {
-        assert_eq!(hemisphere(Vector3::new(0.0, 0.0, -1.0)), Vector3::z());
-        assert_eq!(
-            hemisphere(Vector3::new(0.3, -1.0, 0.0)),
-            Vector3::new(-0.3, 1.0, 0.0)
-        );
-        assert_eq!(hemisphere(Vector3::new(-1.0, 0.0, 0.0)), Vector3::x());
-        assert_eq!(
-            hemisphere(Vector3::new(-1.0, -1.0, 0.1)),
-            Vector3::new(-1.0, -1.0, 0.1)
-        );
     }
 
     #[test]

@@ -12,6 +12,7 @@
 //! frame's 6D pose ([`Obb::transformed`]): the corner order is then the same in every frame.
 
 mod aabb;
+mod frames;
 mod min_volume;
 mod pca;
 mod trimesh;

@@ -25,13 +25,12 @@ use std::collections::{BTreeMap, HashMap};
 
 use nalgebra::{Matrix3, Point2, Point3, Vector2, Vector3};
 
-use super::min_volume::{hemisphere, hull_2d, ordered};
+use super::frames::{grid_key, hemisphere, hull_2d, ordered, spherical, spherical_frame};
 use super::{check_points, fit_to_axes, Obb};
 use crate::error::{GeomError, Result};
 use crate::hull::{convex_hull, Flat};
 
-/// trimesh's `angle_digits = 1`: normals are grouped on a grid of this many radians.
-pub const ANGLE_GRID_RAD: f64 = 0.1;
+pub use super::frames::ANGLE_GRID_RAD;
 
 /// A convex hull in qhull's terms, to run trimesh's search on qhull's own output.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -230,25 +229,6 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
     Ok(fit_to_axes(points, sorted))
 }
 
-/// trimesh's grid index of an angle: `round(angle / 0.1 − 1e-6)`, ties to even.
-pub(super) fn grid_key(angle: f64) -> i64 {
-    ((angle / ANGLE_GRID_RAD) - 1e-6).round_ties_even() as i64
-}
-
-/// Spherical angles of a unit vector as trimesh computes them.
-pub(super) fn spherical(n: &Vector3<f64>) -> (f64, f64) {
-    let u = n * (1.0 / n.norm());
-    let u = u.map(|c| if c.abs() < 1e-8 { 0.0 } else { c });
-    (u.y.atan2(u.x), u.z.clamp(-1.0, 1.0).acos())
-}
-
-/// trimesh's projection `M` for angles (θ, φ): rows `e1, e2, n`, `M·n = +z`.
-pub(super) fn spherical_frame(theta: f64, phi: f64) -> Matrix3<f64> {
-    let (st, ct) = theta.sin_cos();
-    let (sp, cp) = phi.sin_cos();
-    Matrix3::new(cp * ct, cp * st, -sp, -st, ct, 0.0, sp * ct, sp * st, cp)
-}
-
 fn range(points: &[Vector2<f64>], d: &Vector2<f64>) -> f64 {
     let (lo, hi) = points
         .iter()
@@ -262,25 +242,6 @@ fn range(points: &[Vector2<f64>], d: &Vector2<f64>) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn spherical_frame_maps_the_normal_to_z() {
-        for (theta, phi) in [
-            (0.3, 1.1),
-            (-2.0, 0.2),
-            (0.0, 0.0),
-            (1.0, std::f64::consts::FRAC_PI_2),
-        ] {
-            let m = spherical_frame(theta, phi);
-            let n = m.row(2).transpose();
-            assert!((m * n - Vector3::z()).norm() < 1e-12);
-            assert!((m.determinant() - 1.0).abs() < 1e-12);
-            let (t2, p2) = spherical(&n);
-            if phi > 0.0 {
-                assert!((t2 - theta).abs() < 1e-9 && (p2 - phi).abs() < 1e-9);
-            }
-        }
-    }
 
     #[test]
     fn block_box_and_bad_hulls() {

@@ -8,119 +8,15 @@ use burn::nn::PaddingConfig2d;
 use rayon::prelude::*;
 
 use super::dense::values;
+use super::kernels::{bias_residual_relu, matmul};
+use super::kernels::{Image, Workspace};
 use super::winograd::Winograd;
 use crate::ModelError;
 
-/// Products smaller than this many multiply-adds run on one thread.
-const PARALLEL_MACS: usize = 1 << 20;
 /// Floats in one block of the im2col matrix (256 KiB: it stays in a core's L2 cache).
 const COLS_BLOCK: usize = 1 << 16;
 /// Output positions per block, at least.
 const MIN_BLOCK: usize = 32;
-
-/// One image, channels first: `data[(c · h + y) · w + x]`.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Image {
-    pub c: usize,
-    pub h: usize,
-    pub w: usize,
-    pub data: Vec<f32>,
-}
-
-impl Image {
-    fn plane(&self, c: usize) -> &[f32] {
-        &self.data[c * self.h * self.w..(c + 1) * self.h * self.w]
-    }
-}
-
-/// Buffers kept between layers and between calls (activations no longer needed), so that layers
-/// do not allocate, zero and page-fault megabytes afresh.
-#[derive(Debug, Default)]
-pub(crate) struct Workspace {
-    free: Vec<Vec<f32>>,
-}
-
-impl Workspace {
-    /// A buffer of `len` values for a layer that writes every one of them: a reused buffer
-    /// keeps its old values (only growth is zeroed), which saves a pass over memory per layer.
-    pub fn take(&mut self, len: usize) -> Vec<f32> {
-        let fits = self.free.iter().position(|v| v.capacity() >= len);
-        let mut v = match fits {
-            Some(i) => self.free.swap_remove(i),
-            None => self.free.pop().unwrap_or_default(),
-        };
-        v.truncate(len);
-        v.resize(len, 0.0);
-        v
-    }
-
-    /// Returns an image's buffer for reuse.
-    pub fn give(&mut self, image: Image) {
-        self.give_buffer(image.data);
-    }
-
-    /// Returns a buffer for reuse.
-    pub fn give_buffer(&mut self, buffer: Vec<f32>) {
-        self.free.push(buffer);
-    }
-}
-
-/// `c = a · b` for row-major `a` (`m×k`), `b` (`k×n`) and `c` (`m×n`).
-/// `parallel`: on all rayon threads (when large enough).
-pub(crate) fn matmul(
-    a: &[f32],
-    b: &[f32],
-    c: &mut [f32],
-    m: usize,
-    k: usize,
-    n: usize,
-    parallel: bool,
-) {
-    assert!(a.len() == m * k && b.len() == k * n && c.len() == m * n);
-    let parallelism = if parallel && m * n * k >= PARALLEL_MACS {
-        gemm::Parallelism::Rayon(rayon::current_num_threads())
-    } else {
-        gemm::Parallelism::None
-    };
-    // SAFETY: the assert above keeps every element gemm touches in bounds: `a` is read at
-    // `i·k + p`, `b` at `p·n + j` and `c` written at `i·n + j` for i < m, j < n, p < k (column
-    // stride 1, row strides k and n); `c` does not alias `a` or `b` (it is borrowed mutably).
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            c.as_mut_ptr(),
-            1,
-            n as isize,
-            false,
-            a.as_ptr(),
-            1,
-            k as isize,
-            b.as_ptr(),
-            1,
-            n as isize,
-            0.0,
-            1.0,
-            false,
-            false,
-            false,
-            parallelism,
-        );
-    }
-}
-
-/// `relu?(row + bias + residual?)` in place: a convolution's epilogue on a run of one output
-/// channel.
-pub(crate) fn bias_residual_relu(row: &mut [f32], bias: f32, residual: Option<&[f32]>, relu: bool) {
-    match residual {
-        Some(r) => row.iter_mut().zip(r).for_each(|(v, &r)| *v += bias + r),
-        None => row.iter_mut().for_each(|v| *v += bias),
-    }
-    if relu {
-        row.iter_mut().for_each(|v| *v = v.max(0.0));
-    }
-}
 
 /// Symmetric padding `(rows, columns)` of an explicit Burn padding.
 fn padding(p: &PaddingConfig2d) -> Result<[usize; 2], ModelError> {
@@ -492,21 +388,5 @@ mod tests {
             .unwrap()
             .forward(&x, &mut Workspace::default());
         assert_eq!(max_err(&got.data, &want), 0.0);
-    }
-
-    #[test]
-    fn matmul_is_row_major() {
-        // [[1, 2], [3, 4], [5, 6]] · [[1, 0, 2], [0, 1, 3]]
-        let mut c = vec![0.0; 9];
-        matmul(
-            &[1., 2., 3., 4., 5., 6.],
-            &[1., 0., 2., 0., 1., 3.],
-            &mut c,
-            3,
-            2,
-            3,
-            false,
-        );
-        assert_eq!(c, vec![1., 2., 8., 3., 4., 18., 5., 6., 28.]);
     }
 }

@@ -3,8 +3,9 @@
 
 use std::sync::Mutex;
 
-use super::conv2d::{ConvLayer, Image, MaxPool, Workspace};
+use super::conv2d::{ConvLayer, MaxPool};
 use super::dense::Dense;
+use super::kernels::{Image, Workspace};
 use crate::resnet::{Block, ResNet};
 use crate::ModelError;
 

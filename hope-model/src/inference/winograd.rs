@@ -11,7 +11,7 @@
 
 use rayon::prelude::*;
 
-use super::conv2d::{bias_residual_relu, matmul, Image, Workspace};
+use super::kernels::{bias_residual_relu, matmul, Image, Workspace};
 
 /// Positions in a transformed tile.
 const XI: usize = 16;
