@@ -1,96 +1,24 @@
 //! `.npy` files as the official HOPE-Net code reads them: `images-{split}.npy` (numpy unicode
-//! strings), `points2d-{split}.npy` (N×29×2 float64) and `points3d-{split}.npy` (N×29×3 float64).
-//! Version 1.0 headers, little-endian, C order; written atomically. An empty split is written as
-//! numpy writes `np.array([])`: shape `(0,)`, float64.
+//! strings), `points2d-{split}.npy` (N×29×2 float64) and `points3d-{split}.npy` (N×29×3 float64),
+//! written atomically. An empty split is written as numpy writes `np.array([])`: shape `(0,)`,
+//! float64. The format itself (read and written) is hope-pickle's [`hope_pickle::npy`], the one
+//! `.npy` reader of the workspace: either byte order, C or Fortran order, numbers, bools and
+//! unicode strings.
 
 use std::path::{Path, PathBuf};
 
 use crate::error::{DataError, Result};
 
-const MAGIC: &[u8] = b"\x93NUMPY";
-
-fn header(descr: &str, shape: &[usize]) -> Vec<u8> {
-    let dims = match shape {
-        [n] => format!("({n},)"),
-        _ => format!(
-            "({})",
-            shape
-                .iter()
-                .map(|d| d.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-    };
-    let mut dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {dims}, }}");
-    // Pad with spaces so that magic + version + length + dict + '\n' is a multiple of 64.
-    let unpadded = MAGIC.len() + 2 + 2 + dict.len() + 1;
-    dict.push_str(&" ".repeat((64 - unpadded % 64) % 64));
-    dict.push('\n');
-    let mut out = MAGIC.to_vec();
-    out.extend([1u8, 0]);
-    out.extend((dict.len() as u16).to_le_bytes());
-    out.extend(dict.as_bytes());
-    out
-}
-
-/// Bytes of a float64 array of the given shape (row-major data).
-pub fn f64_array_bytes(shape: &[usize], data: &[f64]) -> Vec<u8> {
-    debug_assert_eq!(shape.iter().product::<usize>(), data.len());
-    let mut out = header("<f8", shape);
-    out.reserve(data.len() * 8);
-    for v in data {
-        out.extend(v.to_le_bytes());
-    }
-    out
-}
-
-/// Bytes of a float32 array (values rounded to f32).
-pub fn f32_array_bytes(shape: &[usize], data: &[f64]) -> Vec<u8> {
-    debug_assert_eq!(shape.iter().product::<usize>(), data.len());
-    let mut out = header("<f4", shape);
-    for v in data {
-        out.extend((*v as f32).to_le_bytes());
-    }
-    out
-}
-
-/// Bytes of a 1-D bool array.
-pub fn bool_array_bytes(flags: &[bool]) -> Vec<u8> {
-    let mut out = header("|b1", &[flags.len()]);
-    out.extend(flags.iter().map(|&b| u8::from(b)));
-    out
-}
-
-/// Bytes of a 1-D numpy unicode array (`<U{max chars}`), as `np.array(list_of_str)` makes it.
-pub fn unicode_array_bytes(strings: &[String]) -> Vec<u8> {
-    if strings.is_empty() {
-        return f64_array_bytes(&[0], &[]);
-    }
-    let width = strings
-        .iter()
-        .map(|s| s.chars().count())
-        .max()
-        .unwrap_or(0)
-        .max(1);
-    let mut out = header(&format!("<U{width}"), &[strings.len()]);
-    for s in strings {
-        let n = s.chars().count();
-        for c in s.chars() {
-            out.extend((c as u32).to_le_bytes());
-        }
-        out.extend(std::iter::repeat_n(0u8, 4 * (width - n)));
-    }
-    out
-}
+pub use hope_pickle::npy::{bool_npy, f32_npy, f64_npy, read_npy, strings_npy, Npy, NpyError};
 
 /// Bytes of an N×29×`dim` points array (float32 when `single`); an empty split as numpy writes
 /// `np.array([])`.
 pub fn points_bytes(n: usize, dim: usize, values: &[f64], single: bool) -> Vec<u8> {
     let nodes = hope_geom::skeleton::NUM_NODES;
     match (n, single) {
-        (0, _) => f64_array_bytes(&[0], &[]),
-        (_, true) => f32_array_bytes(&[n, nodes, dim], values),
-        (_, false) => f64_array_bytes(&[n, nodes, dim], values),
+        (0, _) => f64_npy(&[0], &[]),
+        (_, true) => f32_npy(&[n, nodes, dim], values),
+        (_, false) => f64_npy(&[n, nodes, dim], values),
     }
 }
 
@@ -106,7 +34,7 @@ pub fn write_split(
 ) -> Result<Vec<PathBuf>> {
     let n = images.len();
     let files = [
-        (format!("images-{split}.npy"), unicode_array_bytes(images)),
+        (format!("images-{split}.npy"), strings_npy(images)),
         (
             format!("points2d-{split}.npy"),
             points_bytes(n, 2, points2d, single[0]),
@@ -199,135 +127,50 @@ impl HopeSplit {
     }
 }
 
-/// Parses a v1/v2/v3 header: (descr, fortran, shape, data offset).
-fn parse_header(bytes: &[u8], path: &Path) -> Result<(String, bool, Vec<usize>, usize)> {
-    let bad = |m: &str| DataError::invalid(path, format!("not a valid .npy file: {m}"));
-    if bytes.len() < 10 || &bytes[..6] != MAGIC {
-        return Err(bad("no magic"));
-    }
-    let (len, start) = match bytes[6] {
-        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
-        2 | 3 if bytes.len() >= 12 => (
-            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
-            12,
-        ),
-        v => return Err(bad(&format!("version {v}"))),
-    };
-    let dict = bytes
-        .get(start..start + len)
-        .ok_or_else(|| bad("header longer than the file"))?;
-    let dict = std::str::from_utf8(dict).map_err(|_| bad("header is not text"))?;
-    let field = |key: &str| -> Option<&str> {
-        let at = dict.find(&format!("'{key}':"))? + key.len() + 3;
-        Some(dict[at..].trim_start())
-    };
-    let descr = field("descr")
-        .and_then(|s| s.strip_prefix('\'')?.split('\'').next())
-        .ok_or_else(|| bad("no descr"))?;
-    let fortran = field("fortran_order").is_some_and(|s| s.starts_with("True"));
-    let shape_text = field("shape")
-        .and_then(|s| s.strip_prefix('(')?.split(')').next())
-        .ok_or_else(|| bad("no shape"))?;
-    let shape = shape_text
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(|s| s.parse::<usize>().map_err(|_| bad("shape")))
-        .collect::<Result<Vec<_>>>()?;
-    Ok((descr.to_string(), fortran, shape, start + len))
+/// Reads a `.npy` file.
+pub fn read(path: &Path) -> Result<Npy> {
+    let bytes = std::fs::read(path).map_err(DataError::io(path))?;
+    read_npy(&bytes).map_err(|e| DataError::invalid(path, e.to_string()))
 }
 
-fn read_f64(path: &Path) -> Result<(Vec<usize>, Vec<f64>)> {
-    let bytes = std::fs::read(path).map_err(DataError::io(path))?;
-    let (descr, fortran, shape, offset) = parse_header(&bytes, path)?;
-    let size = match descr.as_str() {
-        "<f8" => 8,
-        "<f4" => 4,
-        _ => 0,
-    };
-    if size == 0 || fortran {
-        let order = if fortran { " (Fortran order)" } else { "" };
-        return Err(DataError::invalid(
-            path,
-            format!("expected little-endian float64 or float32 in C order, got '{descr}'{order}"),
-        ));
-    }
-    let count = shape
-        .iter()
-        .try_fold(1usize, |a, &d| a.checked_mul(d))
-        .ok_or_else(|| DataError::invalid(path, "shape overflows"))?;
-    let data = &bytes[offset..];
-    if Some(data.len()) != count.checked_mul(size) {
-        let needed = count.saturating_mul(size);
-        return Err(DataError::invalid(
-            path,
-            format!(
-                "shape {shape:?} needs {needed} data bytes, the file has {}",
-                data.len()
-            ),
-        ));
-    }
-    let values = if size == 8 {
-        data.chunks_exact(8)
-            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
-            .collect()
-    } else {
-        data.chunks_exact(4)
-            .map(|c| f64::from(f32::from_le_bytes(c.try_into().expect("4 bytes"))))
-            .collect()
-    };
-    Ok((shape, values))
-}
-
-/// Reads a 1-D numpy unicode array (`<U…`, e.g. `images-*.npy`); an empty float64 array (what
-/// numpy writes for an empty list) reads as no string.
-pub fn read_strings(path: &Path) -> Result<Vec<String>> {
-    let bytes = std::fs::read(path).map_err(DataError::io(path))?;
-    let (descr, _, shape, offset) = parse_header(&bytes, path)?;
-    if descr == "<f8" && shape == [0] {
-        return Ok(Vec::new());
-    }
-    let width: usize = descr
-        .strip_prefix("<U")
-        .and_then(|w| w.parse().ok())
-        .ok_or_else(|| {
-            DataError::invalid(
+/// Reads a float array (float32 or float64, either byte order, C or Fortran order) as its shape
+/// and its values in C order.
+pub fn read_f64(path: &Path) -> Result<(Vec<usize>, Vec<f64>)> {
+    match read(path)? {
+        Npy::Array(a) if a.dtype.kind == 'f' && matches!(a.dtype.size, 4 | 8) => {
+            Ok((a.shape.clone(), a.to_f64_c_order()))
+        }
+        other => {
+            let descr = match &other {
+                Npy::Array(a) => a.dtype.str(),
+                Npy::Strings { .. } => "a unicode string array".into(),
+            };
+            Err(DataError::invalid(
                 path,
-                format!("expected a unicode string array ('<U…'), got '{descr}'"),
-            )
-        })?;
-    let [n] = shape[..] else {
-        return Err(DataError::invalid(
+                format!("expected float32 or float64 values, got {descr}"),
+            ))
+        }
+    }
+}
+
+/// Reads a 1-D numpy unicode array (`images-*.npy`); an empty float64 array (what numpy writes
+/// for an empty list) reads as no string.
+pub fn read_strings(path: &Path) -> Result<Vec<String>> {
+    match read(path)? {
+        Npy::Strings { shape, values } if shape.len() == 1 => Ok(values),
+        Npy::Strings { shape, .. } => Err(DataError::invalid(
             path,
             format!("expected a 1-D array, got shape {shape:?}"),
-        ));
-    };
-    let data = &bytes[offset..];
-    if Some(data.len()) != n.checked_mul(width).and_then(|v| v.checked_mul(4)) {
-        return Err(DataError::invalid(
+        )),
+        Npy::Array(a) if a.shape == [0] => Ok(Vec::new()),
+        Npy::Array(a) => Err(DataError::invalid(
             path,
             format!(
-                "{n} strings of {width} chars need {} bytes, the file has {}",
-                n * width * 4,
-                data.len()
+                "expected a unicode string array ('<U…'), got '{}'",
+                a.dtype.str()
             ),
-        ));
+        )),
     }
-    data.chunks_exact(4 * width.max(1))
-        .enumerate()
-        .map(|(i, chunk)| {
-            chunk
-                .chunks_exact(4)
-                .map(|c| u32::from_le_bytes(c.try_into().expect("4 bytes")))
-                .take_while(|&c| c != 0)
-                .map(|c| {
-                    char::from_u32(c).ok_or_else(|| {
-                        DataError::invalid(path, format!("string {i}: invalid code point {c:#x}"))
-                    })
-                })
-                .collect()
-        })
-        .collect()
 }
 
 #[cfg(test)]
@@ -342,9 +185,9 @@ mod tests {
         let p3: Vec<f64> = (0..2 * 29 * 3).map(|v| v as f64 * 0.5).collect();
         let [a, b, c] = HopeSplit::paths(&dir, "train");
         for (path, bytes) in [
-            (&a, unicode_array_bytes(&imgs)),
-            (&b, f64_array_bytes(&[2, 29, 2], &p2)),
-            (&c, f64_array_bytes(&[2, 29, 3], &p3)),
+            (&a, strings_npy(&imgs)),
+            (&b, f64_npy(&[2, 29, 2], &p2)),
+            (&c, f64_npy(&[2, 29, 3], &p3)),
         ] {
             assert_eq!((bytes[8] as usize + 10) % 64, 0);
             write_atomic(path, &bytes).unwrap();
@@ -357,11 +200,11 @@ mod tests {
         );
         // Empty split, as np.array([]).
         for path in HopeSplit::paths(&dir, "val") {
-            write_atomic(&path, &unicode_array_bytes(&[])).unwrap();
+            write_atomic(&path, &strings_npy(&[])).unwrap();
         }
         assert!(HopeSplit::load(&dir, "val").unwrap().is_empty());
         // A lying shape is caught.
-        let mut bytes = f64_array_bytes(&[2, 29, 2], &p2);
+        let mut bytes = f64_npy(&[2, 29, 2], &p2);
         bytes.truncate(bytes.len() - 8);
         write_atomic(&b, &bytes).unwrap();
         assert!(HopeSplit::load(&dir, "train")

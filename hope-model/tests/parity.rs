@@ -24,9 +24,11 @@ fn fixture(name: &str) -> PathBuf {
 
 fn npy(name: &str) -> (Vec<f32>, Vec<usize>) {
     let bytes = std::fs::read(fixture(name)).unwrap();
-    let arr = npyz::NpyFile::new(&bytes[..]).unwrap();
-    let shape = arr.shape().iter().map(|&d| d as usize).collect();
-    (arr.into_vec::<f32>().unwrap(), shape)
+    let hope_pickle::npy::Npy::Array(a) = hope_pickle::npy::read_npy(&bytes).unwrap() else {
+        panic!("{name}: not a numeric array")
+    };
+    let values = a.to_f64_c_order().into_iter().map(|v| v as f32).collect();
+    (values, a.shape)
 }
 
 fn tensor<const D: usize>(name: &str, dev: &Device) -> Tensor<D> {

@@ -17,6 +17,7 @@
 
 mod dict;
 mod latin1;
+pub mod npy;
 mod value;
 mod vm;
 mod writer;

@@ -139,24 +139,7 @@ impl NdArray {
         if !self.fortran || self.shape.len() < 2 {
             return raw;
         }
-        // Fortran: element with C index (i0, …, ik) is at Σ i_j · Π_{l<j} shape_l.
-        let mut out = vec![0.0; n];
-        let mut idx = vec![0usize; self.shape.len()];
-        for (c, slot) in out.iter_mut().enumerate() {
-            let mut rem = c;
-            for d in (0..self.shape.len()).rev() {
-                idx[d] = rem % self.shape[d];
-                rem /= self.shape[d];
-            }
-            let mut f = 0;
-            let mut stride = 1;
-            for d in 0..self.shape.len() {
-                f += idx[d] * stride;
-                stride *= self.shape[d];
-            }
-            *slot = raw[f];
-        }
-        out
+        crate::npy::fortran_to_c(&raw, &self.shape)
     }
 }
 

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use hope_data::npy::{f64_array_bytes, read_strings, write_atomic};
+use hope_data::npy::{f64_npy, read_strings, write_atomic};
 use hope_model::burn::prelude::*;
 use hope_model::checkpoint::{load_checkpoint, Model, ModelConfig};
 use hope_model::inference::{GraphUNetInference, HopeNetInference, HopeNetPrediction};
@@ -260,7 +260,7 @@ pub fn image_paths(list: &Path, root: Option<&Path>) -> Result<Vec<PathBuf>> {
 /// Writes `values` (`frames × 29 × dim`) as float64 `.npy`, atomically.
 pub fn write_points(path: &Path, frames: usize, dim: usize, values: &[f32]) -> Result<()> {
     let v: Vec<f64> = values.iter().map(|&x| f64::from(x)).collect();
-    write_atomic(path, &f64_array_bytes(&[frames, NODES, dim], &v))?;
+    write_atomic(path, &f64_npy(&[frames, NODES, dim], &v))?;
     Ok(())
 }
 

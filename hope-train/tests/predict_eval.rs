@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use hope_data::npy::{f64_array_bytes, unicode_array_bytes, write_atomic};
+use hope_data::npy::{f64_npy, strings_npy, write_atomic};
 use hope_eval::Alignment;
 use hope_model::resnet::ResNetDepth;
 use hope_train::eval::{evaluate_checkpoint, EvalOptions};
@@ -17,29 +17,15 @@ fn fixture(name: &str) -> PathBuf {
 }
 
 fn npy_f32(name: &str) -> Vec<f64> {
-    let bytes = std::fs::read(fixture(name)).unwrap();
-    let arr = npyz::NpyFile::new(&bytes[..]).unwrap();
-    arr.into_vec::<f32>()
-        .unwrap()
-        .into_iter()
-        .map(f64::from)
-        .collect()
+    hope_data::npy::read_f64(&fixture(name)).unwrap().1
 }
 
 fn write_split(dir: &Path, images: &[String], p2: &[f64], p3: &[f64]) {
     std::fs::create_dir_all(dir).unwrap();
     let n = images.len();
-    write_atomic(&dir.join("images-test.npy"), &unicode_array_bytes(images)).unwrap();
-    write_atomic(
-        &dir.join("points2d-test.npy"),
-        &f64_array_bytes(&[n, 29, 2], p2),
-    )
-    .unwrap();
-    write_atomic(
-        &dir.join("points3d-test.npy"),
-        &f64_array_bytes(&[n, 29, 3], p3),
-    )
-    .unwrap();
+    write_atomic(&dir.join("images-test.npy"), &strings_npy(images)).unwrap();
+    write_atomic(&dir.join("points2d-test.npy"), &f64_npy(&[n, 29, 2], p2)).unwrap();
+    write_atomic(&dir.join("points3d-test.npy"), &f64_npy(&[n, 29, 3], p3)).unwrap();
 }
 
 fn options(dir: &Path, checkpoint: &str, model: ModelKind, noise: Vec<f64>) -> EvalOptions {

@@ -26,7 +26,7 @@ use std::path::Path;
 use anyhow::Context;
 use hope_data::fpha::synth::{write_tree, SynthConfig, SynthImages};
 use hope_data::fpha::{check, Part, SplitKind};
-use hope_data::npy::{f64_array_bytes, write_atomic};
+use hope_data::npy::{f64_npy, write_atomic};
 use hope_eval::Alignment;
 use hope_geom::ObbMethod;
 
@@ -141,8 +141,7 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         .map(|v| v + NOISE_MM * gauss())
         .collect();
     let pred_path = out.join("prediction-test.npy");
-    write_atomic(&pred_path, &f64_array_bytes(&[n, 29, 3], &pred))
-        .context("writing the prediction")?;
+    write_atomic(&pred_path, &f64_npy(&[n, 29, 3], &pred)).context("writing the prediction")?;
     let scored = crate::score::score(&ScoreArgs {
         pred: pred_path,
         gt: npy.join("points3d-test.npy"),

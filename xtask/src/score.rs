@@ -141,19 +141,10 @@ pub fn score(args: &ScoreArgs) -> anyhow::Result<serde_json::Value> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use npyz::WriterBuilder;
 
-    fn write_npy(path: &Path, shape: &[u64], data: &[f32]) {
-        let mut out = Vec::new();
-        let mut w = npyz::WriteOptions::new()
-            .default_dtype()
-            .shape(shape)
-            .writer(&mut out)
-            .begin_nd()
-            .unwrap();
-        w.extend(data.iter().copied()).unwrap();
-        w.finish().unwrap();
-        std::fs::write(path, out).unwrap();
+    fn write_npy(path: &Path, shape: &[usize], data: &[f32]) {
+        let values: Vec<f64> = data.iter().map(|&v| f64::from(v)).collect();
+        std::fs::write(path, hope_data::npy::f32_npy(shape, &values)).unwrap();
     }
 
     #[test]

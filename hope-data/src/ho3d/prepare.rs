@@ -14,7 +14,7 @@ use super::annotate::{annotate, corner_consistency};
 use super::meta::Meta;
 use super::{Index, Subset, VAL_SEQUENCE};
 use crate::error::{DataError, Result};
-use crate::npy::{bool_array_bytes, write_atomic, write_split};
+use crate::npy::{bool_npy, write_atomic, write_split};
 use crate::part::Part;
 use crate::pickle;
 use crate::prepared::{Export, Skipped};
@@ -230,7 +230,7 @@ impl Export for Prepared {
                 [d.single_2d, d.single],
             )?);
             let path = dir.join(format!("wrist_only-{}.npy", part.name()));
-            write_atomic(&path, &bool_array_bytes(&d.wrist_only))?;
+            write_atomic(&path, &bool_npy(&d.wrist_only))?;
             written.push(path);
         }
         Ok(written)
