@@ -38,22 +38,27 @@ fn decode(c: &mut Criterion) {
         ),
         |b| {
             b.iter(|| {
-                (0..FILES)
-                    .map(|_| from_slice(std::hint::black_box(&real)).unwrap())
-                    .count()
+                for _ in 0..FILES {
+                    std::hint::black_box(from_slice(std::hint::black_box(&real)).unwrap());
+                }
             })
         },
     );
     group.bench_function(
         format!("decode {FILES} synthetic HO-3D metas (~{mean} B)"),
-        |b| b.iter(|| files.iter().map(|f| from_slice(f).unwrap()).count()),
+        |b| {
+            b.iter(|| {
+                for f in &files {
+                    std::hint::black_box(from_slice(f).unwrap());
+                }
+            })
+        },
     );
     group.bench_function(format!("decode + read fields, {FILES} metas"), |b| {
         b.iter(|| {
-            files
-                .iter()
-                .map(|f| Meta::from_value(&from_slice(f).unwrap()).unwrap())
-                .count()
+            for f in &files {
+                std::hint::black_box(Meta::from_value(&from_slice(f).unwrap()).unwrap());
+            }
         })
     });
     group.finish();

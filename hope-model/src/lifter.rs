@@ -29,6 +29,8 @@ impl LifterConfig {
 }
 
 /// A 2D → 3D network.
+// One per network: boxing a Burn module would only add an indirection.
+#[allow(clippy::large_enum_variant)]
 #[derive(Module, Debug)]
 pub enum Lifter {
     /// See [`GraphUNet`].

@@ -134,9 +134,7 @@ fn a_burnpack_tensor_whose_shape_disagrees_with_its_bytes_is_refused() {
     bytes[at + 4] = 0xff;
     std::fs::write(&path, &bytes).unwrap();
     let dev = Device::flex();
-    let err = load_checkpoint(&path, &ModelConfig::graph_unet(), &dev)
-        .err()
-        .expect("refused");
+    let err = load_checkpoint(&path, &ModelConfig::graph_unet(), &dev).expect_err("refused");
     assert!(
         matches!(err, ModelError::Read { .. } | ModelError::Mismatch { .. }),
         "{err}"

@@ -194,7 +194,7 @@ pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
         let pred = Keypoints::new(values, [n, NODES, 3])?;
         let aligned = align(&pred, &gt, o.align, JointOrder::Hope)?;
         let measures = evaluate(&aligned, &gt, None, &range)?;
-        let pcp_curve = pcp(&aligned, &gt, None, &PcpConfig::new(range.clone()))?;
+        let pcp_curve = pcp(&aligned, &gt, None, &PcpConfig::new(range))?;
         first_aligned.get_or_insert(aligned);
         results.push(MethodResult {
             name: method,

@@ -409,23 +409,23 @@ impl<'a> Run<'a> {
         p.global_epoch += 1;
         let stage_done = p.epoch == sc.epochs;
         let every = self.config.val_every;
-        let validation = if self.val.frames > 0 && every > 0 && (p.epoch % every == 0 || stage_done)
-        {
-            let (px, mm) = match &self.config.normalization {
-                Some(n) => (n.scale2d, n.scale3d * self.config.mm_per_unit),
-                None => (1.0, self.config.mm_per_unit),
+        let validation =
+            if self.val.frames > 0 && every > 0 && (p.epoch.is_multiple_of(every) || stage_done) {
+                let (px, mm) = match &self.config.normalization {
+                    Some(n) => (n.scale2d, n.scale3d * self.config.mm_per_unit),
+                    None => (1.0, self.config.mm_per_unit),
+                };
+                validate(
+                    self.model(),
+                    &self.val,
+                    sc.stage,
+                    self.config.image_size,
+                    px,
+                    mm,
+                )?
+            } else {
+                Validation::default()
             };
-            validate(
-                self.model(),
-                &self.val,
-                sc.stage,
-                self.config.image_size,
-                px,
-                mm,
-            )?
-        } else {
-            Validation::default()
-        };
         let p = &mut self.progress;
         let sums = std::mem::take(&mut p.epoch_sums);
         let row = MetricsRow {
@@ -473,7 +473,12 @@ impl<'a> Run<'a> {
                 &self.progress,
             )?;
         }
-        if stage_done || self.progress.epoch % self.config.checkpoint_every == 0 {
+        if stage_done
+            || self
+                .progress
+                .epoch
+                .is_multiple_of(self.config.checkpoint_every)
+        {
             let optimizer = (!stage_done).then_some(opt);
             let last = out.join(LAST);
             state::save(&last, self.model(), optimizer, self.config, &self.progress)?;

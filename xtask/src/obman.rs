@@ -41,7 +41,11 @@ pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Prepared> {
     })?;
     bar.finish_and_clear();
     for part in Part::ALL {
-        println!("{:<5} {:>7} frames", part.name(), p.parts[&part].0.len());
+        println!(
+            "{:<5} {:>7} frames",
+            part.name(),
+            p.parts[&part].images.len()
+        );
     }
     println!("{} models", p.models.len());
     finish_prepare(&p, &a.out)?;

@@ -275,6 +275,8 @@ fn gray_jpeg() -> Result<Vec<u8>> {
 }
 
 /// How a sequence moves: the scripted hand of the placeholder trees, or rendered grasps.
+// One per sequence, never in a collection: the size difference costs nothing.
+#[allow(clippy::large_enum_variant)]
 enum Motion {
     Scripted {
         phase: f64,

@@ -59,19 +59,18 @@ pub fn rest_corners_vs_model(
         .reduce(f64::max)
 }
 
-/// The 29 nodes of a frame: `(points3d, points2d, wrist_only, points3d float32, points2d float32)`.
-pub fn annotate(
-    meta: &Meta,
-) -> std::result::Result<
-    (
-        [[f64; 3]; NUM_NODES],
-        [[f64; 2]; NUM_NODES],
-        bool,
-        bool,
-        bool,
-    ),
-    String,
-> {
+/// A frame's 29 nodes as [`annotate`] computes them: `(points3d, points2d, wrist_only, points3d
+/// float32, points2d float32)`.
+pub type FrameNodes = (
+    [[f64; 3]; NUM_NODES],
+    [[f64; 2]; NUM_NODES],
+    bool,
+    bool,
+    bool,
+);
+
+/// The 29 nodes of a frame, or why it has none (a needed field is missing or `None`).
+pub fn annotate(meta: &Meta) -> std::result::Result<FrameNodes, String> {
     let missing: Vec<&str> = [
         ("camMat", meta.cam_mat.is_none()),
         ("handJoints3D", meta.hand_joints.is_none()),

@@ -51,7 +51,7 @@ fn field(v: &Value, key: &str, shapes: &[&[usize]]) -> Result<Option<Field>, Met
     match v.get(key) {
         None | Some(Value::None) => Ok(None),
         Some(Value::Array(a)) => {
-            if !shapes.iter().any(|s| *s == a.shape.as_slice()) {
+            if !shapes.contains(&a.shape.as_slice()) {
                 return Err(format!(
                     "'{key}': expected shape {}, got {:?}",
                     shapes

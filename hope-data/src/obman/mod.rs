@@ -20,7 +20,7 @@ pub use self::annotate::annotate;
 pub use self::check::{check, CheckReport};
 pub use self::index::{Frame, Index};
 pub use self::meta::{local_model_path, Meta};
-pub use self::prepare::{prepare, prepare_tree, PrepareOptions, Prepared};
+pub use self::prepare::{prepare, prepare_tree, PartData, PrepareOptions, Prepared};
 pub use self::synth::{write_tree, SynthConfig, SynthReport};
 
 /// The folder of the ShapeNet release inside `obj_path`.

@@ -26,14 +26,25 @@ pub struct Prepared {
     pub shapenet: PathBuf,
     /// The options the frames were prepared with.
     pub options: PrepareOptions,
-    /// Per part: images, points2d (N×29×2 px), points3d (N×29×3 m, camera frame).
-    pub parts: BTreeMap<Part, (Vec<String>, Vec<f64>, Vec<f64>)>,
+    /// Train, val and test arrays.
+    pub parts: BTreeMap<Part, PartData>,
     /// Frames skipped, with reasons (missing model, unreadable meta).
     pub skipped: Vec<Skipped>,
     /// Largest |projected joints − coords_2d|, px.
     pub joints_2d_check_px: Option<f64>,
     /// Models used.
     pub models: BTreeMap<PathBuf, [Point3<f64>; 8]>,
+}
+
+/// The arrays of one split part.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PartData {
+    /// RGB paths (`<root>/<part>/rgb/<id>.jpg`).
+    pub images: Vec<String>,
+    /// N×29×2 px, ObMan's 256×256 image.
+    pub points2d: Vec<f64>,
+    /// N×29×3 metres, camera frame (OpenCV axes).
+    pub points3d: Vec<f64>,
 }
 
 /// Options of [`prepare`].
@@ -124,10 +135,10 @@ pub fn prepare(
                 .fold(0.0, f64::max);
             out.joints_2d_check_px = Some(out.joints_2d_check_px.map_or(d, |m: f64| m.max(d)));
         }
-        let (images, points2d, points3d) = out.parts.get_mut(&f.part).expect("every part");
-        images.push(f.rgb.to_string_lossy().into_owned());
-        points3d.extend(p3.iter().flatten());
-        points2d.extend(p2.iter().flatten());
+        let d = out.parts.get_mut(&f.part).expect("every part");
+        d.images.push(f.rgb.to_string_lossy().into_owned());
+        d.points3d.extend(p3.iter().flatten());
+        d.points2d.extend(p2.iter().flatten());
     }
     Ok(out)
 }
@@ -152,7 +163,7 @@ pub fn prepare_tree(
 
 impl Export for Prepared {
     fn kept(&self, part: Part) -> usize {
-        self.parts.get(&part).map_or(0, |d| d.0.len())
+        self.parts.get(&part).map_or(0, |d| d.images.len())
     }
 
     fn skipped(&self) -> &[Skipped] {
@@ -180,13 +191,13 @@ impl Export for Prepared {
     /// Writes `images-`, `points2d-`, `points3d-{part}.npy`.
     fn write_npy(&self, dir: &Path) -> Result<Vec<PathBuf>> {
         let mut written = Vec::new();
-        for (part, (images, p2, p3)) in &self.parts {
+        for (part, d) in &self.parts {
             written.extend(write_split(
                 dir,
                 part.name(),
-                images,
-                p2,
-                p3,
+                &d.images,
+                &d.points2d,
+                &d.points3d,
                 [false, false],
             )?);
         }
@@ -217,12 +228,13 @@ mod tests {
         let p = prepare(&index, &shapenet, &options, |_| {}).unwrap();
         assert_eq!(p.skipped.len(), 1);
         assert!(p.skipped[0].reason.contains("not found"), "{:?}", p.skipped);
-        assert_eq!(p.parts[&Part::Train].0.len(), 3);
+        assert_eq!(p.parts[&Part::Train].images.len(), 3);
         // The val frame whose obj_path lacks ShapeNetCore.v2/ is found by class_id/sample_id.
-        assert_eq!(p.parts[&Part::Val].0.len(), 4);
+        assert_eq!(p.parts[&Part::Val].images.len(), 4);
         assert_eq!(p.models.len(), 1);
         // Everything in front of the camera and inside the 256×256 render.
-        for (_, (_, p2, p3)) in &p.parts {
+        for d in p.parts.values() {
+            let (p2, p3) = (&d.points2d, &d.points3d);
             assert!(p3.chunks(3).all(|c| c[2] > 0.0));
             assert!(
                 p2.chunks(2)

@@ -242,10 +242,9 @@ mod tests {
                     assert!((bones[k] - real).abs() < 1e-12, "constant bone {k}");
                 }
             }
-            for f in 0..5 {
-                for b in 0..3 {
-                    let table = BEND_DEG[f][b];
-                    assert!(pose.bends[f][b] >= table[0] && pose.bends[f][b] <= table[4]);
+            for (bends, tables) in pose.bends.iter().zip(&BEND_DEG) {
+                for (bend, table) in bends.iter().zip(tables) {
+                    assert!(*bend >= table[0] && *bend <= table[4]);
                 }
             }
             assert!(

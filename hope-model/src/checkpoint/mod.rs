@@ -79,6 +79,8 @@ impl ModelConfig {
 }
 
 /// Any network this crate can load.
+// One per loaded checkpoint: boxing a Burn module would only add an indirection.
+#[allow(clippy::large_enum_variant)]
 #[derive(Module, Debug)]
 pub enum Model {
     /// See [`HopeNet`].

@@ -96,8 +96,8 @@ impl GraphUNetInference {
     pub fn forward_one(&self, x: &[f32]) -> Vec<f32> {
         let mut skips: Vec<Vec<f32>> = Vec::with_capacity(5);
         let mut h = x.to_vec();
-        for level in 0..5 {
-            let n = LEVEL_NODES[level];
+        // The five encoder levels (the sixth entry is the bottom, one node).
+        for (level, &n) in LEVEL_NODES[..5].iter().enumerate() {
             h = self.encoder[level].apply(&self.laplacians[level], n, &h);
             let f = self.encoder[level].fc.output;
             let pooled = self.pools[level].apply(&h, f);

@@ -121,6 +121,8 @@ impl ResNetConfig {
 }
 
 /// A residual block of either kind.
+// A network holds a handful; boxing a Burn module would only add an indirection.
+#[allow(clippy::large_enum_variant)]
 #[derive(Module, Debug)]
 pub enum Block {
     /// ResNet10/18.
