@@ -78,6 +78,10 @@ impl Face {
 }
 
 /// Computes the convex hull of the points, or says how they are flat. Points must be finite.
+///
+/// Over 100 lines: the incremental hull's loop (farthest conflict point, horizon, new faces,
+/// conflicts reassigned) shares the face, edge and conflict tables; split, every piece would
+/// take all of them.
 pub fn convex_hull(points: &[Point3<f64>]) -> Result<ConvexHull, Flat> {
     if points.len() < 4 {
         return Err(Flat::TooFew);

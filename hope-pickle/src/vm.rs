@@ -622,6 +622,10 @@ impl<'a> Vm<'a> {
         }
     }
 
+    /// Runs the opcodes to STOP.
+    ///
+    /// Over 100 lines: the opcode dispatch, one arm per opcode in one loop, so that an opcode
+    /// costs one jump. (Splitting the VM by concern is open in issue #14.)
     fn run(&mut self) -> Result<Id, Fail> {
         loop {
             self.op_at = self.pos;
@@ -1131,6 +1135,9 @@ impl<'a> Vm<'a> {
         Ok(Node::Array((self.t.arrays.len() - 1) as u32))
     }
 
+    /// Interprets a call of an allow-listed global (never calls anything).
+    ///
+    /// Over 100 lines: one arm per allow-listed callable, each checking its arguments.
     fn call(&mut self, f: Id, args: &[Id]) -> Result<Node, Fail> {
         let Node::Global(callable) = self.t.nodes[f as usize] else {
             return Err(self.err(format!("cannot call a {}", self.t.nodes[f as usize].kind())));
@@ -1400,6 +1407,8 @@ impl<'a> Vm<'a> {
     /// The result value of node `id`. `unique`: every container on the way here was referenced
     /// once, so a container that is not [`shared`](Vm::shared) is reached only this once and
     /// its items and shape are moved out of the side tables instead of copied.
+    ///
+    /// Over 100 lines: one arm per node kind.
     fn convert(&mut self, id: Id, depth: usize, unique: bool) -> Result<Value, Fail> {
         if depth > MAX_DEPTH {
             return Err(PickleError::TooDeep { max: MAX_DEPTH }.into());

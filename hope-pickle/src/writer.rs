@@ -49,6 +49,9 @@ fn dtype(out: &mut Vec<u8>, d: &Dtype) {
     out.extend([b'K', 0, b't', b'b']);
 }
 
+/// Appends the opcodes of `v`.
+///
+/// Over 100 lines: one arm per value kind.
 fn write(v: &Value, out: &mut Vec<u8>) {
     match v {
         Value::None => out.push(b'N'),

@@ -269,6 +269,9 @@ pub fn ablate(o: &AblateOptions) -> Result<serde_json::Value> {
 
 /// Trains `variant` (row `k` of [`variants`]) once per seed and scores it on the test split
 /// (`points2d` input, `mpjpe_mm` the error of a prediction); a run that diverges is recorded.
+///
+/// Over 100 lines: per seed, the variant's config, its training, its test error and (Table 1)
+/// its errors under noise, gathered into one row.
 fn run_variant(
     o: &AblateOptions,
     variant: &Variant,

@@ -96,6 +96,9 @@ pub fn add_noise(points: &[f64], sigma: f64, seed: u64) -> Vec<f64> {
 
 /// Evaluates, writes the report folder and returns the JSON summary (every method's metrics;
 /// for HOPE-Net also the initial and refined 2D EPE in px).
+///
+/// Over 100 lines: the predictions of every method (the network, its noisy-input runs, the
+/// baseline) are gathered, then scored and written as one report.
 pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
     let split = HopeSplit::load(&o.data, &o.split)?;
     if split.is_empty() {

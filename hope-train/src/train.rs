@@ -385,6 +385,9 @@ impl<'a> Run<'a> {
     }
 
     /// Validation, metrics, `best.bpk` and `last.bpk` after an epoch.
+    ///
+    /// Over 100 lines: the steps share the epoch's state and must run in this order for an
+    /// interrupted run to resume exactly (metrics row, best, then last).
     fn end_epoch(
         &mut self,
         sc: &StageConfig,

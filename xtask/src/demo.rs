@@ -56,6 +56,11 @@ const QUICK_HOPENET_IMAGE_SIZE: usize = 32;
 /// (27.5 vs 40.0 mm on clean 2D).
 const GRAPH_UNET_NOISE_PX: f64 = 100.0;
 
+/// The demo: an FPHA tree rendered, checked, prepared, overlaid and scored (steps 1–5, here),
+/// HO-3D and ObMan ([`other_datasets`]), a Graph U-Net ([`graph_unet`]) and HOPE-Net from
+/// images ([`hopenet_from_images`]).
+///
+/// Over 100 lines: a script of printed steps, each a call of the library.
 pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
     let tree = out.join("fpha");
     let _ = std::fs::remove_dir_all(&tree);
@@ -158,6 +163,18 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         scored["object_mm"].as_f64().unwrap_or(f64::NAN),
         scored["auc"].as_f64().unwrap_or(f64::NAN)
     );
+    other_datasets(quick, out)?;
+    graph_unet(quick, out, &npy)?;
+    hopenet_from_images(quick, out, &npy)?;
+    println!(
+        "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/, train-graphunet/ (config.json, metrics.csv, curves.png, last.bpk, best.bpk), eval/, train-hopenet/, eval-hopenet/ (overlay-test.png)",
+        out.display()
+    );
+    Ok(())
+}
+
+/// Step 6: HO-3D and ObMan trees rendered, checked and prepared.
+fn other_datasets(quick: bool, out: &Path) -> anyhow::Result<()> {
     println!("\n== 6. HO-3D and ObMan");
     let ho3d_root = out.join("ho3d");
     let _ = std::fs::remove_dir_all(&ho3d_root);
@@ -200,6 +217,12 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
     };
     crate::obman::run_prepare(&obman)?;
 
+    Ok(())
+}
+
+/// Step 7: a Graph U-Net trained on the prepared FPHA split `npy` (2D → 3D) and evaluated on
+/// its test split.
+fn graph_unet(quick: bool, out: &Path, npy: &Path) -> anyhow::Result<()> {
     println!("\n== 7. train a Graph U-Net (2D → 3D, the official recipe on normalised labels) on the train split with hope-train, evaluate it on test");
     let run = out.join("train-graphunet");
     let _ = std::fs::remove_dir_all(&run);
@@ -217,11 +240,11 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
     // The official recipe regresses raw millimetres from raw pixels; on the rendered world's
     // spread of poses it needs far more than the demo's steps, so the labels are normalised.
     let mut config = config;
-    config.normalization = Some(hope_train::Normalization::fit_dir(&npy)?);
+    config.normalization = Some(hope_train::Normalization::fit_dir(npy)?);
     let summary = hope_train::train(
         &config,
         &TrainOptions {
-            data: npy.clone(),
+            data: npy.to_path_buf(),
             out: run.clone(),
             verbose: !quick,
             ..Default::default()
@@ -249,7 +272,7 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
     let eval = evaluate_checkpoint(&EvalOptions {
         checkpoint,
         model: config.model.clone(),
-        data: npy.clone(),
+        data: npy.to_path_buf(),
         split: "test".into(),
         report: out.join("eval"),
         noise: vec![20.0, 50.0],
@@ -271,11 +294,6 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
             m["auc"].as_f64().unwrap_or(f64::NAN)
         );
     }
-    hopenet_from_images(quick, out, &npy)?;
-    println!(
-        "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/, train-graphunet/ (config.json, metrics.csv, curves.png, last.bpk, best.bpk), eval/, train-hopenet/, eval-hopenet/ (overlay-test.png)",
-        out.display()
-    );
     Ok(())
 }
 

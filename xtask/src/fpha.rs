@@ -84,6 +84,9 @@ pub fn run_check(root: &Path) -> anyhow::Result<()> {
 
 /// `overlay fpha --root DIR --frame Subject_1/put_salt/1/0 --out FILE.png`; returns why the
 /// frame has no object box, if it has none (its hand is drawn alone).
+///
+/// Over 100 lines: the frame is found, then its box or the reason there is none (each case
+/// naming the file it looked for), then the image is drawn.
 pub fn run_overlay(
     root: &Path,
     frame: &str,

@@ -241,4 +241,107 @@ mod tests {
             );
         }
     }
+
+    /// Non-test functions longer than this many lines need a reason in their doc comment.
+    const LONG_FUNCTION_LINES: usize = 100;
+    /// The phrase a long function's doc comment starts its reason with.
+    const LONG_REASON: &str = "Over 100 lines:";
+
+    fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+        for entry in std::fs::read_dir(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display())) {
+            let p = entry.unwrap().path();
+            if p.is_dir() {
+                rust_files(&p, out);
+            } else if p.extension().is_some_and(|e| e == "rs") {
+                out.push(p);
+            }
+        }
+    }
+
+    /// `(name, first line, lines, doc comment)` of every function before the file's
+    /// `#[cfg(test)]` module (tests sit at the end of a file here).
+    fn functions(text: &str) -> Vec<(String, usize, usize, String)> {
+        let lines: Vec<&str> = text.lines().collect();
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < lines.len() {
+            let l = lines[i];
+            if l.trim_start().starts_with("#[cfg(test)]") {
+                break;
+            }
+            let t = l.trim_start();
+            let sig = t
+                .trim_start_matches("pub(crate) ")
+                .trim_start_matches("pub(super) ")
+                .trim_start_matches("pub ")
+                .trim_start_matches("const ")
+                .trim_start_matches("unsafe ");
+            let Some(rest) = sig.strip_prefix("fn ") else {
+                i += 1;
+                continue;
+            };
+            let name: String = rest
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            let indent = &l[..l.len() - t.len()];
+            let mut open = i;
+            while open < lines.len() && !lines[open].trim_end().ends_with('{') {
+                if lines[open].trim_end().ends_with(';') {
+                    break;
+                }
+                open += 1;
+            }
+            if open == lines.len() || lines[open].trim_end().ends_with(';') {
+                i = open + 1;
+                continue;
+            }
+            let close = (open + 1..lines.len())
+                .find(|&k| lines[k] == format!("{indent}}}"))
+                .unwrap_or(lines.len() - 1);
+            let doc: Vec<&str> = lines[..i]
+                .iter()
+                .rev()
+                .map(|l| l.trim())
+                .take_while(|l| l.starts_with("///") || l.starts_with("#[") || l.starts_with("//"))
+                .collect();
+            out.push((name, i + 1, close - i + 1, doc.join("\n")));
+            i = close + 1;
+        }
+        out
+    }
+
+    #[test]
+    fn long_functions_say_why_they_are_long() {
+        let mut files = Vec::new();
+        for krate in LIBRARY_CRATES.iter().chain(&["hope-py", "xtask"]) {
+            rust_files(&root().join(krate).join("src"), &mut files);
+        }
+        let mut unexplained = Vec::new();
+        for f in &files {
+            let text = std::fs::read_to_string(f).unwrap();
+            for (name, line, len, doc) in functions(&text) {
+                if len > LONG_FUNCTION_LINES && !doc.contains(LONG_REASON) {
+                    let rel = f.strip_prefix(root()).unwrap_or(f).display().to_string();
+                    unexplained.push(format!("{rel}:{line} {name} ({len} lines)"));
+                }
+            }
+        }
+        assert!(
+            unexplained.is_empty(),
+            "functions over {LONG_FUNCTION_LINES} lines without '{LONG_REASON} …' in their doc \
+             comment (split them, or say why not):\n{}",
+            unexplained.join("\n")
+        );
+    }
+
+    #[test]
+    fn the_function_scanner_measures_bodies() {
+        let text = "/// Short.\nfn a() {\n    1;\n}\n\n/// Over 100 lines: a table.\npub fn b(\n    x: u8,\n) -> u8 {\n    x\n}\n#[cfg(test)]\nfn c() {}\n";
+        let f = functions(text);
+        assert_eq!(f.len(), 2);
+        assert_eq!((f[0].0.as_str(), f[0].1, f[0].2), ("a", 2, 3));
+        assert_eq!((f[1].0.as_str(), f[1].2), ("b", 5));
+        assert!(f[1].3.contains(LONG_REASON));
+    }
 }

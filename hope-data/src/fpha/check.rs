@@ -189,6 +189,8 @@ impl CheckReport {
 }
 
 /// Checks a tree (complete or partial).
+///
+/// Over 100 lines: one pass over the tree's sequences fills every count of the report.
 pub fn check(root: &Path) -> Result<CheckReport> {
     let index = Index::build(root)?;
     let camera = Camera::fpha_color();

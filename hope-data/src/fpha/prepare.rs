@@ -67,6 +67,10 @@ pub struct Prepared {
 }
 
 /// Computes the annotations of every frame.
+///
+/// Over 100 lines: the loop over sequences (split part, the object's model boxed once, the
+/// sequence's files loaded) around the loop over its frames (both lines found, or the frame
+/// reported with the file that lacks one), which reads the sequence's state throughout.
 pub fn prepare(
     index: &Index,
     options: &PrepareOptions,

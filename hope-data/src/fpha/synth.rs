@@ -394,6 +394,9 @@ fn render_frames(
 }
 
 /// Writes the tree under `root` (created if needed).
+///
+/// Over 100 lines: one pass over subjects, actions, sequences and frames; a sequence's skeleton,
+/// object pose and colour frames come from one motion and one random stream, written together.
 pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
     let mut report = SynthReport::default();
     let jpeg = match config.images {

@@ -104,6 +104,8 @@ pub struct SynthReport {
 
 /// Writes a synthetic ObMan tree into `root` and its ShapeNet root into `config.shapenet`: one
 /// bottle-like model, `config.frames` metas per part.
+///
+/// Over 100 lines: each frame's meta dict is built field by field, beside its render.
 pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
     let SynthConfig {
         shapenet,

@@ -13,6 +13,8 @@ use crate::Keypoints;
 /// PCK and PCP curves of every method on one chart each, per-joint / per-joint-type /
 /// per-finger bars with one series per method, and frame 0 of `pred` (the first method's
 /// aligned prediction) against `gt` from two viewpoints.
+///
+/// Over 100 lines: one short block per figure.
 pub fn figures(
     dir: &Path,
     results: &[MethodResult],

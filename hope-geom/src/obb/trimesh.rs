@@ -71,6 +71,9 @@ pub fn trimesh_oriented(points: &[Point3<f64>]) -> Result<Obb> {
 }
 
 /// trimesh's `bounding_box_oriented` given qhull's hull (see [`QhullOrder`]).
+///
+/// Over 100 lines: it follows trimesh's function step by step, so that the two can be read
+/// side by side when their boxes differ.
 pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> Result<Obb> {
     check_points(points, 4)?;
     let bad = |m: String| GeomError::Shape {

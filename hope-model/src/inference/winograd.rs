@@ -70,6 +70,9 @@ impl Winograd {
     ///
     /// # Shapes
     /// - `x`: `[in, H, W]` → `[out, H, W]`; `residual`, if any: `[out, H, W]`; `bias`: `[out]`
+    ///
+    /// Over 100 lines: the three Winograd stages (input transform, one GEMM per tile element,
+    /// output transform with the epilogue) share the tile buffers inside one parallel loop.
     pub fn forward(
         &self,
         x: &Image,
