@@ -1,6 +1,6 @@
 //! HO-3D export equals what the official `datasets/ho/make_data.py` writes (run once by
 //! `fixtures/ho3d_official/gen_expected.py` on the committed tree; rows sorted by image path,
-//! paths relative to the root): points3d exactly (float32, like numpy), points2d to 1e-9 px.
+//! paths relative to the root): every array equal, in numpy's dtypes.
 
 use std::path::Path;
 
@@ -9,6 +9,14 @@ use hope_data::ho3d::Index;
 use hope_data::ho3d::{prepare, PrepareOptions};
 use hope_data::Export;
 use hope_data::HopeSplit;
+
+/// The dtype (`<f4` / `<f8`) of a written `.npy` array.
+fn dtype(path: &Path) -> String {
+    match hope_data::npy::read(path).unwrap() {
+        hope_data::npy::Npy::Array(a) => a.dtype.str(),
+        other => panic!("{}: {other:?}", path.display()),
+    }
+}
 
 #[test]
 fn export_equals_the_official_script() {
@@ -23,8 +31,10 @@ fn export_equals_the_official_script() {
     let out = std::env::temp_dir().join(format!("hope-ho3d-official-{}", std::process::id()));
     prepared.write_npy(&out).unwrap();
     let prefix = format!("{}/", root.display());
+    let expected_dir = fixture.join("expected");
+    let mut float32_2d = 0;
     for part in Part::ALL {
-        let expected = HopeSplit::load(&fixture.join("expected"), part.name()).unwrap();
+        let expected = HopeSplit::load(&expected_dir, part.name()).unwrap();
         let ours = &prepared.parts[&part];
         let rel: Vec<String> = ours
             .images
@@ -32,22 +42,31 @@ fn export_equals_the_official_script() {
             .map(|p| p.strip_prefix(&prefix).unwrap_or(p).to_string())
             .collect();
         assert_eq!(rel, expected.images, "{}", part.name());
-        assert_eq!(expected.len(), 4);
-        // float32 like numpy's promotion of the float32 joints and corners.
-        assert!(ours.single, "{}: points3d should be float32", part.name());
         let written = HopeSplit::load(&out, part.name()).unwrap();
+        // numpy's promotion, part by part (train mixes float32 and float64 metas, val has a
+        // float32 camMat), and the values bit for bit: the projection follows the script's
+        // dtypes (a fused multiply-add per term, as numpy's BLAS product computes it).
+        for stem in ["points2d", "points3d"] {
+            let file = format!("{stem}-{}.npy", part.name());
+            assert_eq!(
+                dtype(&out.join(&file)),
+                dtype(&expected_dir.join(&file)),
+                "{file}"
+            );
+        }
+        float32_2d += usize::from(ours.single_2d);
         assert_eq!(
             written.points3d,
             expected.points3d,
             "{} points3d",
             part.name()
         );
-        let worst = written
-            .points2d
-            .iter()
-            .zip(&expected.points2d)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        assert!(worst <= 1e-9, "{} points2d: {worst:e}", part.name());
+        assert_eq!(
+            written.points2d,
+            expected.points2d,
+            "{} points2d",
+            part.name()
+        );
     }
+    assert_eq!(float32_2d, 1, "val's points2d is float32");
 }

@@ -119,12 +119,28 @@ pub fn annotate(meta: &Meta) -> std::result::Result<FrameNodes, String> {
     let k = &cam.values;
     let mut p2 = [[0.0; 2]; NUM_NODES];
     for (i, p) in p3.iter().enumerate() {
-        let h: [f64; 3] =
-            std::array::from_fn(|r| k[3 * r] * p[0] + k[3 * r + 1] * p[1] + k[3 * r + 2] * p[2]);
-        p2[i] = [h[0] / h[2], h[1] / h[2]];
-        if single && cam.single {
-            p2[i] = p2[i].map(|v| f64::from(v as f32));
-        }
+        p2[i] = if single && cam.single {
+            project_f32(k, p)
+        } else {
+            project_f64(k, p)
+        };
     }
     Ok((p3, p2, wrist_only, single, single && cam.single))
+}
+
+/// `camMat · p` then `(x / z, y / z)` as the official script computes it in float64 (numpy's
+/// promotion when either is float64): each row a chain of fused multiply-adds from 0, in
+/// column order, as numpy's BLAS product (OpenBLAS's `dgemm` kernel) accumulates it.
+fn project_f64(k: &[f64], p: &[f64; 3]) -> [f64; 2] {
+    let row = |r: usize| (0..3).fold(0.0f64, |t, c| k[3 * r + c].mul_add(p[c], t));
+    let z = row(2);
+    [row(0) / z, row(1) / z]
+}
+
+/// … and in float32, when the camera and the points are both float32 (`sgemm`, then a float32
+/// division): the values the official float32 `points2d` holds, bit for bit.
+fn project_f32(k: &[f64], p: &[f64; 3]) -> [f64; 2] {
+    let row = |r: usize| (0..3).fold(0.0f32, |t, c| (k[3 * r + c] as f32).mul_add(p[c] as f32, t));
+    let z = row(2);
+    [f64::from(row(0) / z), f64::from(row(1) / z)]
 }
