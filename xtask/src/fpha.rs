@@ -3,7 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use hope_data::fpha::index::{COLOR_SIZE, MODELS_DIR, OBJECT_ANNOTATION_DIRS, POSED_OBJECTS};
+use hope_data::fpha::index::COLOR_SIZE;
+use hope_data::fpha::overlay::frame_points;
 use hope_data::fpha::synth::{write_tree, SynthConfig, SynthImages};
 use hope_data::fpha::{
     check, prepare_tree, Arithmetic, Index, Part, PrepareOptions, Prepared, SplitKind,
@@ -84,105 +85,25 @@ pub fn run_check(root: &Path) -> anyhow::Result<()> {
 
 /// `overlay fpha --root DIR --frame Subject_1/put_salt/1/0 --out FILE.png`; returns why the
 /// frame has no object box, if it has none (its hand is drawn alone).
-///
-/// Over 100 lines: the frame is found, then its box or the reason there is none (each case
-/// naming the file it looked for), then the image is drawn.
 pub fn run_overlay(
     root: &Path,
     frame: &str,
     obb: ObbMethod,
     out: &Path,
 ) -> anyhow::Result<Option<String>> {
-    let parts: Vec<&str> = frame.split('/').collect();
-    let [subject, action, seq, n] = parts[..] else {
-        bail!("--frame: expected Subject_N/<action>/<seq>/<frame>, got '{frame}'");
-    };
-    let index = Index::build(root)?;
-    let (s, seq_data) = index
-        .sequences
-        .iter()
-        .enumerate()
-        .find(|(_, q)| {
-            q.key.subject_name() == subject
-                && q.key.action == action
-                && q.key.seq.to_string() == seq
-        })
-        .with_context(|| format!("no sequence {subject}/{action}/{seq} in {}", root.display()))?;
-    let n: u32 = n
-        .parse()
-        .with_context(|| format!("frame '{n}' is not a number"))?;
-    let f = index
-        .frames_of(s)
-        .iter()
-        .find(|f| f.frame == n)
-        .with_context(|| {
-            format!(
-                "no colour frame {n} in {}",
-                seq_data.key.rel_path().display()
-            )
-        })?;
-    let data = index.load(s)?;
-    let sk = data
-        .skeleton
-        .as_ref()
-        .and_then(|k| k.frames.iter().find(|x| x.frame == n))
-        .context("no skeleton line for this frame")?;
-    // The box, or why there is none (the hand is drawn either way).
-    let rel = seq_data.key.rel_path();
-    let pose_file = seq_data.object_pose.clone().unwrap_or_else(|| {
-        index
-            .root
-            .object
-            .clone()
-            .unwrap_or_else(|| index.root.root.join(OBJECT_ANNOTATION_DIRS[0]))
-            .join(&rel)
-            .join("object_pose.txt")
-    });
-    let boxed: Result<Vec<[f64; 2]>, String> = (|| {
-        let object = seq_data.object.as_deref().ok_or_else(|| {
-            format!(
-                "action '{action}' has no posed object (FPHA poses only {})",
-                POSED_OBJECTS.join(", ")
-            )
-        })?;
-        let pose = match &data.object_pose {
-            None => return Err(format!("{} does not exist", pose_file.display())),
-            Some(p) => p
-                .frames
-                .iter()
-                .find(|x| x.frame == n)
-                .ok_or_else(|| format!("{} has no line for frame {n}", pose_file.display()))?,
-        };
-        let models = index
-            .root
-            .models
-            .as_ref()
-            .ok_or_else(|| format!("no {MODELS_DIR} folder in {}", root.display()))?;
-        let model = hope_data::fpha::index::model_candidates(models, object)
-            .into_iter()
-            .find(|p| p.is_file())
-            .ok_or_else(|| format!("no model of {object} in {}", models.display()))?;
-        let corners =
-            hope_data::fpha::annotate::object_corners_mm(&model, obb).map_err(|e| e.to_string())?;
-        let a = hope_data::fpha::annotate_frame(sk, pose, &corners, Arithmetic::Official);
-        Ok(a.points2d.to_vec())
-    })();
-    let (points2d, no_box) = match boxed {
-        Ok(p) => (p, None),
-        Err(why) => {
-            println!("no object box: {why}; drawing the hand alone");
-            let hand = hope_data::fpha::annotate::annotate_hand(sk, Arithmetic::Official).1;
-            (hand.to_vec(), Some(why))
-        }
-    };
-    let img = image::open(&f.color)
-        .with_context(|| format!("decoding {}", f.color.display()))?
+    let points = frame_points(root, frame, obb)?;
+    if let Some(why) = &points.no_box {
+        println!("no object box: {why}; drawing the hand alone");
+    }
+    let img = image::open(&points.color)
+        .with_context(|| format!("decoding {}", points.color.display()))?
         .to_rgb8();
     // Labels are in the 1920×1080 colour camera's pixels; a tree may store its frames smaller.
     let size = img.dimensions();
     let overlay = Overlay2d {
         size,
-        gt: points2d
+        gt: points
+            .points2d
             .iter()
             .map(|&p| rescale_pixel(p, COLOR_SIZE, size))
             .collect(),
@@ -198,7 +119,7 @@ pub fn run_overlay(
             .collect::<Vec<_>>()
             .join(", ")
     );
-    Ok(no_box)
+    Ok(points.no_box)
 }
 
 /// Flags of `synth fpha`.

@@ -8,6 +8,7 @@
 pub mod annotate;
 pub mod check;
 pub mod index;
+pub mod overlay;
 pub mod parse;
 pub mod prepare;
 pub mod split;
