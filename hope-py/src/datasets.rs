@@ -71,7 +71,7 @@ fn fpha_prepare(
         },
     };
     let prepared = py
-        .detach(|| prepare_tree(&root, &out, &options, |_| {}))
+        .detach(|| prepare_tree(&root, &out, &options, |_, _| {}))
         .map_err(value_err)?;
     summary(py, &prepared)
 }
@@ -90,7 +90,7 @@ fn ho3d_prepare(py: Python<'_>, root: PathBuf, out: PathBuf, strict: bool) -> Py
     use hope_data::ho3d::{prepare_tree, PrepareOptions};
     let options = PrepareOptions { strict };
     let prepared = py
-        .detach(|| prepare_tree(&root, &out, &options, |_| {}))
+        .detach(|| prepare_tree(&root, &out, &options, |_, _| {}))
         .map_err(value_err)?;
     summary(py, &prepared)
 }
@@ -118,7 +118,7 @@ fn obman_prepare(
         strict,
     };
     let prepared = py
-        .detach(|| prepare_tree(&root, &shapenet, &out, &options, |_| {}))
+        .detach(|| prepare_tree(&root, &shapenet, &out, &options, |_, _| {}))
         .map_err(value_err)?;
     summary(py, &prepared)
 }

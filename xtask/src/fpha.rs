@@ -6,14 +6,12 @@ use anyhow::{bail, Context};
 use hope_data::fpha::index::COLOR_SIZE;
 use hope_data::fpha::overlay::frame_points;
 use hope_data::fpha::synth::{write_tree, SynthConfig, SynthImages};
-use hope_data::fpha::{
-    check, prepare_tree, Arithmetic, Index, Part, PrepareOptions, Prepared, SplitKind,
-};
+use hope_data::fpha::{check, prepare_tree, Arithmetic, Part, PrepareOptions, Prepared, SplitKind};
 use hope_eval::plots::{overlay_2d, Overlay2d};
 use hope_geom::camera::rescale_pixel;
 use hope_geom::ObbMethod;
 
-use crate::fsutil::{finish_prepare, frames_bar};
+use crate::fsutil::{finish_prepare, FramesBar};
 
 /// Flags of `prepare fpha`.
 #[derive(clap::Args, Debug, Clone)]
@@ -49,9 +47,11 @@ pub fn run_prepare(args: &PrepareArgs) -> anyhow::Result<Prepared> {
             Arithmetic::Official
         },
     };
-    let bar = frames_bar(Index::build(&args.root)?.frames.len())?;
-    let prepared = prepare_tree(&args.root, &args.out, &options, |n| bar.inc(n as u64))?;
-    bar.finish_and_clear();
+    let bar = FramesBar::new()?;
+    let prepared = prepare_tree(&args.root, &args.out, &options, |n, total| {
+        bar.advance(n, total)
+    })?;
+    bar.finish();
     for part in Part::ALL {
         let d = &prepared.parts[&part];
         println!(

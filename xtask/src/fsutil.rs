@@ -3,16 +3,65 @@
 
 use std::path::Path;
 
+/// Runs over fewer frames than this draw no progress bar.
+const BAR_MIN_FRAMES: usize = 5000;
+
 /// A progress bar over `n` frames, drawn only for long runs.
 pub fn frames_bar(n: usize) -> anyhow::Result<indicatif::ProgressBar> {
     let bar = indicatif::ProgressBar::new(n as u64);
     bar.set_style(indicatif::ProgressStyle::with_template(
         "{bar:40} {pos}/{len} frames {per_sec} {eta}",
     )?);
-    if n < 5000 {
+    if n < BAR_MIN_FRAMES {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     Ok(bar)
+}
+
+/// A [`frames_bar`] for work that learns its frame count when it starts (a `prepare_tree`
+/// reports `(frames done, frames in the tree)`).
+pub struct FramesBar(indicatif::ProgressBar);
+
+impl FramesBar {
+    /// A hidden bar until the first [`FramesBar::advance`].
+    pub fn new() -> anyhow::Result<Self> {
+        Ok(Self(frames_bar(0)?))
+    }
+
+    /// `done` more frames of `total`.
+    pub fn advance(&self, done: usize, total: usize) {
+        if self.0.length() != Some(total as u64) {
+            self.0.set_length(total as u64);
+            if total >= BAR_MIN_FRAMES {
+                self.0
+                    .set_draw_target(indicatif::ProgressDrawTarget::stderr());
+            }
+        }
+        self.0.inc(done as u64);
+    }
+
+    /// Clears the bar.
+    pub fn finish(&self) {
+        self.0.finish_and_clear();
+    }
+}
+
+/// What `check ho3d|obman` print: the report, then `OK`, or an error counting the unreadable
+/// or malformed metas of `root`.
+pub fn finish_check(
+    report: &impl std::fmt::Display,
+    errors: usize,
+    root: &Path,
+) -> anyhow::Result<()> {
+    print!("{report}");
+    if errors > 0 {
+        anyhow::bail!(
+            "{errors} unreadable or malformed meta file(s) in {}",
+            root.display()
+        );
+    }
+    println!("OK");
+    Ok(())
 }
 
 /// What every `prepare` prints after its table: the skipped frames (the first reasons; all of

@@ -2,10 +2,10 @@
 
 use std::path::PathBuf;
 
-use hope_data::ho3d::{prepare_tree, write_tree, Index, PrepareOptions, Prepared, SynthConfig};
+use hope_data::ho3d::{prepare_tree, write_tree, PrepareOptions, Prepared, SynthConfig};
 use hope_data::Part;
 
-use crate::fsutil::{finish_prepare, frames_bar};
+use crate::fsutil::{finish_check, finish_prepare, FramesBar};
 
 /// Flags of `prepare ho3d`.
 #[derive(clap::Args, Debug, Clone)]
@@ -23,9 +23,9 @@ pub struct PrepareArgs {
 
 pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Prepared> {
     let options = PrepareOptions { strict: a.strict };
-    let bar = frames_bar(Index::build(&a.root)?.frames.len())?;
-    let p = prepare_tree(&a.root, &a.out, &options, |n| bar.inc(n as u64))?;
-    bar.finish_and_clear();
+    let bar = FramesBar::new()?;
+    let p = prepare_tree(&a.root, &a.out, &options, |n, total| bar.advance(n, total))?;
+    bar.finish();
     for part in Part::ALL {
         let d = &p.parts[&part];
         println!(
@@ -61,16 +61,7 @@ pub struct CheckArgs {
 /// `check ho3d --root DIR [--models DIR]`: prints the report; fails when a meta is malformed.
 pub fn run_check(a: &CheckArgs) -> anyhow::Result<()> {
     let report = hope_data::ho3d::check(&a.root, a.models.as_deref())?;
-    print!("{report}");
-    if report.has_errors() {
-        anyhow::bail!(
-            "{} unreadable or malformed meta file(s) in {}",
-            report.errors.len(),
-            a.root.display()
-        );
-    }
-    println!("OK");
-    Ok(())
+    finish_check(&report, report.errors.len(), &a.root)
 }
 
 /// Flags of `synth ho3d`.

@@ -2,13 +2,11 @@
 
 use std::path::PathBuf;
 
-use hope_data::obman::{
-    check, prepare_tree, write_tree, Index, PrepareOptions, Prepared, SynthConfig,
-};
+use hope_data::obman::{check, prepare_tree, write_tree, PrepareOptions, Prepared, SynthConfig};
 use hope_data::Part;
 use hope_geom::ObbMethod;
 
-use crate::fsutil::{finish_prepare, frames_bar};
+use crate::fsutil::{finish_check, finish_prepare, FramesBar};
 
 /// Flags of `prepare obman`.
 #[derive(clap::Args, Debug, Clone)]
@@ -35,11 +33,11 @@ pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Prepared> {
         obb: a.obb,
         strict: a.strict,
     };
-    let bar = frames_bar(Index::build(&a.root)?.frames.len())?;
-    let p = prepare_tree(&a.root, &a.shapenet, &a.out, &options, |n| {
-        bar.inc(n as u64)
+    let bar = FramesBar::new()?;
+    let p = prepare_tree(&a.root, &a.shapenet, &a.out, &options, |n, total| {
+        bar.advance(n, total)
     })?;
-    bar.finish_and_clear();
+    bar.finish();
     for part in Part::ALL {
         println!(
             "{:<5} {:>7} frames",
@@ -66,16 +64,7 @@ pub struct CheckArgs {
 /// `check obman --root DIR [--shapenet DIR]`: prints the report; fails when a meta is malformed.
 pub fn run_check(a: &CheckArgs) -> anyhow::Result<()> {
     let report = check(&a.root, a.shapenet.as_deref())?;
-    print!("{report}");
-    if report.has_errors() {
-        anyhow::bail!(
-            "{} unreadable or malformed meta file(s) in {}",
-            report.errors.len(),
-            a.root.display()
-        );
-    }
-    println!("OK");
-    Ok(())
+    finish_check(&report, report.errors.len(), &a.root)
 }
 
 /// Flags of `synth obman`.

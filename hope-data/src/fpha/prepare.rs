@@ -191,15 +191,17 @@ pub fn prepare(
 /// `cargo xtask prepare fpha` as one call: indexes the tree at `root`, prepares every frame and
 /// writes the `.npy` files and `summary.json` into `out` ([`Export::write`]). A part whose
 /// every frame was refused is listed in the summary's `refused_parts`; call
-/// [`Export::check_refusals`] to make that an error.
+/// [`Export::check_refusals`] to make that an error. `progress` is called with the frames
+/// done and the frames in the tree.
 pub fn prepare_tree(
     root: &Path,
     out: &Path,
     options: &PrepareOptions,
-    progress: impl FnMut(usize),
+    mut progress: impl FnMut(usize, usize),
 ) -> Result<Prepared> {
     let index = Index::build(root)?;
-    let prepared = prepare(&index, options, progress)?;
+    let total = index.frames.len();
+    let prepared = prepare(&index, options, |n| progress(n, total))?;
     prepared.write(out)?;
     Ok(prepared)
 }

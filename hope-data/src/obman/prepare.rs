@@ -147,16 +147,17 @@ pub fn prepare(
 /// with the models of the local ShapeNet root `shapenet` and writes the `.npy` files and
 /// `summary.json` into `out` ([`Export::write`]). A part whose every frame was refused is
 /// listed in the summary's `refused_parts`; call [`Export::check_refusals`] to make that an
-/// error.
+/// error. `progress` is called with the frames done and the frames in the tree.
 pub fn prepare_tree(
     root: &Path,
     shapenet: &Path,
     out: &Path,
     options: &PrepareOptions,
-    progress: impl FnMut(usize),
+    mut progress: impl FnMut(usize, usize),
 ) -> Result<Prepared> {
     let index = Index::build(root)?;
-    let prepared = prepare(&index, shapenet, options, progress)?;
+    let total = index.frames.len();
+    let prepared = prepare(&index, shapenet, options, |n| progress(n, total))?;
     prepared.write(out)?;
     Ok(prepared)
 }
