@@ -27,15 +27,7 @@ impl<'a> Vm<'a> {
                 }
                 FRAME => {
                     let n = u64::from_le_bytes(self.le()?);
-                    let remaining = (self.data.len() - self.pos) as u64;
-                    if n > remaining {
-                        return Err(PickleError::Truncated {
-                            offset: self.op_at,
-                            needed: n,
-                            remaining,
-                        }
-                        .into());
-                    }
+                    self.check_remaining(n)?;
                 }
                 STOP => {
                     let top = self.pop()?;

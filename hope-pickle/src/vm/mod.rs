@@ -184,8 +184,9 @@ impl<'a> Vm<'a> {
         })
     }
 
+    /// An error unless `n` bytes remain after the read position.
     #[inline(always)]
-    fn take(&mut self, n: u64) -> Result<&'a [u8], Fail> {
+    fn check_remaining(&self, n: u64) -> Result<(), Fail> {
         let remaining = (self.data.len() - self.pos) as u64;
         if n > remaining {
             return Err(PickleError::Truncated {
@@ -195,6 +196,12 @@ impl<'a> Vm<'a> {
             }
             .into());
         }
+        Ok(())
+    }
+
+    #[inline(always)]
+    fn take(&mut self, n: u64) -> Result<&'a [u8], Fail> {
+        self.check_remaining(n)?;
         let s = &self.data[self.pos..self.pos + n as usize];
         self.pos += n as usize;
         Ok(s)
