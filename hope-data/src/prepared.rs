@@ -16,6 +16,17 @@ pub const SUMMARY_FILE: &str = "summary.json";
 /// [`SUMMARY_FILE`].
 pub const SKIPS_PRINTED: usize = 5;
 
+/// The fields of a `serde_json::json!({…})` object literal, for
+/// [`Export::summary_fields`] (no copy).
+pub(crate) fn object_fields(
+    value: serde_json::Value,
+) -> serde_json::Map<String, serde_json::Value> {
+    match value {
+        serde_json::Value::Object(fields) => fields,
+        other => unreachable!("summary fields are a JSON object, not {other}"),
+    }
+}
+
 /// A frame left out, with the reason.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Skipped {

@@ -19,7 +19,7 @@ use crate::fpha::index::{model_candidates, Index, ACTION_SPLIT_FILE};
 use crate::fpha::parse::parse_action_split;
 use crate::fpha::split::{Part, Split, SplitKind};
 use crate::npy::write_split;
-use crate::prepared::{Export, Skipped};
+use crate::prepared::{object_fields, Export, Skipped};
 
 /// Options of [`prepare`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -235,7 +235,7 @@ impl Export for Prepared {
             })
             .collect();
         let all_outside: usize = self.parts.values().map(|d| d.outside_image).sum();
-        serde_json::json!({
+        object_fields(serde_json::json!({
             "obb": self.options.obb.name(),
             "split": self.options.split.name(),
             "arithmetic": self.options.arithmetic.name(),
@@ -253,10 +253,7 @@ impl Export for Prepared {
                 .iter()
                 .map(|(o, (path, _))| (o.clone(), path.display().to_string().into()))
                 .collect::<serde_json::Map<_, _>>(),
-        })
-        .as_object()
-        .cloned()
-        .expect("an object")
+        }))
     }
 
     /// Writes `images-`, `points2d-`, `points3d-{part}.npy` for every part into `dir`.

@@ -17,7 +17,7 @@ use crate::error::{DataError, Result};
 use crate::npy::{bool_npy, write_atomic, write_split};
 use crate::part::Part;
 use crate::pickle;
-use crate::prepared::{Export, Skipped};
+use crate::prepared::{object_fields, Export, Skipped};
 
 /// The arrays of one part.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -198,7 +198,7 @@ impl Export for Prepared {
                 .map(|(part, d)| (part.name().to_string(), f(d).into()))
                 .collect::<serde_json::Map<_, _>>()
         };
-        serde_json::json!({
+        object_fields(serde_json::json!({
             "dtype_points3d": per_part(&|d| dtype(d.single)),
             "dtype_points2d": per_part(&|d| dtype(d.single_2d)),
             "wrist_only_frames": self
@@ -213,10 +213,7 @@ impl Export for Prepared {
                 .collect::<Vec<_>>(),
             "corner_check_max_m": self.corner_check_max_m,
             "listed_rgb_missing": self.listed_rgb_missing,
-        })
-        .as_object()
-        .cloned()
-        .expect("an object")
+        }))
     }
 
     /// Writes `images-`, `points2d-`, `points3d-` and `wrist_only-{part}.npy`.

@@ -15,7 +15,7 @@ use crate::error::{DataError, Result};
 use crate::npy::write_split;
 use crate::part::Part;
 use crate::pickle;
-use crate::prepared::{Export, Skipped};
+use crate::prepared::{object_fields, Export, Skipped};
 
 /// The arrays of one part and what was left out.
 #[derive(Debug, Clone, Default)]
@@ -178,15 +178,12 @@ impl Export for Prepared {
     /// `shapenet`, `obb`, `models` (how many) and `projected_joints_vs_coords_2d_max_px` (the
     /// largest difference between our projection of `coords_3d` and the meta's `coords_2d`).
     fn summary_fields(&self) -> serde_json::Map<String, serde_json::Value> {
-        serde_json::json!({
+        object_fields(serde_json::json!({
             "shapenet": self.shapenet.display().to_string(),
             "obb": self.options.obb.name(),
             "models": self.models.len(),
             "projected_joints_vs_coords_2d_max_px": self.joints_2d_check_px,
-        })
-        .as_object()
-        .cloned()
-        .expect("an object")
+        }))
     }
 
     /// Writes `images-`, `points2d-`, `points3d-{part}.npy`.
