@@ -47,17 +47,17 @@ impl Keypoints {
 
     /// Number of poses `N`.
     pub fn n(&self) -> usize {
-        self.shape[0]
+        self.view().n()
     }
 
     /// Keypoints per pose `K`.
     pub fn k(&self) -> usize {
-        self.shape[1]
+        self.view().k()
     }
 
     /// Dimension `D`.
     pub fn d(&self) -> usize {
-        self.shape[2]
+        self.view().d()
     }
 
     /// All values, row-major.
@@ -67,8 +67,7 @@ impl Keypoints {
 
     /// Pose `i` as `K·D` values.
     pub fn pose(&self, i: usize) -> &[f64] {
-        let len = self.k() * self.d();
-        &self.data[i * len..(i + 1) * len]
+        self.view().pose(i)
     }
 
     /// Keypoint `j` of pose `i`.
