@@ -2,7 +2,10 @@
 //! `fixtures/gen_trimesh_obb.py` (the committed JSON; no Python needed here).
 
 use hope_geom::nalgebra::Point3;
-use hope_geom::obb::{min_volume, trimesh_oriented, trimesh_oriented_with_hull, QhullOrder};
+use hope_geom::obb::{
+    min_volume, trimesh_oriented, trimesh_oriented_own_hull, trimesh_oriented_with_hull, Edges2d,
+    QhullOrder,
+};
 use hope_geom::Obb;
 use serde::Deserialize;
 
@@ -30,6 +33,12 @@ impl Case {
         self.points.iter().map(|p| Point3::from(*p)).collect()
     }
 
+    /// The same volume: relative 1e-9, or 1e-15 m³ (1 mm³ · 1e-6) for flat boxes, whose
+    /// volume is round-off.
+    fn same_volume(&self, ours: &Obb) -> bool {
+        (ours.volume() - self.volume).abs() <= 1e-9 * self.volume + 1e-15
+    }
+
     /// Corner `i` of `ours` equals trimesh's vertex `i` for every `i` (1e-9 m).
     fn same_corners(&self, ours: &Obb) -> bool {
         let c = ours.corners();
@@ -41,7 +50,7 @@ fn fixture() -> Fixture {
     let fixture: Fixture =
         serde_json::from_str(include_str!("fixtures/trimesh_obb.json")).expect("fixture parses");
     assert_eq!(fixture.versions["trimesh"], "5.2.4");
-    assert!(fixture.cases.len() >= 10);
+    assert!(fixture.cases.len() >= 40);
     fixture
 }
 
@@ -53,12 +62,11 @@ fn trimesh_search_with_qhull_order_is_exact() {
         let order = QhullOrder {
             vertices: case.hull_vertices.clone(),
             faces: case.hull_faces.clone(),
-            edges_2d: Some(case.hull2d_edges.clone()),
+            edges_2d: Edges2d::Given(case.hull2d_edges.clone()),
         };
         let ours = trimesh_oriented_with_hull(&case.points(), &order).unwrap();
-        let rel = (ours.volume() / case.volume - 1.0).abs();
         assert!(
-            rel < 1e-9,
+            case.same_volume(&ours),
             "{}: volume {} vs {}",
             case.name,
             ours.volume(),
@@ -82,8 +90,11 @@ fn trimesh_search_with_our_hull() {
     let cases = fixture().cases;
     let (mut same_box, mut same_corners) = (0, 0);
     for case in &cases {
-        let ours = trimesh_oriented(&case.points()).unwrap();
-        if (ours.volume() / case.volume - 1.0).abs() < 1e-9 {
+        // Our hull refuses flat input (trimesh joggles it through qhull).
+        let Ok(ours) = trimesh_oriented_own_hull(&case.points()) else {
+            continue;
+        };
+        if case.same_volume(&ours) {
             same_box += 1;
             same_corners += usize::from(case.same_corners(&ours));
         }
@@ -96,6 +107,61 @@ fn trimesh_search_with_our_hull() {
         same_box >= cases.len() / 2,
         "only {same_box} of {} boxes agree",
         cases.len()
+    );
+}
+
+/// qhull's hull, wound as trimesh winds it, is trimesh's `mesh.convex_hull`: the same vertices
+/// and the same faces in the same order, vertex for vertex. On flat (joggled) hulls trimesh's
+/// `fix_normals` then re-winds faces, which we do not reproduce: there the faces are the same up
+/// to winding.
+#[cfg(feature = "qhull")]
+#[test]
+fn qhull_hull_is_trimeshs_hull() {
+    let mut differ = Vec::new();
+    let mut flat = 0;
+    for case in fixture().cases {
+        let hull = hope_geom::obb::qhull::qhull_hull(&case.points()).unwrap();
+        assert_eq!(
+            hull.vertices, case.hull_vertices,
+            "{}: hull vertices",
+            case.name
+        );
+        if hull.faces == case.hull_faces {
+            continue;
+        }
+        let up_to_winding = hull.faces.len() == case.hull_faces.len()
+            && hull
+                .faces
+                .iter()
+                .zip(&case.hull_faces)
+                .all(|(f, g)| f == g || [f[2], f[1], f[0]] == *g);
+        if case.volume < 1e-15 && up_to_winding {
+            flat += 1;
+        } else {
+            differ.push(case.name.clone());
+        }
+    }
+    assert!(
+        differ.is_empty(),
+        "faces differ from trimesh's on {differ:?}"
+    );
+    assert!(flat <= 2, "{flat} flat hulls wound differently");
+}
+
+/// With the real qhull, `trimesh_oriented` is trimesh's box corner for corner.
+#[cfg(feature = "qhull")]
+#[test]
+fn trimesh_oriented_on_qhull_is_trimesh() {
+    let mut differ = Vec::new();
+    for case in fixture().cases {
+        let ours = trimesh_oriented(&case.points()).unwrap();
+        if !case.same_corners(&ours) {
+            differ.push(case.name.clone());
+        }
+    }
+    assert!(
+        differ.is_empty(),
+        "corners differ from trimesh's on {differ:?}"
     );
 }
 

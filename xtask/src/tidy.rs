@@ -42,11 +42,20 @@ mod tests {
     #[test]
     fn hope_geom_stays_small_and_burn_free() {
         let allowed = ["nalgebra", "thiserror", "ply-rs-bw"];
-        for dep in dependencies(&read("hope-geom/Cargo.toml")) {
+        // The real qhull, for trimesh's hull order: opt-in only (it needs libclang to build).
+        let optional = ["qhull"];
+        let manifest = read("hope-geom/Cargo.toml");
+        for dep in dependencies(&manifest) {
             assert!(
-                allowed.contains(&dep.as_str()),
+                allowed.contains(&dep.as_str()) || optional.contains(&dep.as_str()),
                 "hope-geom must not depend on {dep}"
             );
+        }
+        for line in manifest
+            .lines()
+            .filter(|l| optional.iter().any(|o| l.starts_with(&format!("{o} = {{"))))
+        {
+            assert!(line.contains("optional = true"), "{line}: must be optional");
         }
     }
 

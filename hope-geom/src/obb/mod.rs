@@ -15,6 +15,8 @@ mod aabb;
 mod frames;
 mod min_volume;
 mod pca;
+#[cfg(feature = "qhull")]
+pub mod qhull;
 mod trimesh;
 
 use std::fmt;
@@ -25,7 +27,10 @@ use nalgebra::{Matrix3, Point3, Vector3};
 pub use self::aabb::aabb;
 pub use self::min_volume::min_volume;
 pub use self::pca::pca;
-pub use self::trimesh::{trimesh_oriented, trimesh_oriented_with_hull, QhullOrder, ANGLE_GRID_RAD};
+pub use self::trimesh::{
+    trimesh_oriented, trimesh_oriented_own_hull, trimesh_oriented_with_hull, Edges2d, QhullOrder,
+    ANGLE_GRID_RAD,
+};
 use crate::error::{GeomError, Result};
 use crate::transform::RigidTransform;
 

@@ -16,8 +16,10 @@
 //!
 //! Two inputs of trimesh come from qhull's internal order and cannot be derived from geometry:
 //! the order of hull faces (which face stands for a grid cell) and the vertex order of each 2D hull
-//! edge (the sign of the in-plane axes). [`trimesh_oriented`] uses our hull's face order and
-//! counter-clockwise 2D edges; [`trimesh_oriented_with_hull`] takes qhull's own, and then equals
+//! edge (the sign of the in-plane axes). [`trimesh_oriented`] takes both from the real qhull when
+//! hope-geom is built with the `qhull` feature (see [`super::qhull`]), and otherwise from our hull
+//! (its face order, counter-clockwise 2D edges), which gives trimesh's box only where qhull's
+//! order does not decide it. [`trimesh_oriented_with_hull`] takes a given hull, and then equals
 //! trimesh exactly (tested on fixtures made with trimesh 5.2.4 and scipy's qhull 2020.2).
 //! Older trimesh (3.x, 2020) scored and signed candidates differently.
 
@@ -39,16 +41,45 @@ pub struct QhullOrder {
     pub vertices: Vec<usize>,
     /// Triangles in qhull's facet order, indices into `vertices`, outward winding.
     pub faces: Vec<[usize; 3]>,
-    /// The 2D hull edges of the final in-plane step in qhull's order and vertex order, indices
-    /// into `vertices`; `None` walks our 2D hull counter-clockwise instead.
-    pub edges_2d: Option<Vec<[usize; 2]>>,
+    /// Where the 2D hull edges of the final in-plane step come from (they depend on the plane
+    /// the search picks, so only a fixture can list them beforehand).
+    pub edges_2d: Edges2d,
 }
 
-/// trimesh's `bounding_box_oriented` of the points (in input order, as `mesh.vertices`), with
-/// our hull's face order; corners in trimesh's order by [`Obb::corners`].
+/// The 2D hull edges of trimesh's in-plane step (`oriented_bounds_2D`), which decide the sign of
+/// the box's first two axes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Edges2d {
+    /// qhull's edges in its facet and vertex order, indices into [`QhullOrder::vertices`]
+    /// (recorded for one plane, e.g. by a fixture).
+    Given(Vec<[usize; 2]>),
+    /// Our 2D hull, walked counter-clockwise.
+    CounterClockwise,
+    /// qhull run on the projected points, as trimesh does (feature `qhull`).
+    #[cfg(feature = "qhull")]
+    Qhull,
+}
+
+/// trimesh's `bounding_box_oriented` of the points (in input order, as `mesh.vertices`); corners
+/// in trimesh's order by [`Obb::corners`]. With the `qhull` feature the hull is qhull's, as in
+/// trimesh; without it, ours (see the module docs).
 ///
 /// Errors as [`super::min_volume`]; coplanar input (trimesh's separate SVD path) is refused.
 pub fn trimesh_oriented(points: &[Point3<f64>]) -> Result<Obb> {
+    check_points(points, 4)?;
+    #[cfg(feature = "qhull")]
+    {
+        let hull = super::qhull::qhull_hull(points)?;
+        trimesh_oriented_with_hull(points, &hull)
+    }
+    #[cfg(not(feature = "qhull"))]
+    trimesh_oriented_own_hull(points)
+}
+
+/// [`trimesh_oriented`] on our own hull: its face order and counter-clockwise 2D edges.
+///
+/// Errors as [`trimesh_oriented`].
+pub fn trimesh_oriented_own_hull(points: &[Point3<f64>]) -> Result<Obb> {
     check_points(points, 4)?;
     let hull = convex_hull(points).map_err(|flat| {
         GeomError::Degenerate(match flat {
@@ -65,7 +96,7 @@ pub fn trimesh_oriented(points: &[Point3<f64>]) -> Result<Obb> {
     let order = QhullOrder {
         faces: hull.faces.iter().map(|f| f.map(|i| local[&i])).collect(),
         vertices: hull.vertices,
-        edges_2d: None,
+        edges_2d: Edges2d::CounterClockwise,
     };
     trimesh_oriented_with_hull(points, &order)
 }
@@ -89,9 +120,11 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
     }
     let hv: Vec<Point3<f64>> = hull.vertices.iter().map(|&i| points[i]).collect();
     let in_range = |f: &[usize]| f.iter().all(|&i| i < hv.len());
-    if !hull.faces.iter().all(|f| in_range(f))
-        || !hull.edges_2d.iter().flatten().all(|e| in_range(e))
-    {
+    let given_ok = match &hull.edges_2d {
+        Edges2d::Given(edges) => edges.iter().all(|e| in_range(e)),
+        _ => true,
+    };
+    if !hull.faces.iter().all(|f| in_range(f)) || !given_ok {
         return Err(bad("a face or edge index beyond the hull vertices".into()));
     }
 
@@ -143,7 +176,7 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
         if !front.iter().any(|&f| f) {
             continue;
         }
-        let projected: Vec<Vector3<f64>> = hv.iter().map(|p| m * p.coords).collect();
+        let projected: Vec<Vector3<f64>> = hv.iter().map(|p| blas_mat_vec(&m, &p.coords)).collect();
         let silhouette: Vec<(usize, usize)> = shared
             .iter()
             .filter(|(_, [f, g])| front[*f] != front[*g])
@@ -180,7 +213,7 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
     let (_, m) = best.ok_or_else(|| GeomError::Degenerate("no candidate direction".into()))?;
 
     // Step 3: exact rectangle in the winning plane.
-    let projected: Vec<Vector3<f64>> = hv.iter().map(|p| m * p.coords).collect();
+    let projected: Vec<Vector3<f64>> = hv.iter().map(|p| blas_mat_vec(&m, &p.coords)).collect();
     let q: Vec<Vector2<f64>> = projected.iter().map(|p| p.xy()).collect();
     let height = projected
         .iter()
@@ -188,14 +221,19 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
         .fold(f64::NEG_INFINITY, f64::max)
         - projected.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
     let edges: Vec<(Vector2<f64>, Vector2<f64>)> = match &hull.edges_2d {
-        Some(edges) => edges.iter().map(|&[a, b]| (q[a], q[b])).collect(),
-        None => {
+        Edges2d::Given(edges) => edges.iter().map(|&[a, b]| (q[a], q[b])).collect(),
+        Edges2d::CounterClockwise => {
             let pts: Vec<Point2<f64>> = q.iter().map(|v| Point2::from(*v)).collect();
             let h = hull_2d(&pts);
             (0..h.len())
                 .map(|i| (h[i].coords, h[(i + 1) % h.len()].coords))
                 .collect()
         }
+        #[cfg(feature = "qhull")]
+        Edges2d::Qhull => super::qhull::qhull_edges_2d(&q)?
+            .into_iter()
+            .map(|[a, b]| (q[a], q[b]))
+            .collect(),
     };
     let mut rect: Option<(f64, Vector2<f64>, Vector2<f64>)> = None;
     for (s0, s1) in edges {
@@ -232,11 +270,25 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
     Ok(fit_to_axes(points, sorted))
 }
 
+/// `m · v` rounded as numpy's `np.dot` (OpenBLAS' AVX2/AVX-512 kernels) rounds it: each row a
+/// chain of fused multiply-adds, `fma(m₂, v₂, fma(m₁, v₁, m₀·v₀))`. trimesh projects the hull this
+/// way, and qhull's 2D order — hence the sign of the box's in-plane axes — can turn on the last
+/// bit of a projected point (measured on the fixture's capsule: a plain `m · v` gives another 2D
+/// edge order there, and the very same scipy qhull then returns other edges).
+fn blas_mat_vec(m: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::from_fn(|r, _| m[(r, 2)].mul_add(v.z, m[(r, 1)].mul_add(v.y, m[(r, 0)] * v.x)))
+}
+
+/// `a · b` of 2-vectors rounded as `np.dot` rounds it: `fma(a₁, b₁, a₀·b₀)`.
+fn blas_dot2(a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
+    a.y.mul_add(b.y, a.x * b.x)
+}
+
 fn range(points: &[Vector2<f64>], d: &Vector2<f64>) -> f64 {
     let (lo, hi) = points
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            let s = p.dot(d);
+            let s = blas_dot2(d, p);
             (lo.min(s), hi.max(s))
         });
     hi - lo
@@ -262,12 +314,24 @@ mod tests {
         let bad = QhullOrder {
             vertices: vec![0, 1, 99],
             faces: vec![],
-            edges_2d: None,
+            edges_2d: Edges2d::CounterClockwise,
         };
         assert!(trimesh_oriented_with_hull(&pts, &bad).is_err());
         let flat: Vec<Point3<f64>> = (0..6)
             .map(|i| Point3::new(i as f64, (i % 2) as f64, 0.0))
             .collect();
+        assert!(matches!(
+            trimesh_oriented_own_hull(&flat),
+            Err(GeomError::Degenerate(_))
+        ));
+        // qhull joggles flat input, as trimesh does, and the box is flat.
+        #[cfg(feature = "qhull")]
+        {
+            let b = trimesh_oriented(&flat).unwrap();
+            assert!(b.extents().x < 1e-9, "{:?}", b.extents());
+            assert!((b.extents().z - 5.0).abs() < 1e-9, "{:?}", b.extents());
+        }
+        #[cfg(not(feature = "qhull"))]
         assert!(matches!(
             trimesh_oriented(&flat),
             Err(GeomError::Degenerate(_))
