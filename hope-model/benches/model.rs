@@ -1,6 +1,7 @@
 //! Criterion benchmarks for the shapes on Burn's flex CPU backend: GraphUNet forward at
-//! batch 1 and 512, one Adam training step at batch 64, and HOPE-Net (ResNet10) forward at batch 1
-//! with and without BatchNorm folded into the convolutions. Both networks are also timed in the
+//! batch 1 and 512, one Adam training step at batch 64, HOPE-Net (ResNet10) forward at batch 1
+//! with and without BatchNorm folded into the convolutions, and one HOPE-Net (ResNet10) training
+//! step at batch 8, 224². Both networks are also timed in the
 //! plain-Rust inference engines (`hope_model::inference`).
 
 use std::time::Duration;
@@ -78,6 +79,34 @@ fn hopenet(c: &mut Criterion) {
     g.bench_function("forward_b1_folded_bn", |b| {
         b.iter(|| sync(folded.forward(images.clone()).points3d))
     });
+
+    // One training step as hope-train's end-to-end stage runs it: forward, the three-part loss,
+    // backward, Adam (convolutions through `hope_model::conv_train`).
+    let ad = Device::flex().autodiff();
+    ad.seed(3);
+    let mut net = HopeNetConfig::with_depth(ResNetDepth::ResNet10).init(&ad);
+    let mut opt = AdamConfig::new().with_epsilon(1e-8).init();
+    let images = Tensor::<4>::random([8, 3, 224, 224], Distribution::Default, &ad);
+    let y2 = Tensor::<3>::random([8, 29, 2], Distribution::Default, &ad);
+    let y3 = Tensor::<3>::random([8, 29, 3], Distribution::Default, &ad);
+    g.sample_size(10).measurement_time(Duration::from_secs(20));
+    // `_burn_conv`: the same step on Burn's own conv2d (the baseline, in the same run).
+    for (name, own) in [("train_step_b8", true), ("train_step_b8_burn_conv", false)] {
+        hope_model::conv_train::set_own_path(own);
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let out = net.forward(images.clone());
+                let mse = MseLoss::new();
+                let loss = mse.forward(out.points2d_init, y2.clone(), Reduction::Mean)
+                    + mse.forward(out.points2d, y2.clone(), Reduction::Mean)
+                    + mse.forward(out.points3d, y3.clone(), Reduction::Mean);
+                let grads = GradientsParams::from_grads(loss.backward(), &net);
+                net = opt.step(1e-3, net.clone(), grads);
+                sync(net.graphunet.a_0.val());
+            })
+        });
+    }
+    hope_model::conv_train::set_own_path(true);
     g.finish();
 }
 

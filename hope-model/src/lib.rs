@@ -15,6 +15,7 @@
 
 pub mod adjacency;
 pub mod checkpoint;
+pub mod conv_train;
 pub mod error;
 pub mod gpool;
 pub mod graph_conv;

@@ -35,9 +35,32 @@ pub fn batch_norm(channels: usize, device: &Device) -> BatchNorm {
     BatchNormConfig::new(channels).init(device)
 }
 
+/// `conv(x)`; in training on flex through [`crate::conv_train::conv2d`] (the weight gradient as
+/// one GEMM per image), for the bias-free square convolutions ResNet has.
+pub fn conv_forward(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
+    let [_, _, kh, kw] = conv.weight.dims();
+    let square = match conv.padding {
+        PaddingConfig2d::Explicit(t, l, b, r) => (t == l && l == b && b == r).then_some(t),
+        _ => None,
+    };
+    match square {
+        Some(p)
+            if x.is_autodiff()
+                && conv.bias.is_none()
+                && conv.groups == 1
+                && conv.dilation == [1, 1]
+                && kh == kw
+                && conv.stride[0] == conv.stride[1] =>
+        {
+            crate::conv_train::conv2d(x, conv.weight.val(), conv.stride[0], p)
+        }
+        _ => conv.forward(x),
+    }
+}
+
 /// `bn(conv(x))`, or `conv(x)` once the norm has been folded in.
 pub fn conv_bn(conv: &Conv2d, bn: &Option<BatchNorm>, x: Tensor<4>) -> Tensor<4> {
-    let y = conv.forward(x);
+    let y = conv_forward(conv, x);
     match bn {
         Some(bn) => bn.forward(y),
         None => y,

@@ -1,0 +1,467 @@
+//! A 2D convolution for training on Burn's flex backend whose weight gradient is one GEMM per
+//! image, `dW += dY · im2col(X)ᵀ`.
+//!
+//! flex (Burn 0.22) does not implement `conv2d_weight_backward`, so Burn's generic fallback runs:
+//! a convolution of `X` with `dY` whose "batch" is the input channels, one skinny GEMM per input
+//! channel (`N = k·k`), streaming all of `dY` once per channel. Measured on HOPE-Net-ResNet10's
+//! layers at batch 8, 224² (this 2-core machine): 386 ms of weight gradients per step against
+//! 190 ms for all forward convolutions. [`conv2d`] keeps flex's forward and input gradient and
+//! computes the weight gradient itself; on any other device, or without autodiff, it is Burn's
+//! `conv2d`.
+
+use burn::backend::autodiff::checkpoint::base::Checkpointer;
+use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::autodiff::{Autodiff, NodeId};
+use burn::backend::flex::FlexTensor;
+use burn::backend::Flex;
+use burn::prelude::*;
+use burn::tensor::ops::ConvOptions;
+use burn::tensor::DType;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Whether [`conv2d`] takes its own path on flex (the default), or is Burn's `conv2d` everywhere
+/// (for comparisons: `benches/model.rs` times both in one run).
+static OWN_PATH: AtomicBool = AtomicBool::new(true);
+
+/// Turns [`conv2d`]'s own flex path on or off for the whole process.
+pub fn set_own_path(enabled: bool) {
+    OWN_PATH.store(enabled, Ordering::Relaxed);
+}
+
+/// `conv2d(x, weight)` without bias, square stride and zero padding, dilation 1, one group.
+///
+/// # Shapes
+/// - `x`: `[N, C_in, H, W]`, `weight`: `[C_out, C_in, k, k]` → `[N, C_out, H_out, W_out]` with
+///   `H_out = (H + 2·padding − k) / stride + 1`.
+pub fn conv2d(x: Tensor<4>, weight: Tensor<4>, stride: usize, padding: usize) -> Tensor<4> {
+    let options = ConvOptions::new([stride, stride], [padding, padding], [1, 1], 1);
+    let flex_autodiff = OWN_PATH.load(Ordering::Relaxed)
+        && x.is_autodiff()
+        && x.dtype() == DType::F32
+        && weight.dtype() == DType::F32;
+    if flex_autodiff {
+        let (xs, ws) = (x.clone(), weight.clone());
+        if let (Ok(xp), Ok(wp)) = (
+            xs.try_into_primitive::<Autodiff<Flex>>(),
+            ws.try_into_primitive::<Autodiff<Flex>>(),
+        ) {
+            let out = conv2d_autodiff(xp, wp, options);
+            return Tensor::from_primitive::<Autodiff<Flex>>(out);
+        }
+    }
+    burn::tensor::module::conv2d(x, weight, None, options)
+}
+
+type AdTensor = <Autodiff<Flex> as burn::backend::BackendTypes>::FloatTensorPrimitive;
+
+#[derive(Debug)]
+struct Conv2dGemmWeightGrad;
+
+impl Backward<Flex, 2> for Conv2dGemmWeightGrad {
+    type State = (NodeId, NodeId, ConvOptions<2>);
+
+    fn backward(
+        self,
+        ops: Ops<Self::State, 2>,
+        grads: &mut Gradients,
+        checkpointer: &mut Checkpointer,
+    ) {
+        let [node_x, node_weight] = ops.parents;
+        let grad = grads.consume::<Flex>(&ops.node);
+        let (x_state, weight_state, options) = ops.state;
+        let x = checkpointer.retrieve_node_output::<FlexTensor>(x_state);
+        let weight = checkpointer.retrieve_node_output::<FlexTensor>(weight_state);
+        if let Some(node) = node_weight {
+            let dw = weight_grad(&x, &grad, weight.layout().shape().dims::<4>(), &options);
+            grads.register::<Flex>(node.id, dw);
+        }
+        if let Some(node) = node_x {
+            let dx = input_grad(&x, &weight, &grad, &options);
+            grads.register::<Flex>(node.id, dx);
+        }
+    }
+}
+
+fn conv2d_autodiff(x: AdTensor, weight: AdTensor, options: ConvOptions<2>) -> AdTensor {
+    let prep = Conv2dGemmWeightGrad
+        .prepare::<NoCheckpointing>([x.node(), weight.node()])
+        .compute_bound()
+        .stateful();
+    match prep {
+        OpsKind::Tracked(mut prep) => {
+            let x_state = prep.checkpoint(&x);
+            let weight_state = prep.checkpoint(&weight);
+            let out = forward(x.into_primitive(), weight.into_primitive(), &options);
+            prep.finish((x_state, weight_state, options), out)
+        }
+        OpsKind::UnTracked(prep) => prep.finish(forward(
+            x.into_primitive(),
+            weight.into_primitive(),
+            &options,
+        )),
+    }
+}
+
+/// `y[n] = W · im2col(x[n])`, images spread over rayon's threads (each GEMM on one thread).
+/// Faster than flex's conv2d on every ResNet layer measured (batch 8, 224²: the 7×7 stem 24 vs
+/// 42 ms, 3×3 layers 12–15 vs 14–24 ms, 1×1 stride-2 1.2 vs 5.7 ms).
+fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexTensor {
+    let x = x.to_contiguous();
+    let weight = weight.to_contiguous();
+    let xs: &[f32] = x.as_slice().expect("contiguous f32 input");
+    let ws: &[f32] = weight.as_slice().expect("contiguous f32 weight");
+    let [n, c, h, w] = x.layout().shape().dims::<4>();
+    let [co, _, k, _] = weight.layout().shape().dims::<4>();
+    let geometry = Im2col::new([c, h, w], k, options);
+    let (kk, p) = (c * k * k, geometry.ho * geometry.wo);
+    let mut out = vec![0f32; n * co * p];
+    out.par_chunks_mut(co * p).enumerate().for_each_init(
+        || vec![0f32; kk * p],
+        |cols, (img, y)| {
+            geometry.fill(&xs[img * c * h * w..(img + 1) * c * h * w], cols);
+            // y (co × p) = w (co × kk) · cols (kk × p)
+            // SAFETY: row-major operands of exactly these sizes, y does not alias them.
+            unsafe {
+                gemm::gemm(
+                    co,
+                    p,
+                    kk,
+                    y.as_mut_ptr(),
+                    1,
+                    p as isize,
+                    false,
+                    ws.as_ptr(),
+                    1,
+                    kk as isize,
+                    cols.as_ptr(),
+                    1,
+                    p as isize,
+                    0.0,
+                    1.0,
+                    false,
+                    false,
+                    false,
+                    gemm::Parallelism::None,
+                );
+            }
+        },
+    );
+    FlexTensor::from_data(TensorData::new(out, vec![n, co, geometry.ho, geometry.wo]))
+}
+
+/// `dW[co, (ci·k + kh)·k + kw] = Σ_n Σ_p dY[n, co, p] · im2col(X[n])[(ci·k + kh)·k + kw, p]`,
+/// images spread over rayon's threads, each with its own partial sum and column buffer.
+fn weight_grad(
+    x: &FlexTensor,
+    dy: &FlexTensor,
+    weight_dims: [usize; 4],
+    options: &ConvOptions<2>,
+) -> FlexTensor {
+    let x = x.to_contiguous();
+    let dy = dy.to_contiguous();
+    let xs: &[f32] = x.as_slice().expect("contiguous f32 input");
+    let dys: &[f32] = dy.as_slice().expect("contiguous f32 gradient");
+    let xd = x.layout().shape().dims::<4>();
+    let yd = dy.layout().shape().dims::<4>();
+    let (n, c, h, w) = (xd[0], xd[1], xd[2], xd[3]);
+    let (co, k) = (weight_dims[0], weight_dims[2]);
+    let geometry = Im2col::new([c, h, w], k, options);
+    debug_assert_eq!([geometry.ho, geometry.wo], [yd[2], yd[3]]);
+    let kk = c * k * k;
+    let p = geometry.ho * geometry.wo;
+    let sum = (0..n)
+        .into_par_iter()
+        .fold(
+            || (vec![0f32; co * kk], vec![0f32; kk * p]),
+            |(mut acc, mut cols), img| {
+                geometry.fill(&xs[img * c * h * w..(img + 1) * c * h * w], &mut cols);
+                let g = &dys[img * co * p..(img + 1) * co * p];
+                // acc (co × kk) += g (co × p) · colsᵀ (p × kk)
+                // SAFETY: acc is co·kk values (row stride kk), g is co·p (row stride p), cols is
+                // kk·p read as its transpose (element (i, j) at j·p + i); gemm reads/writes only
+                // those index ranges, and acc does not alias g or cols.
+                unsafe {
+                    gemm::gemm(
+                        co,
+                        kk,
+                        p,
+                        acc.as_mut_ptr(),
+                        1,
+                        kk as isize,
+                        true,
+                        g.as_ptr(),
+                        1,
+                        p as isize,
+                        cols.as_ptr(),
+                        p as isize,
+                        1,
+                        1.0,
+                        1.0,
+                        false,
+                        false,
+                        false,
+                        gemm::Parallelism::None,
+                    );
+                }
+                (acc, cols)
+            },
+        )
+        .map(|(acc, _)| acc)
+        .reduce_with(|mut a, b| {
+            a.iter_mut().zip(&b).for_each(|(a, b)| *a += b);
+            a
+        })
+        .unwrap_or_else(|| vec![0f32; co * kk]);
+    FlexTensor::from_data(TensorData::new(sum, weight_dims.to_vec()))
+}
+
+/// `dX[n] = col2im(Wᵀ · dY[n])`, images spread over rayon's threads.
+fn input_grad(
+    x: &FlexTensor,
+    weight: &FlexTensor,
+    dy: &FlexTensor,
+    options: &ConvOptions<2>,
+) -> FlexTensor {
+    let weight = weight.to_contiguous();
+    let dy = dy.to_contiguous();
+    let ws: &[f32] = weight.as_slice().expect("contiguous f32 weight");
+    let dys: &[f32] = dy.as_slice().expect("contiguous f32 gradient");
+    let [n, c, h, w] = x.layout().shape().dims::<4>();
+    let [co, _, k, _] = weight.layout().shape().dims::<4>();
+    let geometry = Im2col::new([c, h, w], k, options);
+    let (kk, p) = (c * k * k, geometry.ho * geometry.wo);
+    let mut dx = vec![0f32; n * c * h * w];
+    dx.par_chunks_mut(c * h * w).enumerate().for_each_init(
+        || vec![0f32; kk * p],
+        |cols, (img, dx)| {
+            let g = &dys[img * co * p..(img + 1) * co * p];
+            // cols (kk × p) = Wᵀ (kk × co) · g (co × p); Wᵀ's element (i, j) is W[j·kk + i].
+            // SAFETY: operands of exactly these sizes, cols does not alias them.
+            unsafe {
+                gemm::gemm(
+                    kk,
+                    p,
+                    co,
+                    cols.as_mut_ptr(),
+                    1,
+                    p as isize,
+                    false,
+                    ws.as_ptr(),
+                    kk as isize,
+                    1,
+                    g.as_ptr(),
+                    1,
+                    p as isize,
+                    0.0,
+                    1.0,
+                    false,
+                    false,
+                    false,
+                    gemm::Parallelism::None,
+                );
+            }
+            geometry.scatter_add(cols, dx);
+        },
+    );
+    FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]))
+}
+
+/// The geometry of one image's `im2col`: rows `(ci·k + kh)·k + kw`, columns the output pixels.
+struct Im2col {
+    c: usize,
+    h: usize,
+    w: usize,
+    k: usize,
+    stride: usize,
+    pad: usize,
+    ho: usize,
+    wo: usize,
+}
+
+impl Im2col {
+    fn new([c, h, w]: [usize; 3], k: usize, options: &ConvOptions<2>) -> Self {
+        let (stride, pad) = (options.stride[0], options.padding[0].0);
+        Self {
+            c,
+            h,
+            w,
+            k,
+            stride,
+            pad,
+            ho: (h + 2 * pad - k) / stride + 1,
+            wo: (w + 2 * pad - k) / stride + 1,
+        }
+    }
+
+    /// The output columns `lo..hi` whose input column `ox·stride + kw − pad` lies in `0..w`.
+    fn inside(&self, kw: usize) -> (usize, usize) {
+        let lo = self
+            .pad
+            .saturating_sub(kw)
+            .div_ceil(self.stride)
+            .min(self.wo);
+        // ox·stride + kw − pad ≤ w − 1  ⇔  ox ≤ (w − 1 + pad − kw) / stride
+        let hi = match (self.w + self.pad).checked_sub(kw + 1) {
+            Some(m) => (m / self.stride + 1).min(self.wo),
+            None => 0,
+        };
+        (lo, hi.max(lo))
+    }
+
+    /// The adjoint of [`Im2col::fill`]: adds each column value back onto the input pixel it was
+    /// read from (`image` is zeroed first by the caller).
+    fn scatter_add(&self, cols: &[f32], image: &mut [f32]) {
+        let p = self.ho * self.wo;
+        for ci in 0..self.c {
+            let plane = &mut image[ci * self.h * self.w..(ci + 1) * self.h * self.w];
+            for kh in 0..self.k {
+                for kw in 0..self.k {
+                    let row = &cols[((ci * self.k + kh) * self.k + kw) * p..][..p];
+                    let (lo, hi) = self.inside(kw);
+                    if hi <= lo {
+                        continue;
+                    }
+                    let first = lo * self.stride + kw - self.pad;
+                    for oy in 0..self.ho {
+                        let iy = (oy * self.stride + kh) as isize - self.pad as isize;
+                        if iy < 0 || iy >= self.h as isize {
+                            continue;
+                        }
+                        let src = &row[oy * self.wo + lo..oy * self.wo + hi];
+                        let dst = &mut plane[iy as usize * self.w..(iy as usize + 1) * self.w];
+                        if self.stride == 1 {
+                            for (d, &v) in dst[first..first + hi - lo].iter_mut().zip(src) {
+                                *d += v;
+                            }
+                        } else {
+                            for (d, &v) in dst[first..].iter_mut().step_by(self.stride).zip(src) {
+                                *d += v;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn fill(&self, image: &[f32], cols: &mut [f32]) {
+        let p = self.ho * self.wo;
+        for ci in 0..self.c {
+            let plane = &image[ci * self.h * self.w..(ci + 1) * self.h * self.w];
+            for kh in 0..self.k {
+                for kw in 0..self.k {
+                    let row = &mut cols[((ci * self.k + kh) * self.k + kw) * p..][..p];
+                    for oy in 0..self.ho {
+                        let out = &mut row[oy * self.wo..(oy + 1) * self.wo];
+                        let iy = (oy * self.stride + kh) as isize - self.pad as isize;
+                        if iy < 0 || iy >= self.h as isize {
+                            out.fill(0.0);
+                            continue;
+                        }
+                        let src = &plane[iy as usize * self.w..(iy as usize + 1) * self.w];
+                        // Output columns whose input column `ox·stride + kw − pad` is inside.
+                        let (lo, hi) = self.inside(kw);
+                        out[..lo].fill(0.0);
+                        out[hi..].fill(0.0);
+                        if hi > lo {
+                            let first = lo * self.stride + kw - self.pad;
+                            if self.stride == 1 {
+                                out[lo..hi].copy_from_slice(&src[first..first + hi - lo]);
+                            } else {
+                                for (o, &v) in out[lo..hi]
+                                    .iter_mut()
+                                    .zip(src[first..].iter().step_by(self.stride))
+                                {
+                                    *o = v;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::Distribution;
+
+    /// Largest |a − b| relative to the largest |b|.
+    fn rel(a: Tensor<4>, b: Tensor<4>) -> f32 {
+        let scale = b
+            .clone()
+            .abs()
+            .max()
+            .into_scalar::<f32>()
+            .max(f32::MIN_POSITIVE);
+        (a - b).abs().max().into_scalar::<f32>() / scale
+    }
+
+    /// Output, input gradient and weight gradient equal Burn's own conv2d on the same autodiff
+    /// device (1e-4 relative), for ResNet's kernel/stride/padding combinations and odd sizes.
+    #[test]
+    fn gradients_equal_burns_autodiff() {
+        let ad = Device::flex().autodiff();
+        ad.seed(7);
+        for (n, ci, co, k, s, p, h, w) in [
+            (2, 3, 8, 7, 2, 3, 23, 18),
+            (3, 5, 4, 3, 1, 1, 9, 11),
+            (2, 6, 7, 3, 2, 1, 10, 7),
+            (1, 4, 6, 1, 2, 0, 9, 8),
+            (2, 3, 5, 1, 1, 0, 5, 6),
+            (1, 2, 3, 3, 1, 0, 6, 5),
+        ] {
+            let x = Tensor::<4>::random([n, ci, h, w], Distribution::Default, &ad);
+            let wt = Tensor::<4>::random([co, ci, k, k], Distribution::Default, &ad);
+            let opts = ConvOptions::new([s, s], [p, p], [1, 1], 1);
+            let (x1, w1) = (x.clone().require_grad(), wt.clone().require_grad());
+            let y1 = burn::tensor::module::conv2d(x1.clone(), w1.clone(), None, opts);
+            let r = Tensor::<4>::random(y1.dims(), Distribution::Default, &ad);
+            let g1 = (y1.clone() * r.clone()).sum().backward();
+            let (x2, w2) = (x.clone().require_grad(), wt.clone().require_grad());
+            let y2 = conv2d(x2.clone(), w2.clone(), s, p);
+            assert_eq!(y2.dims(), y1.dims());
+            let g2 = (y2.clone() * r).sum().backward();
+            let case = format!("n{n} {ci}->{co} k{k} s{s} p{p} {h}x{w}");
+            assert!(rel(y2.inner(), y1.inner()) < 1e-4, "{case}: output");
+            let (dx1, dx2) = (x1.grad(&g1).unwrap(), x2.grad(&g2).unwrap());
+            assert!(rel(dx2, dx1) < 1e-4, "{case}: input gradient");
+            let (dw1, dw2) = (w1.grad(&g1).unwrap(), w2.grad(&g2).unwrap());
+            assert!(rel(dw2, dw1) < 1e-4, "{case}: weight gradient");
+        }
+    }
+
+    /// A frozen input (no gradient wanted) gets none, and the weight's is still right; without
+    /// autodiff the function is Burn's conv2d.
+    #[test]
+    fn untracked_inputs_and_plain_devices() {
+        let ad = Device::flex().autodiff();
+        ad.seed(3);
+        let x = Tensor::<4>::random([2, 3, 8, 8], Distribution::Default, &ad);
+        let wt = Tensor::<4>::random([4, 3, 3, 3], Distribution::Default, &ad).require_grad();
+        let g = conv2d(x.clone(), wt.clone(), 1, 1).sum().backward();
+        assert!(x.grad(&g).is_none());
+        let reference = burn::tensor::module::conv2d(
+            x.clone(),
+            wt.clone(),
+            None,
+            ConvOptions::new([1, 1], [1, 1], [1, 1], 1),
+        )
+        .sum()
+        .backward();
+        assert!(rel(wt.grad(&g).unwrap(), wt.grad(&reference).unwrap()) < 1e-4);
+
+        let dev = Device::flex();
+        let x = Tensor::<4>::random([1, 2, 5, 5], Distribution::Default, &dev);
+        let wt = Tensor::<4>::random([3, 2, 3, 3], Distribution::Default, &dev);
+        let ours = conv2d(x.clone(), wt.clone(), 2, 1);
+        let burns =
+            burn::tensor::module::conv2d(x, wt, None, ConvOptions::new([2, 2], [1, 1], [1, 1], 1));
+        assert!(rel(ours, burns) < 1e-6);
+    }
+}
