@@ -26,9 +26,15 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// (for comparisons: `benches/model.rs` times both in one run).
 static OWN_PATH: AtomicBool = AtomicBool::new(true);
 
-/// Turns [`conv2d`]'s own flex path on or off for the whole process.
+/// Turns the own flex paths of [`conv2d`] and [`crate::batch_norm_train`] on or off for the whole
+/// process.
 pub fn set_own_path(enabled: bool) {
     OWN_PATH.store(enabled, Ordering::Relaxed);
+}
+
+/// Whether the own flex paths are on (see [`set_own_path`]).
+pub(crate) fn own_path() -> bool {
+    OWN_PATH.load(Ordering::Relaxed)
 }
 
 /// `conv2d(x, weight)` without bias, square stride and zero padding, dilation 1, one group.
@@ -38,10 +44,8 @@ pub fn set_own_path(enabled: bool) {
 ///   `H_out = (H + 2·padding − k) / stride + 1`.
 pub fn conv2d(x: Tensor<4>, weight: Tensor<4>, stride: usize, padding: usize) -> Tensor<4> {
     let options = ConvOptions::new([stride, stride], [padding, padding], [1, 1], 1);
-    let flex_autodiff = OWN_PATH.load(Ordering::Relaxed)
-        && x.is_autodiff()
-        && x.dtype() == DType::F32
-        && weight.dtype() == DType::F32;
+    let flex_autodiff =
+        own_path() && x.is_autodiff() && x.dtype() == DType::F32 && weight.dtype() == DType::F32;
     if flex_autodiff {
         let (xs, ws) = (x.clone(), weight.clone());
         if let (Ok(xp), Ok(wp)) = (
@@ -153,7 +157,8 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
 }
 
 /// `dW[co, (ci·k + kh)·k + kw] = Σ_n Σ_p dY[n, co, p] · im2col(X[n])[(ci·k + kh)·k + kw, p]`,
-/// images spread over rayon's threads, each with its own partial sum and column buffer.
+/// images in one contiguous group per rayon thread, each with its own partial sum and column
+/// buffer.
 fn weight_grad(
     x: &FlexTensor,
     dy: &FlexTensor,
@@ -172,17 +177,22 @@ fn weight_grad(
     debug_assert_eq!([geometry.ho, geometry.wo], [yd[2], yd[3]]);
     let kk = c * k * k;
     let p = geometry.ho * geometry.wo;
-    let sum = (0..n)
+    // Images in fixed contiguous groups, one per thread, summed in order: the same result on
+    // every run with the same thread count (training runs are reproducible).
+    let groups = rayon::current_num_threads().clamp(1, n.max(1));
+    let per = n.div_ceil(groups);
+    let partials: Vec<Vec<f32>> = (0..groups)
         .into_par_iter()
-        .fold(
-            || (vec![0f32; co * kk], vec![0f32; kk * p]),
-            |(mut acc, mut cols), img| {
+        .map(|g| {
+            let mut acc = vec![0f32; co * kk];
+            let mut cols = vec![0f32; kk * p];
+            for img in g * per..((g + 1) * per).min(n) {
                 geometry.fill(&xs[img * c * h * w..(img + 1) * c * h * w], &mut cols);
-                let g = &dys[img * co * p..(img + 1) * co * p];
-                // acc (co × kk) += g (co × p) · colsᵀ (p × kk)
-                // SAFETY: acc is co·kk values (row stride kk), g is co·p (row stride p), cols is
-                // kk·p read as its transpose (element (i, j) at j·p + i); gemm reads/writes only
-                // those index ranges, and acc does not alias g or cols.
+                let dy_img = &dys[img * co * p..(img + 1) * co * p];
+                // acc (co × kk) += dy_img (co × p) · colsᵀ (p × kk)
+                // SAFETY: acc is co·kk values (row stride kk), dy_img is co·p (row stride p),
+                // cols is kk·p read as its transpose (element (i, j) at j·p + i); gemm reads and
+                // writes only those index ranges, and acc does not alias dy_img or cols.
                 unsafe {
                     gemm::gemm(
                         co,
@@ -192,7 +202,7 @@ fn weight_grad(
                         1,
                         kk as isize,
                         true,
-                        g.as_ptr(),
+                        dy_img.as_ptr(),
                         1,
                         p as isize,
                         cols.as_ptr(),
@@ -206,15 +216,15 @@ fn weight_grad(
                         gemm::Parallelism::None,
                     );
                 }
-                (acc, cols)
-            },
-        )
-        .map(|(acc, _)| acc)
-        .reduce_with(|mut a, b| {
-            a.iter_mut().zip(&b).for_each(|(a, b)| *a += b);
-            a
+            }
+            acc
         })
-        .unwrap_or_else(|| vec![0f32; co * kk]);
+        .collect();
+    let mut partials = partials.into_iter();
+    let mut sum = partials.next().unwrap_or_else(|| vec![0f32; co * kk]);
+    for part in partials {
+        sum.iter_mut().zip(&part).for_each(|(a, b)| *a += b);
+    }
     FlexTensor::from_data(TensorData::new(sum, weight_dims.to_vec()))
 }
 

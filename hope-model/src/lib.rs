@@ -14,6 +14,7 @@
 //! device is Burn's pure-Rust `flex` CPU backend.
 
 pub mod adjacency;
+pub mod batch_norm_train;
 pub mod checkpoint;
 pub mod conv_train;
 pub mod error;

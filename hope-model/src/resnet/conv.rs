@@ -62,6 +62,9 @@ pub fn conv_forward(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
 pub fn conv_bn(conv: &Conv2d, bn: &Option<BatchNorm>, x: Tensor<4>) -> Tensor<4> {
     let y = conv_forward(conv, x);
     match bn {
+        Some(bn) if y.is_autodiff() && bn.training.is_enabled() => {
+            crate::batch_norm_train::forward_train(bn, y)
+        }
         Some(bn) => bn.forward(y),
         None => y,
     }

@@ -1,0 +1,86 @@
+#!/usr/bin/env python3
+"""PyTorch eager timings of the official HOPE-Net on the shapes of hope-model's benches.
+
+The model is the official one, imported from a HOPE checkout given with --hope (none of its code
+is copied here): `models.hopenet.HopeNet` with its ResNet50 encoder, and HOPE-Net-ResNet10 built
+from the same modules (`models.resnet.resnet10(num_classes=58)` and `GraphNet(514, 2)`, what
+the paper reports). One training step is what the official `HOPE.py` runs: forward, the three
+MSE terms summed, backward, Adam (lr 1e-3, PyTorch's eps 1e-8).
+
+    python3 pytorch_hopenet.py --hope /path/to/HOPE [--threads 2] [--quick]
+
+Prints one JSON object: medians in milliseconds per row id (the ids of benches/model.rs).
+"""
+import argparse
+import json
+import statistics
+import sys
+import time
+
+
+def median_ms(fn, warmup, reps):
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(reps):
+        t = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - t) * 1e3)
+    return statistics.median(times)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--hope", required=True, help="a checkout of github.com/bardiadoosti/HOPE")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions")
+    args = ap.parse_args()
+    sys.path.insert(0, args.hope)
+    import torch
+    from models.graphunet import GraphNet
+    from models.hopenet import HopeNet
+    from models.resnet import resnet10
+
+    # The official modules put their adjacency matrices on the GPU (`.cuda()`): keep them on the CPU.
+    torch.Tensor.cuda = lambda self, *a, **k: self
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    reps = 3 if args.quick else 10
+
+    def hopenet10():
+        m = HopeNet()
+        m.resnet = resnet10(pretrained=False, num_classes=29 * 2)
+        m.graphnet = GraphNet(in_features=514, out_features=2)
+        return m
+
+    out = {"torch": torch.__version__, "threads": torch.get_num_threads()}
+    m10 = hopenet10().eval()
+    with torch.no_grad():
+        for b in (1, 16):
+            x = torch.randn(b, 3, 224, 224)
+            out["hopenet_resnet10/forward_b%d" % b] = median_ms(lambda: m10(x), 2, reps)
+        m50 = HopeNet().eval()
+        x = torch.randn(1, 3, 224, 224)
+        out["hopenet_resnet50/forward_b1"] = median_ms(lambda: m50(x), 2, reps)
+
+    m = hopenet10().train()
+    opt = torch.optim.Adam(m.parameters(), lr=1e-3)
+    mse = torch.nn.MSELoss()
+    x = torch.randn(8, 3, 224, 224)
+    y2 = torch.randn(8, 29, 2)
+    y3 = torch.randn(8, 29, 3)
+
+    def step():
+        opt.zero_grad()
+        p2i, p2, p3 = m(x)
+        loss = mse(p2i, y2) + mse(p2, y2) + mse(p3, y3)
+        loss.backward()
+        opt.step()
+
+    out["hopenet_resnet10/train_step_b8"] = median_ms(step, 2, reps)
+    json.dump(out, sys.stdout, indent=1)
+    sys.stdout.write("\n")
+
+
+if __name__ == "__main__":
+    main()
