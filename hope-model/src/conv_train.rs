@@ -5,9 +5,9 @@
 //! a convolution of `X` with `dY` whose "batch" is the input channels, one skinny GEMM per input
 //! channel (`N = k·k`), streaming all of `dY` once per channel. Measured on HOPE-Net-ResNet10's
 //! layers at batch 8, 224² (this 2-core machine): 386 ms of weight gradients per step against
-//! 190 ms for all forward convolutions. [`conv2d`] keeps flex's forward and input gradient and
-//! computes the weight gradient itself; on any other device, or without autodiff, it is Burn's
-//! `conv2d`.
+//! 190 ms for all forward convolutions. [`conv2d`] computes all three itself as `im2col` + one
+//! GEMM per image (the forward also without autodiff, e.g. a frozen encoder or validation); on
+//! any other device it is Burn's `conv2d`.
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
@@ -44,9 +44,8 @@ pub(crate) fn own_path() -> bool {
 ///   `H_out = (H + 2·padding − k) / stride + 1`.
 pub fn conv2d(x: Tensor<4>, weight: Tensor<4>, stride: usize, padding: usize) -> Tensor<4> {
     let options = ConvOptions::new([stride, stride], [padding, padding], [1, 1], 1);
-    let flex_autodiff =
-        own_path() && x.is_autodiff() && x.dtype() == DType::F32 && weight.dtype() == DType::F32;
-    if flex_autodiff {
+    let f32s = own_path() && x.dtype() == DType::F32 && weight.dtype() == DType::F32;
+    if f32s && x.is_autodiff() {
         let (xs, ws) = (x.clone(), weight.clone());
         if let (Ok(xp), Ok(wp)) = (
             xs.try_into_primitive::<Autodiff<Flex>>(),
@@ -54,6 +53,15 @@ pub fn conv2d(x: Tensor<4>, weight: Tensor<4>, stride: usize, padding: usize) ->
         ) {
             let out = conv2d_autodiff(xp, wp, options);
             return Tensor::from_primitive::<Autodiff<Flex>>(out);
+        }
+    } else if f32s {
+        // Plain flex (validation, a frozen encoder): the same forward, no graph.
+        let (xs, ws) = (x.clone(), weight.clone());
+        if let (Ok(xp), Ok(wp)) = (
+            xs.try_into_primitive::<Flex>(),
+            ws.try_into_primitive::<Flex>(),
+        ) {
+            return Tensor::from_primitive::<Flex>(forward(xp, wp, &options));
         }
     }
     burn::tensor::module::conv2d(x, weight, None, options)

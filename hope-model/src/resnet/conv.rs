@@ -35,8 +35,8 @@ pub fn batch_norm(channels: usize, device: &Device) -> BatchNorm {
     BatchNormConfig::new(channels).init(device)
 }
 
-/// `conv(x)`; in training on flex through [`crate::conv_train::conv2d`] (the weight gradient as
-/// one GEMM per image), for the bias-free square convolutions ResNet has.
+/// `conv(x)`; on flex through [`crate::conv_train::conv2d`] (im2col + one GEMM per image, and so
+/// the weight gradient in training), for the bias-free square convolutions ResNet has.
 pub fn conv_forward(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
     let [_, _, kh, kw] = conv.weight.dims();
     let square = match conv.padding {
@@ -45,8 +45,7 @@ pub fn conv_forward(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
     };
     match square {
         Some(p)
-            if x.is_autodiff()
-                && conv.bias.is_none()
+            if conv.bias.is_none()
                 && conv.groups == 1
                 && conv.dilation == [1, 1]
                 && kh == kw
