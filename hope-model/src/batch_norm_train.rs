@@ -246,17 +246,8 @@ fn forward(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::conv_train::tests::rel;
     use burn::tensor::Distribution;
-
-    fn rel<const D: usize>(a: Tensor<D>, b: Tensor<D>) -> f32 {
-        let scale = b
-            .clone()
-            .abs()
-            .max()
-            .into_scalar::<f32>()
-            .max(f32::MIN_POSITIVE);
-        (a - b).abs().max().into_scalar::<f32>() / scale
-    }
 
     /// Output, statistics and the gradients of x, γ and β equal Burn's `batch_norm_train`
     /// (1e-4 relative).

@@ -134,31 +134,14 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
         || vec![0f32; kk * p],
         |cols, (img, y)| {
             geometry.fill(&xs[img * c * h * w..(img + 1) * c * h * w], cols);
-            // y (co × p) = w (co × kk) · cols (kk × p)
-            // SAFETY: row-major operands of exactly these sizes, y does not alias them.
-            unsafe {
-                gemm::gemm(
-                    co,
-                    p,
-                    kk,
-                    y.as_mut_ptr(),
-                    1,
-                    p as isize,
-                    false,
-                    ws.as_ptr(),
-                    1,
-                    kk as isize,
-                    cols.as_ptr(),
-                    1,
-                    p as isize,
-                    0.0,
-                    1.0,
-                    false,
-                    false,
-                    false,
-                    gemm::Parallelism::None,
-                );
-            }
+            // y (co × p) = W (co × kk) · cols (kk × p)
+            gemm_into(
+                y,
+                [co, p, kk],
+                Operand::row_major(ws, kk),
+                Operand::row_major(cols, p),
+                false,
+            );
         },
     );
     FlexTensor::from_data(TensorData::new(out, vec![n, co, geometry.ho, geometry.wo]))
@@ -198,32 +181,13 @@ fn weight_grad(
                 geometry.fill(&xs[img * c * h * w..(img + 1) * c * h * w], &mut cols);
                 let dy_img = &dys[img * co * p..(img + 1) * co * p];
                 // acc (co × kk) += dy_img (co × p) · colsᵀ (p × kk)
-                // SAFETY: acc is co·kk values (row stride kk), dy_img is co·p (row stride p),
-                // cols is kk·p read as its transpose (element (i, j) at j·p + i); gemm reads and
-                // writes only those index ranges, and acc does not alias dy_img or cols.
-                unsafe {
-                    gemm::gemm(
-                        co,
-                        kk,
-                        p,
-                        acc.as_mut_ptr(),
-                        1,
-                        kk as isize,
-                        true,
-                        dy_img.as_ptr(),
-                        1,
-                        p as isize,
-                        cols.as_ptr(),
-                        p as isize,
-                        1,
-                        1.0,
-                        1.0,
-                        false,
-                        false,
-                        false,
-                        gemm::Parallelism::None,
-                    );
-                }
+                gemm_into(
+                    &mut acc,
+                    [co, kk, p],
+                    Operand::row_major(dy_img, p),
+                    Operand::col_major(&cols, p),
+                    true,
+                );
             }
             acc
         })
@@ -257,34 +221,82 @@ fn input_grad(
         |cols, (img, dx)| {
             let g = &dys[img * co * p..(img + 1) * co * p];
             // cols (kk × p) = Wᵀ (kk × co) · g (co × p); Wᵀ's element (i, j) is W[j·kk + i].
-            // SAFETY: operands of exactly these sizes, cols does not alias them.
-            unsafe {
-                gemm::gemm(
-                    kk,
-                    p,
-                    co,
-                    cols.as_mut_ptr(),
-                    1,
-                    p as isize,
-                    false,
-                    ws.as_ptr(),
-                    kk as isize,
-                    1,
-                    g.as_ptr(),
-                    1,
-                    p as isize,
-                    0.0,
-                    1.0,
-                    false,
-                    false,
-                    false,
-                    gemm::Parallelism::None,
-                );
-            }
+            gemm_into(
+                cols,
+                [kk, p, co],
+                Operand::col_major(ws, kk),
+                Operand::row_major(g, p),
+                false,
+            );
             geometry.scatter_add(cols, dx);
         },
     );
     FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]))
+}
+
+/// A GEMM operand: `data[i·row + j·col]` is element `(i, j)`.
+#[derive(Clone, Copy)]
+struct Operand<'a> {
+    data: &'a [f32],
+    row: usize,
+    col: usize,
+}
+
+impl<'a> Operand<'a> {
+    /// A row-major matrix with rows `stride` values apart.
+    fn row_major(data: &'a [f32], stride: usize) -> Self {
+        Self {
+            data,
+            row: stride,
+            col: 1,
+        }
+    }
+
+    /// A column-major matrix (a row-major one read as its transpose), columns `stride` apart.
+    fn col_major(data: &'a [f32], stride: usize) -> Self {
+        Self {
+            data,
+            row: 1,
+            col: stride,
+        }
+    }
+
+    /// Whether every element of an `rows × cols` matrix lies in `data`.
+    fn covers(&self, rows: usize, cols: usize) -> bool {
+        rows == 0 || cols == 0 || (rows - 1) * self.row + (cols - 1) * self.col < self.data.len()
+    }
+}
+
+/// `dst = lhs · rhs` (or `dst += lhs · rhs` when `accumulate`) on this thread, `dst` row-major
+/// `m × n`, `lhs` `m × k`, `rhs` `k × n`.
+fn gemm_into(dst: &mut [f32], [m, n, k]: [usize; 3], lhs: Operand, rhs: Operand, accumulate: bool) {
+    assert!(dst.len() >= m * n && lhs.covers(m, k) && rhs.covers(k, n));
+    // SAFETY: the assert keeps every element gemm reads (lhs (i, p), rhs (p, j) for i < m,
+    // p < k, j < n) and writes (dst at i·n + j) in bounds; dst is borrowed mutably, so it
+    // aliases neither operand.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            1,
+            n as isize,
+            accumulate,
+            lhs.data.as_ptr(),
+            lhs.col as isize,
+            lhs.row as isize,
+            rhs.data.as_ptr(),
+            rhs.col as isize,
+            rhs.row as isize,
+            if accumulate { 1.0 } else { 0.0 },
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
 }
 
 /// The geometry of one image's `im2col`: rows `(ci·k + kh)·k + kw`, columns the output pixels.
@@ -405,12 +417,12 @@ impl Im2col {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use burn::tensor::Distribution;
 
     /// Largest |a − b| relative to the largest |b|.
-    fn rel(a: Tensor<4>, b: Tensor<4>) -> f32 {
+    pub(crate) fn rel<const D: usize>(a: Tensor<D>, b: Tensor<D>) -> f32 {
         let scale = b
             .clone()
             .abs()
