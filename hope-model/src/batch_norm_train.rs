@@ -51,7 +51,11 @@ pub fn batch_norm_train(
     beta: Tensor<1>,
     epsilon: f64,
 ) -> (Tensor<4>, Tensor<1>, Tensor<1>) {
+    // Mismatched shapes are left to Burn, which reports them.
+    let channels = x.dims()[1];
     let fused = own_path()
+        && gamma.dims() == [channels]
+        && beta.dims() == [channels]
         && x.is_autodiff()
         && x.dtype() == DType::F32
         && gamma.dtype() == DType::F32

@@ -1,5 +1,5 @@
-//! A 2D convolution for training on Burn's flex backend whose weight gradient is one GEMM per
-//! image, `dW += dY · im2col(X)ᵀ`.
+//! A 2D convolution on Burn's flex backend as `im2col` + one GEMM per image: the forward, and for
+//! training the input gradient and the weight gradient `dW += dY · im2col(X)ᵀ`.
 //!
 //! flex (Burn 0.22) does not implement `conv2d_weight_backward`, so Burn's generic fallback runs:
 //! a convolution of `X` with `dY` whose "batch" is the input channels, one skinny GEMM per input
@@ -44,7 +44,11 @@ pub(crate) fn own_path() -> bool {
 ///   `H_out = (H + 2·padding − k) / stride + 1`.
 pub fn conv2d(x: Tensor<4>, weight: Tensor<4>, stride: usize, padding: usize) -> Tensor<4> {
     let options = ConvOptions::new([stride, stride], [padding, padding], [1, 1], 1);
-    let f32s = own_path() && x.dtype() == DType::F32 && weight.dtype() == DType::F32;
+    let ([_, c, h, w], [_, ci, kh, kw]) = (x.dims(), weight.dims());
+    // Anything else (mismatched channels, a non-square or too large kernel) is left to Burn,
+    // which reports it.
+    let fits = c == ci && kh == kw && h + 2 * padding >= kh && w + 2 * padding >= kw;
+    let f32s = fits && own_path() && x.dtype() == DType::F32 && weight.dtype() == DType::F32;
     if f32s && x.is_autodiff() {
         let (xs, ws) = (x.clone(), weight.clone());
         if let (Ok(xp), Ok(wp)) = (
