@@ -64,11 +64,13 @@ pub enum Edges2d {
 /// in trimesh's order by [`Obb::corners`]. With the `qhull` feature the hull is qhull's, as in
 /// trimesh; without it, ours (see the module docs).
 ///
-/// Errors as [`super::min_volume`]; coplanar input (trimesh's separate SVD path) is refused.
+/// Errors as [`super::min_volume`]. Coplanar input gives a flat box with qhull (its joggled
+/// retry, as in trimesh) and is refused by our hull.
 pub fn trimesh_oriented(points: &[Point3<f64>]) -> Result<Obb> {
-    check_points(points, 4)?;
     #[cfg(feature = "qhull")]
     {
+        // Checked before qhull sees the points (NaN, too few).
+        check_points(points, 4)?;
         let hull = super::qhull::qhull_hull(points)?;
         trimesh_oriented_with_hull(points, &hull)
     }
@@ -78,7 +80,7 @@ pub fn trimesh_oriented(points: &[Point3<f64>]) -> Result<Obb> {
 
 /// [`trimesh_oriented`] on our own hull: its face order and counter-clockwise 2D edges.
 ///
-/// Errors as [`trimesh_oriented`].
+/// Errors as [`super::min_volume`]; coplanar input (trimesh's joggled path) is refused.
 pub fn trimesh_oriented_own_hull(points: &[Point3<f64>]) -> Result<Obb> {
     check_points(points, 4)?;
     let hull = convex_hull(points).map_err(|flat| {

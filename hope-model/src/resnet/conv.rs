@@ -36,9 +36,9 @@ pub fn batch_norm(channels: usize, device: &Device) -> BatchNorm {
 }
 
 /// `conv(x)`; on flex through [`crate::conv_train::conv2d`] (im2col + one GEMM per image, and so
-/// the weight gradient in training), for the bias-free square convolutions ResNet has.
+/// the weight gradient in training), for the bias-free, evenly padded and strided convolutions
+/// ResNet has (`conv2d` itself leaves other kernels to Burn).
 pub fn conv_forward(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
-    let [_, _, kh, kw] = conv.weight.dims();
     let square = match conv.padding {
         PaddingConfig2d::Explicit(t, l, b, r) => (t == l && l == b && b == r).then_some(t),
         _ => None,
@@ -48,7 +48,6 @@ pub fn conv_forward(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
             if conv.bias.is_none()
                 && conv.groups == 1
                 && conv.dilation == [1, 1]
-                && kh == kw
                 && conv.stride[0] == conv.stride[1] =>
         {
             crate::conv_train::conv2d(x, conv.weight.val(), conv.stride[0], p)
