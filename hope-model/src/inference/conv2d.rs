@@ -137,12 +137,15 @@ impl ConvLayer {
             // multiplied on one thread, the blocks in parallel.
             let width = width.clamp(1, n);
             let starts: Vec<usize> = (0..n).step_by(width).collect();
+            // A strided layer reads its input by column phase (see `im2col`).
+            let phased = (self.stride[1] > 1).then(|| column_phases(x, self.stride[1]));
+            let phased = phased.as_deref();
             let blocks: Vec<Vec<f32>> = starts
                 .par_iter()
                 .map_init(Vec::new, |cols, &start| {
                     let nb = width.min(n - start);
                     cols.resize(k * nb, 0.0);
-                    self.im2col(x, ow, start, &mut cols[..k * nb]);
+                    self.im2col(x, phased, ow, start, &mut cols[..k * nb]);
                     let mut out = vec![0.0f32; m * nb];
                     matmul(&self.weight, &cols[..k * nb], &mut out, m, k, nb, false);
                     out
@@ -167,8 +170,11 @@ impl ConvLayer {
 
     /// The im2col matrix for output positions `start..start + nb` (`nb = cols.len() / k`):
     /// row `(c · kh + ky) · kw + kx` is input plane `c` shifted by `(ky, kx)` and sampled with
-    /// the stride, zero outside the image, so that `weight · cols` is the convolution.
-    fn im2col(&self, x: &Image, ow: usize, start: usize, cols: &mut [f32]) {
+    /// the stride, zero outside the image, so that `weight · cols` is the convolution. With a
+    /// column stride `s > 1`, `phased` is [`column_phases`]`(x, s)`, from which each strided row
+    /// segment is one contiguous copy (the stem's im2col, gathered element by element, was ~10 %
+    /// of a ResNet10 forward at batch 1).
+    fn im2col(&self, x: &Image, phased: Option<&[f32]>, ow: usize, start: usize, cols: &mut [f32]) {
         let [kh, kw] = self.kernel;
         let [sy, sx] = self.stride;
         let [py, px] = self.pad;
@@ -207,12 +213,34 @@ impl ConvLayer {
                 if sx == 1 {
                     dst[l..h].copy_from_slice(&src[first..first + h - l]);
                 } else {
-                    let taken = src[first..].iter().step_by(sx);
-                    dst[l..h].iter_mut().zip(taken).for_each(|(d, &v)| *d = v);
+                    let phased = phased.expect("column phases of a strided layer");
+                    let wq = x.w.div_ceil(sx);
+                    let row = ((c * sx + first % sx) * x.h + iy) * wq + first / sx;
+                    dst[l..h].copy_from_slice(&phased[row..row + h - l]);
                 }
             }
         }
     }
+}
+
+/// `x`'s columns split by phase for stride `s`: `[c][q][h][⌈w / s⌉]`, where phase `q` of a row
+/// holds its columns `q, q + s, q + 2s, …` (zero past the row's end).
+fn column_phases(x: &Image, s: usize) -> Vec<f32> {
+    let wq = x.w.div_ceil(s);
+    let mut out = vec![0.0f32; x.c * s * x.h * wq];
+    out.par_chunks_mut(s * x.h * wq)
+        .enumerate()
+        .for_each(|(c, phases)| {
+            let plane = x.plane(c);
+            for (q, phase) in phases.chunks_mut(x.h * wq).enumerate() {
+                for (src, dst) in plane.chunks(x.w).zip(phase.chunks_mut(wq)) {
+                    for (d, &v) in dst.iter_mut().zip(src.iter().skip(q).step_by(s)) {
+                        *d = v;
+                    }
+                }
+            }
+        });
+    out
 }
 
 /// Max pooling (padding counts as −∞, as in PyTorch).
@@ -306,6 +334,7 @@ mod tests {
             (5, 6, 3, 2, 1, 9, 12),
             (4, 7, 1, 1, 0, 6, 5),
             (4, 7, 1, 2, 0, 7, 6),
+            (3, 4, 5, 3, 2, 11, 13),
         ] {
             let conv = Conv2dConfig::new([cin, cout], [k, k])
                 .with_stride([s, s])

@@ -1,6 +1,7 @@
 //! HOPE-Net for inference: the three engines in a row.
 
 use burn::prelude::*;
+use rayon::prelude::*;
 
 use super::graph_net::GraphNetInference;
 use super::graph_unet::GraphUNetInference;
@@ -20,7 +21,9 @@ pub struct HopeNetPrediction {
 }
 
 /// [`HopeNet::forward`] for inference (BatchNorm folded, running statistics), computing the same
-/// function to float rounding. Images go one at a time, each convolution on all rayon threads.
+/// function to float rounding. Each convolution runs on all rayon threads, and the images of a
+/// batch run side by side (a batch of 16 at 224² took 278.7 ms one image at a time on this
+/// 2-core machine; `cargo xtask bench model`).
 #[derive(Debug, Clone)]
 pub struct HopeNetInference {
     resnet: ResNetInference,
@@ -41,14 +44,21 @@ impl HopeNetInference {
     /// # Shapes
     /// - `images`: `[B, 3, h, w]` row-major, RGB in `[0, 1]` → [`HopeNetPrediction`]
     pub fn forward(&self, images: &[f32], h: usize, w: usize) -> HopeNetPrediction {
+        let per_image: Vec<_> = images
+            .par_chunks(3 * h * w)
+            .map(|image| {
+                let (init, features) = self.resnet.forward_one(image, h, w);
+                // Each node's (x, y) followed by the image feature.
+                let refined = self.graphnet.forward_shared(&init, &features);
+                let points3d = self.graphunet.forward_one(&refined);
+                (init, refined, points3d)
+            })
+            .collect();
         let mut out = HopeNetPrediction::default();
-        for image in images.chunks(3 * h * w) {
-            let (init, features) = self.resnet.forward_one(image, h, w);
-            // Each node's (x, y) followed by the image feature.
-            let refined = self.graphnet.forward_shared(&init, &features);
-            out.points3d.extend(self.graphunet.forward_one(&refined));
+        for (init, refined, points3d) in per_image {
             out.points2d_init.extend(init);
             out.points2d.extend(refined);
+            out.points3d.extend(points3d);
         }
         out
     }

@@ -65,8 +65,8 @@ pub struct ResNetInference {
     maxpool: MaxPool,
     blocks: Vec<BlockOps>,
     fc: Dense,
-    /// Buffers reused from call to call (one forward at a time uses them; others wait).
-    workspace: Mutex<Workspace>,
+    /// Buffers reused from call to call: one workspace per forward running at once.
+    workspaces: Mutex<Vec<Workspace>>,
 }
 
 impl Clone for ResNetInference {
@@ -76,7 +76,7 @@ impl Clone for ResNetInference {
             maxpool: self.maxpool.clone(),
             blocks: self.blocks.clone(),
             fc: self.fc.clone(),
-            workspace: Mutex::default(),
+            workspaces: Mutex::default(),
         }
     }
 }
@@ -94,7 +94,7 @@ impl ResNetInference {
                 .map(BlockOps::new)
                 .collect::<Result<_, _>>()?,
             fc: Dense::from_linear(&net.fc),
-            workspace: Mutex::default(),
+            workspaces: Mutex::default(),
         })
     }
 
@@ -111,8 +111,9 @@ impl ResNetInference {
     pub fn forward_one(&self, image: &[f32], h: usize, w: usize) -> (Vec<f32>, Vec<f32>) {
         assert_eq!(image.len(), 3 * h * w, "a [3, {h}, {w}] image");
         // A poisoned lock only means another forward panicked; the buffers are still usable.
-        let mut guard = self.workspace.lock().unwrap_or_else(|e| e.into_inner());
-        let ws = &mut *guard;
+        let pool = || self.workspaces.lock().unwrap_or_else(|e| e.into_inner());
+        let mut workspace = pool().pop().unwrap_or_default();
+        let ws = &mut workspace;
         let x = Image {
             c: 3,
             h,
@@ -132,6 +133,7 @@ impl ResNetInference {
             .map(|plane| plane.iter().sum::<f32>() / area)
             .collect();
         ws.give(x);
+        pool().push(workspace);
         (self.fc.apply(&features, 1, false), features)
     }
 }
