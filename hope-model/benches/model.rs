@@ -2,7 +2,9 @@
 //! batch 1 and 512, one Adam training step at batch 64, HOPE-Net (ResNet10) forward at batch 1
 //! with and without BatchNorm folded into the convolutions, and one HOPE-Net (ResNet10) training
 //! step at batch 8, 224². Both networks are also timed in the
-//! plain-Rust inference engines (`hope_model::inference`).
+//! plain-Rust inference engines (`hope_model::inference`), HOPE-Net at batch 1 and 16 and with
+//! its ResNet50 encoder (the official model). `cargo xtask bench model` times the same rows
+//! beside PyTorch in one run.
 
 use std::time::Duration;
 
@@ -75,6 +77,11 @@ fn hopenet(c: &mut Criterion) {
     g.bench_function("inference_engine_b1", |b| {
         b.iter(|| std::hint::black_box(engine.forward(&pixels, 224, 224)))
     });
+    let batch16 = Tensor::<4>::random([16, 3, 224, 224], Distribution::Default, &dev);
+    let pixels16 = batch16.into_data().try_to_vec::<f32>().unwrap();
+    g.bench_function("inference_engine_b16", |b| {
+        b.iter(|| std::hint::black_box(engine.forward(&pixels16, 224, 224)))
+    });
     let folded = net.fold_batch_norm();
     g.bench_function("forward_b1_folded_bn", |b| {
         b.iter(|| sync(folded.forward(images.clone()).points3d))
@@ -107,6 +114,16 @@ fn hopenet(c: &mut Criterion) {
         });
     }
     hope_model::conv_train::set_own_path(true);
+    g.finish();
+
+    // The official model: HOPE-Net with its ResNet50 encoder.
+    let net = HopeNetConfig::with_depth(ResNetDepth::ResNet50).init(&dev);
+    let engine = HopeNetInference::new(&net).unwrap();
+    let mut g = c.benchmark_group("hopenet_resnet50");
+    g.sample_size(20).measurement_time(Duration::from_secs(8));
+    g.bench_function("inference_engine_b1", |b| {
+        b.iter(|| std::hint::black_box(engine.forward(&pixels, 224, 224)))
+    });
     g.finish();
 }
 

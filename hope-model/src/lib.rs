@@ -31,3 +31,7 @@ pub mod resnet;
 
 pub use burn;
 pub use error::ModelError;
+
+/// `bench/pytorch_hopenet.py`: PyTorch eager timings of the official HOPE-Net (imported from a
+/// HOPE checkout given to it) on the shapes of this crate's benches, printed as JSON.
+pub const PYTORCH_BENCH_SCRIPT: &str = include_str!("../bench/pytorch_hopenet.py");

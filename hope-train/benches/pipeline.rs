@@ -4,40 +4,17 @@
 //!
 //! `cargo bench -p hope-train --bench pipeline`
 
-use std::path::{Path, PathBuf};
-
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use hope_model::resnet::ResNetDepth;
 use hope_train::pipeline::{FrameCache, ImageSource};
 use hope_train::{train, ModelKind, Overrides, Preset, Stage, StageSelection, TrainOptions};
 
 /// Frames decoded per iteration of the pipeline benchmarks.
-const FRAMES: usize = 16;
-/// FPHA's colour frames.
-const WIDTH: u32 = 1920;
-const HEIGHT: u32 = 1080;
-
-/// `n` textured 1920×1080 JPEGs (quality 90) in `dir`.
-fn jpegs(dir: &Path, n: usize) -> Vec<PathBuf> {
-    std::fs::create_dir_all(dir).unwrap();
-    (0..n)
-        .map(|i| {
-            let path = dir.join(format!("{i:03}.jpg"));
-            let img = image::RgbImage::from_fn(WIDTH, HEIGHT, |x, y| {
-                let v = (x * 7 + y * 13 + i as u32 * 31) ^ (x * y / 97);
-                image::Rgb([v as u8, (v >> 3) as u8, (x / 8 + y / 5) as u8])
-            });
-            let file = std::fs::File::create(&path).unwrap();
-            let mut enc = image::codecs::jpeg::JpegEncoder::new_with_quality(file, 90);
-            enc.encode_image(&img).unwrap();
-            path
-        })
-        .collect()
-}
+const FRAMES: usize = hope_train::speed::PIPELINE_FRAMES;
 
 fn bench(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("hope-train-bench-{}", std::process::id()));
-    let paths = jpegs(&dir.join("frames"), FRAMES);
+    let paths = hope_train::speed::textured_jpegs(&dir.join("frames"), FRAMES).unwrap();
     let rows: Vec<usize> = (0..FRAMES).collect();
 
     let mut g = c.benchmark_group("pipeline");

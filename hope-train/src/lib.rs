@@ -13,6 +13,7 @@
 //! - [`ablate`]: the paper's Tables 1–3 on any `.npy` folder.
 //! - [`predict`], [`eval`]: running a checkpoint over images or keypoints, and reports with the
 //!   noise-robustness experiment.
+//! - [`speed`]: the image path's speed beside PyTorch's, in one run (`cargo xtask bench model`).
 
 pub mod ablate;
 pub mod batcher;
@@ -28,6 +29,7 @@ pub mod pipeline;
 pub mod predict;
 pub mod rng;
 pub mod schedule;
+pub mod speed;
 pub mod stage;
 pub mod state;
 pub mod train;

@@ -1,5 +1,7 @@
 //! `cargo xtask bench fpha [--frames N] [--official make_data.py]`: annotation export on a
 //! generated FPHA-like tree (216 sequences), ours against the official script in the same run.
+//! `bench pickle`: meta pickles against CPython. `bench model [--hope DIR --python PY]`:
+//! HOPE-Net's image path against PyTorch eager ([`hope_train::speed::side_by_side`]).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -177,5 +179,53 @@ pub fn run_pickle(a: &PickleBenchArgs) -> anyhow::Result<()> {
             Err(e) => println!("  CPython baseline unavailable: {e}"),
         }
     }
+    Ok(())
+}
+
+/// Flags of `bench model`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ModelBenchArgs {
+    /// A checkout of the official HOPE code: also time PyTorch eager on the same shapes.
+    #[arg(long)]
+    pub hope: Option<PathBuf>,
+    /// The Python with torch and torchvision that runs the PyTorch column.
+    #[arg(long, default_value = "python3")]
+    pub python: PathBuf,
+    /// Three repetitions instead of ten.
+    #[arg(long)]
+    pub quick: bool,
+    /// Working folder; the table is also written there (`speed.md`, `speed.json`).
+    #[arg(long, default_value = "target/hope-bench-model")]
+    pub out: PathBuf,
+}
+
+/// Prints the side-by-side table (and writes it to `OUT/speed.md` and `OUT/speed.json`).
+pub fn run_model(a: &ModelBenchArgs) -> anyhow::Result<()> {
+    let table = hope_train::speed::side_by_side(
+        &hope_train::speed::SpeedOptions {
+            hope: a.hope.clone(),
+            python: a.python.clone(),
+            work: a.out.clone(),
+            quick: a.quick,
+        },
+        |row| eprintln!("timing {row} …"),
+    )?;
+    let versions = table
+        .pytorch_versions
+        .as_deref()
+        .map_or("no PyTorch column (give --hope)".into(), |v| {
+            format!("PyTorch eager: {v}")
+        });
+    let text = format!(
+        "{} threads on each side; {versions}\n\n{}",
+        table.threads,
+        table.markdown()
+    );
+    println!("{text}");
+    hope_data::npy::write_atomic(&a.out.join("speed.md"), text.as_bytes())?;
+    hope_data::npy::write_atomic(
+        &a.out.join("speed.json"),
+        serde_json::to_string_pretty(&table)?.as_bytes(),
+    )?;
     Ok(())
 }

@@ -86,6 +86,8 @@ pub enum BenchTarget {
     Fpha(bench::BenchArgs),
     /// Decoding HO-3D meta pickles against CPython.
     Pickle(bench::PickleBenchArgs),
+    /// HOPE-Net's image path (forward, training step, input pipeline) against PyTorch eager.
+    Model(bench::ModelBenchArgs),
 }
 
 /// What to fuzz.

@@ -46,5 +46,6 @@ fn main() -> anyhow::Result<()> {
         Task::Fuzz(FuzzTarget::Checkpoint(a)) => fuzz::run(&fuzz::CHECKPOINT, &a),
         Task::Bench(BenchTarget::Fpha(a)) => bench::run(&a),
         Task::Bench(BenchTarget::Pickle(a)) => bench::run_pickle(&a),
+        Task::Bench(BenchTarget::Model(a)) => bench::run_model(&a),
     }
 }

@@ -1,0 +1,454 @@
+//! The image path's speed beside PyTorch's, in one run: HOPE-Net forward passes in the
+//! inference engine, one training step as hope-train's end-to-end stage runs it, and the input
+//! pipeline (1920×1080 JPEG → 224² network input), each with its baseline in this project (Burn's
+//! own ops) and, when given an official HOPE checkout and a Python with torch and torchvision,
+//! PyTorch eager on the same shapes ([`hope_model::PYTORCH_BENCH_SCRIPT`], which imports the
+//! official modules; none of their code is copied).
+//!
+//! Timings are medians of repeated runs after a warm-up (milliseconds), pipeline rates the best
+//! pass (frames/s), on rayon's global pool (all cores) and PyTorch with as many threads. Only
+//! ratios measured in the same run mean anything on a noisy machine. The criterion benches
+//! (`hope-model/benches/model.rs`, `hope-train/benches/pipeline.rs`) time the same rows.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use hope_model::adjacency::NUM_NODES;
+use hope_model::burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use hope_model::burn::prelude::*;
+use hope_model::burn::tensor::Distribution;
+use hope_model::hopenet::{HopeNet, HopeNetConfig};
+use hope_model::inference::HopeNetInference;
+use hope_model::resnet::ResNetDepth;
+
+use crate::config::LossWeights;
+use crate::loss::{mse, Terms};
+use crate::pipeline::ImageSource;
+use crate::{Result, TrainError};
+
+/// Side of the network input in every row (the paper's).
+pub const IMAGE_SIDE: usize = 224;
+/// Frames of the input-pipeline rows.
+pub const PIPELINE_FRAMES: usize = 16;
+/// FPHA's colour frames, the pipeline rows' input.
+const FRAME_SIZE: (u32, u32) = (1920, 1080);
+/// JPEG quality of the generated frames.
+const JPEG_QUALITY: u8 = 90;
+
+/// What [`side_by_side`] runs.
+#[derive(Debug, Clone)]
+pub struct SpeedOptions {
+    /// A checkout of the official HOPE code (`models/hopenet.py`, …) for the PyTorch column;
+    /// `None`: our columns only.
+    pub hope: Option<PathBuf>,
+    /// The Python that runs the PyTorch column (needs torch and torchvision).
+    pub python: PathBuf,
+    /// Working folder (the generated JPEGs, the script).
+    pub work: PathBuf,
+    /// Fewer repetitions (3 instead of 10), for a smoke run.
+    pub quick: bool,
+}
+
+/// A row's unit, which also says which way is faster.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Unit {
+    /// Median milliseconds per call: lower is faster.
+    Ms,
+    /// Frames per second: higher is faster.
+    FramesPerSecond,
+}
+
+impl Unit {
+    fn suffix(self) -> &'static str {
+        match self {
+            Unit::Ms => "ms",
+            Unit::FramesPerSecond => "frames/s",
+        }
+    }
+
+    /// How many times faster `a` is than `b`.
+    pub fn speedup(self, a: f64, b: f64) -> f64 {
+        match self {
+            Unit::Ms => b / a,
+            Unit::FramesPerSecond => a / b,
+        }
+    }
+}
+
+/// One row of the table.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SpeedRow {
+    /// The criterion id (`hopenet_resnet10/inference_engine_b1`, …).
+    pub id: String,
+    /// The PyTorch script's id for the same work.
+    pub pytorch_id: String,
+    /// What it times, in words.
+    pub what: String,
+    pub unit: Unit,
+    /// Our number.
+    pub ours: f64,
+    /// The same work on this project's baseline path, and what that is.
+    pub baseline: Option<(String, f64)>,
+    /// PyTorch's number, when it ran.
+    pub pytorch: Option<f64>,
+    /// The target speed-up over PyTorch (issue #13).
+    pub target: f64,
+}
+
+impl SpeedRow {
+    /// How many times faster than PyTorch we are.
+    pub fn ratio(&self) -> Option<f64> {
+        self.pytorch.map(|p| self.unit.speedup(self.ours, p))
+    }
+}
+
+/// [`side_by_side`]'s result.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SpeedTable {
+    /// Threads on our side (rayon's global pool) and given to PyTorch.
+    pub threads: usize,
+    /// torch and torchvision versions, when PyTorch ran.
+    pub pytorch_versions: Option<String>,
+    pub rows: Vec<SpeedRow>,
+}
+
+impl SpeedTable {
+    /// The table as Markdown, a ratio column and whether each target is met.
+    pub fn markdown(&self) -> String {
+        let mut s = String::from(
+            "| row | ours | baseline | PyTorch | ours / PyTorch | target |\n|---|---:|---:|---:|---:|---:|\n",
+        );
+        for r in &self.rows {
+            let u = r.unit.suffix();
+            let baseline = r
+                .baseline
+                .as_ref()
+                .map_or("–".into(), |(what, v)| format!("{v:.1} {u} ({what})"));
+            let pytorch = r.pytorch.map_or("–".into(), |v| format!("{v:.1} {u}"));
+            let ratio = r.ratio().map_or("–".into(), |q| {
+                let met = if q >= r.target { "met" } else { "not met" };
+                format!("**{q:.2}×** ({met})")
+            });
+            s += &format!(
+                "| `{}` ({}) | {:.1} {u} | {baseline} | {pytorch} | {ratio} | ≥ {:.1}× |\n",
+                r.id, r.what, r.ours, r.target
+            );
+        }
+        s
+    }
+}
+
+/// Times every row on our side, then (with [`SpeedOptions::hope`]) PyTorch's, and returns the
+/// table. `progress` hears which row is running.
+pub fn side_by_side(options: &SpeedOptions, mut progress: impl FnMut(&str)) -> Result<SpeedTable> {
+    let reps = if options.quick { 3 } else { 10 };
+    std::fs::create_dir_all(&options.work).map_err(TrainError::io(&options.work))?;
+    let frames = options.work.join("frames");
+    let paths = textured_jpegs(&frames, PIPELINE_FRAMES)?;
+    let mut rows = model_rows(reps, &mut progress);
+    rows.extend(pipeline_rows(&paths, reps, &mut progress)?);
+    let mut table = SpeedTable {
+        threads: rayon::current_num_threads(),
+        pytorch_versions: None,
+        rows,
+    };
+    if let Some(hope) = &options.hope {
+        progress("PyTorch eager (the official modules)");
+        let json = run_pytorch(options, hope, &frames, table.threads)?;
+        for row in &mut table.rows {
+            row.pytorch = json[row.pytorch_id.as_str()].as_f64();
+        }
+        table.pytorch_versions = Some(format!(
+            "torch {}, torchvision {}",
+            json["torch"].as_str().unwrap_or("?"),
+            json["torchvision"].as_str().unwrap_or("?")
+        ));
+    }
+    Ok(table)
+}
+
+/// The median of `reps` timed calls of `f` (ms), after one untimed call.
+fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
+    f();
+    let mut times: Vec<f64> = (0..reps)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
+fn images(batch: usize, device: &Device) -> Tensor<4> {
+    Tensor::random(
+        [batch, 3, IMAGE_SIDE, IMAGE_SIDE],
+        Distribution::Default,
+        device,
+    )
+}
+
+/// The forward rows (engine against Burn's model) and the training step.
+fn model_rows(reps: usize, progress: &mut impl FnMut(&str)) -> Vec<SpeedRow> {
+    let device = Device::flex();
+    device.seed(2);
+    let mut rows = Vec::new();
+    for (depth, batch, target) in [
+        (ResNetDepth::ResNet10, 1, 1.5),
+        (ResNetDepth::ResNet10, 16, 1.5),
+        (ResNetDepth::ResNet50, 1, 1.0),
+    ] {
+        let net: HopeNet = HopeNetConfig::with_depth(depth).init(&device);
+        let x = images(batch, &device);
+        let name = format!("hopenet_{}", depth.name());
+        progress(&format!("{name} forward, batch {batch}"));
+        let engine = HopeNetInference::new(&net).expect("a trainable-pooling Graph U-Net");
+        let pixels = x
+            .clone()
+            .into_data()
+            .try_to_vec::<f32>()
+            .expect("f32 images");
+        let ours = median_ms(reps, || {
+            std::hint::black_box(engine.forward(&pixels, IMAGE_SIDE, IMAGE_SIDE));
+        });
+        let burn = median_ms(reps.min(5), || {
+            std::hint::black_box(net.forward(x.clone()).points3d.into_data());
+        });
+        rows.push(SpeedRow {
+            id: format!("{name}/inference_engine_b{batch}"),
+            pytorch_id: format!("{name}/forward_b{batch}"),
+            what: format!("forward, batch {batch}, {IMAGE_SIDE}²"),
+            unit: Unit::Ms,
+            ours,
+            baseline: Some((format!("Burn model, `{name}/forward_b{batch}`"), burn)),
+            pytorch: None,
+            target,
+        });
+    }
+    progress("hopenet_resnet10 training step, batch 8");
+    let mut step = TrainStep::new(8);
+    hope_model::conv_train::set_own_path(false);
+    let burn = median_ms(reps.min(5), || step.run());
+    hope_model::conv_train::set_own_path(true);
+    let ours = median_ms(reps, || step.run());
+    rows.push(SpeedRow {
+        id: "hopenet_resnet10/train_step_b8".into(),
+        pytorch_id: "hopenet_resnet10/train_step_b8".into(),
+        what: format!("forward + three-part loss + backward + Adam, batch 8, {IMAGE_SIDE}²"),
+        unit: Unit::Ms,
+        ours,
+        baseline: Some((
+            "Burn's conv2d/BatchNorm, `train_step_b8_burn_conv`".into(),
+            burn,
+        )),
+        pytorch: None,
+        target: 1.0,
+    });
+    rows
+}
+
+/// One step of the end-to-end stage on random images and labels, as `hope_train::train` runs
+/// it: forward, the three MSE terms (weight 1 each), backward, Adam.
+struct TrainStep {
+    net: Option<HopeNet>,
+    optimizer: ModuleOptimizer,
+    images: Tensor<4>,
+    y2: Tensor<3>,
+    y3: Tensor<3>,
+}
+
+impl TrainStep {
+    fn new(batch: usize) -> Self {
+        let device = Device::flex().autodiff();
+        device.seed(3);
+        let points = NUM_NODES;
+        Self {
+            net: Some(HopeNetConfig::with_depth(ResNetDepth::ResNet10).init(&device)),
+            optimizer: AdamConfig::new().with_epsilon(1e-8).init(),
+            images: images(batch, &device),
+            y2: Tensor::random([batch, points, 2], Distribution::Default, &device),
+            y3: Tensor::random([batch, points, 3], Distribution::Default, &device),
+        }
+    }
+
+    fn run(&mut self) {
+        let net = self.net.take().expect("held between steps");
+        let out = net.forward(self.images.clone());
+        let terms = Terms {
+            init2d: Some(mse(out.points2d_init, self.y2.clone())),
+            refined2d: Some(mse(out.points2d, self.y2.clone())),
+            points3d: Some(mse(out.points3d, self.y3.clone())),
+        };
+        let (loss, _) = terms.weighted(&LossWeights::new(1.0, 1.0, 1.0));
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        let net = self.optimizer.step(1e-3, net, grads);
+        std::hint::black_box(net.graphunet.a_0.val().into_data());
+        self.net = Some(net);
+    }
+}
+
+/// The input pipeline on all threads and on one.
+fn pipeline_rows(
+    paths: &[PathBuf],
+    reps: usize,
+    progress: &mut impl FnMut(&str),
+) -> Result<Vec<SpeedRow>> {
+    progress("input pipeline");
+    let source = ImageSource::new(paths.to_vec(), IMAGE_SIDE as u32, None);
+    let all: Vec<usize> = (0..paths.len()).collect();
+    let fps = |reps: usize| -> Result<f64> {
+        let mut best = f64::INFINITY;
+        for _ in 0..=reps {
+            let start = Instant::now();
+            std::hint::black_box(source.batch(&all)?);
+            best = best.min(start.elapsed().as_secs_f64());
+        }
+        Ok(paths.len() as f64 / best)
+    };
+    let threads = rayon::current_num_threads();
+    let many = fps(reps)?;
+    let one_pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| TrainError::Config(format!("a one-thread pool: {e}")))?;
+    let one = one_pool.install(|| fps(reps))?;
+    let row = |n: usize, ours: f64| {
+        let (threads, processes) = if n == 1 {
+            ("1 thread".to_string(), "1 process".to_string())
+        } else {
+            (format!("{n} threads"), format!("{n} processes"))
+        };
+        let id = format!("pipeline/jpeg1080_to_224_fps_{}", threads.replace(' ', ""));
+        SpeedRow {
+            pytorch_id: id.clone(),
+            id,
+            what: format!(
+                "{}×{} JPEG → {IMAGE_SIDE}² input, {threads}; PyTorch: PIL + Resize + ToTensor, {processes}",
+                FRAME_SIZE.0, FRAME_SIZE.1
+            ),
+            unit: Unit::FramesPerSecond,
+            ours,
+            baseline: None,
+            pytorch: None,
+            target: 2.0,
+        }
+    };
+    Ok(vec![row(threads, many), row(1, one)])
+}
+
+/// `n` textured 1920×1080 JPEGs (quality 90) in `dir`, written anew: the pipeline rows' input.
+pub fn textured_jpegs(dir: &Path, n: usize) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).map_err(TrainError::io(dir))?;
+    (0..n)
+        .map(|i| {
+            let path = dir.join(format!("{i:03}.jpg"));
+            let img = image::RgbImage::from_fn(FRAME_SIZE.0, FRAME_SIZE.1, |x, y| {
+                let v = (x * 7 + y * 13 + i as u32 * 31) ^ (x * y / 97);
+                image::Rgb([v as u8, (v >> 3) as u8, (x / 8 + y / 5) as u8])
+            });
+            let mut bytes = Vec::new();
+            image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, JPEG_QUALITY)
+                .encode_image(&img)
+                .map_err(|e| TrainError::Config(format!("encoding a JPEG: {e}")))?;
+            std::fs::write(&path, bytes).map_err(TrainError::io(&path))?;
+            Ok(path)
+        })
+        .collect()
+}
+
+/// Runs the PyTorch script and parses its JSON.
+fn run_pytorch(
+    options: &SpeedOptions,
+    hope: &Path,
+    frames: &Path,
+    threads: usize,
+) -> Result<serde_json::Value> {
+    let script = options.work.join("pytorch_hopenet.py");
+    std::fs::write(&script, hope_model::PYTORCH_BENCH_SCRIPT).map_err(TrainError::io(&script))?;
+    let mut cmd = Command::new(&options.python);
+    cmd.arg(&script)
+        .arg("--hope")
+        .arg(hope)
+        .arg("--threads")
+        .arg(threads.to_string())
+        .arg("--frames")
+        .arg(frames);
+    if options.quick {
+        cmd.arg("--quick");
+    }
+    let out = cmd.output().map_err(TrainError::io(&options.python))?;
+    let failed = |message: String| TrainError::Io {
+        path: options.python.clone(),
+        message,
+    };
+    if !out.status.success() {
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let tail: Vec<&str> = stderr.lines().rev().take(5).collect();
+        return Err(failed(format!(
+            "{} failed ({}): {}",
+            script.display(),
+            out.status,
+            tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+        )));
+    }
+    serde_json::from_slice(&out.stdout)
+        .map_err(|e| failed(format!("{}'s output is not JSON: {e}", script.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn speedups_follow_the_unit() {
+        assert_eq!(Unit::Ms.speedup(10.0, 20.0), 2.0);
+        assert_eq!(Unit::FramesPerSecond.speedup(10.0, 20.0), 0.5);
+    }
+
+    #[test]
+    fn the_table_marks_each_target() {
+        let row = |ours, pytorch| SpeedRow {
+            id: "a/b".into(),
+            pytorch_id: "a/b".into(),
+            what: "x".into(),
+            unit: Unit::Ms,
+            ours,
+            baseline: None,
+            pytorch,
+            target: 1.5,
+        };
+        let table = SpeedTable {
+            threads: 2,
+            pytorch_versions: None,
+            rows: vec![
+                row(10.0, Some(20.0)),
+                row(10.0, Some(12.0)),
+                row(10.0, None),
+            ],
+        };
+        let md = table.markdown();
+        assert!(md.contains("**2.00×** (met)"), "{md}");
+        assert!(md.contains("**1.20×** (not met)"), "{md}");
+        assert_eq!(md.lines().count(), 5, "{md}");
+    }
+
+    #[test]
+    fn a_python_that_fails_is_reported_with_its_stderr() {
+        let dir = std::env::temp_dir().join(format!("hope-speed-{}", std::process::id()));
+        let options = SpeedOptions {
+            hope: Some(dir.clone()),
+            python: PathBuf::from("sh"),
+            work: dir.clone(),
+            quick: true,
+        };
+        std::fs::create_dir_all(&dir).unwrap();
+        // `sh` runs the Python script as a shell script, which fails on its first line.
+        let err = run_pytorch(&options, &dir, &dir, 2)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("pytorch_hopenet.py failed"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
