@@ -75,7 +75,9 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         ]
         .map(String::from)
         .to_vec(),
-        sequences: if quick { 6 } else { 50 },
+        // 100 sequences of 6 frames (14,110 training frames): against 50, validation 2D fell from
+        // 132.7 to 115.9 px and test 3D from 67.9 to 64.9 mm, for ~3.5 more minutes.
+        sequences: if quick { 6 } else { 100 },
         frames: 6,
         images: SynthImages::Render,
         size: if quick {
