@@ -21,6 +21,9 @@ use burn::tensor::ops::ConvOptions;
 use burn::tensor::DType;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+
+use crate::inference::kernels::{column_phases, Workspace};
 
 /// Whether [`conv2d`] takes its own path on flex (the default), or is Burn's `conv2d` everywhere
 /// (for comparisons: `benches/model.rs` times both in one run).
@@ -30,6 +33,31 @@ static OWN_PATH: AtomicBool = AtomicBool::new(true);
 /// process.
 pub fn set_own_path(enabled: bool) {
     OWN_PATH.store(enabled, Ordering::Relaxed);
+}
+
+/// Scratch buffers (im2col matrices, weight-gradient partial sums) kept from call to call, one
+/// per thread at a time: fresh ones, megabytes per layer at 224², fault in every 4 KiB page on
+/// every call (page faults and page clearing were ~7 % of a training step's profile).
+static SCRATCH: Mutex<Workspace> = Mutex::new(Workspace::new());
+
+/// A scratch buffer of `len` values, holding whatever it held before.
+fn take_scratch(len: usize) -> Vec<f32> {
+    // A poisoned lock only means another call panicked; the buffers are still usable.
+    SCRATCH.lock().unwrap_or_else(|e| e.into_inner()).take(len)
+}
+
+/// Returns a buffer from [`take_scratch`].
+fn give_scratch(buffer: Vec<f32>) {
+    SCRATCH
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .give_buffer(buffer);
+}
+
+/// Images per group when `n` images are spread over rayon's threads in contiguous groups.
+fn per_group(n: usize) -> usize {
+    n.div_ceil(rayon::current_num_threads().clamp(1, n.max(1)))
+        .max(1)
 }
 
 /// Whether the own flex paths are on (see [`set_own_path`]).
@@ -134,20 +162,25 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
     let geometry = Im2col::new([c, h, w], k, options);
     let (kk, p) = (c * k * k, geometry.ho * geometry.wo);
     let mut out = vec![0f32; n * co * p];
-    out.par_chunks_mut(co * p).enumerate().for_each_init(
-        || vec![0f32; kk * p],
-        |cols, (img, y)| {
-            geometry.fill(&xs[img * c * h * w..(img + 1) * c * h * w], cols);
-            // y (co × p) = W (co × kk) · cols (kk × p)
-            gemm_into(
-                y,
-                [co, p, kk],
-                Operand::row_major(ws, kk),
-                Operand::row_major(cols, p),
-                false,
-            );
-        },
-    );
+    let per = per_group(n);
+    out.par_chunks_mut(per * co * p)
+        .enumerate()
+        .for_each(|(group, ys)| {
+            let mut cols = take_scratch(kk * p);
+            for (i, y) in ys.chunks_mut(co * p).enumerate() {
+                let img = group * per + i;
+                geometry.fill(&xs[img * c * h * w..(img + 1) * c * h * w], &mut cols);
+                // y (co × p) = W (co × kk) · cols (kk × p)
+                gemm_into(
+                    y,
+                    [co, p, kk],
+                    Operand::row_major(ws, kk),
+                    Operand::row_major(&cols, p),
+                    false,
+                );
+            }
+            give_scratch(cols);
+        });
     FlexTensor::from_data(TensorData::new(out, vec![n, co, geometry.ho, geometry.wo]))
 }
 
@@ -179,8 +212,9 @@ fn weight_grad(
     let partials: Vec<Vec<f32>> = (0..groups)
         .into_par_iter()
         .map(|g| {
-            let mut acc = vec![0f32; co * kk];
-            let mut cols = vec![0f32; kk * p];
+            let mut acc = take_scratch(co * kk);
+            acc.fill(0.0);
+            let mut cols = take_scratch(kk * p);
             for img in g * per..((g + 1) * per).min(n) {
                 geometry.fill(&xs[img * c * h * w..(img + 1) * c * h * w], &mut cols);
                 let dy_img = &dys[img * co * p..(img + 1) * co * p];
@@ -193,13 +227,19 @@ fn weight_grad(
                     true,
                 );
             }
+            give_scratch(cols);
             acc
         })
         .collect();
     let mut partials = partials.into_iter();
-    let mut sum = partials.next().unwrap_or_else(|| vec![0f32; co * kk]);
+    let mut sum = vec![0f32; co * kk];
+    if let Some(first) = partials.next() {
+        sum.copy_from_slice(&first);
+        give_scratch(first);
+    }
     for part in partials {
         sum.iter_mut().zip(&part).for_each(|(a, b)| *a += b);
+        give_scratch(part);
     }
     FlexTensor::from_data(TensorData::new(sum, weight_dims.to_vec()))
 }
@@ -220,21 +260,26 @@ fn input_grad(
     let geometry = Im2col::new([c, h, w], k, options);
     let (kk, p) = (c * k * k, geometry.ho * geometry.wo);
     let mut dx = vec![0f32; n * c * h * w];
-    dx.par_chunks_mut(c * h * w).enumerate().for_each_init(
-        || vec![0f32; kk * p],
-        |cols, (img, dx)| {
-            let g = &dys[img * co * p..(img + 1) * co * p];
-            // cols (kk × p) = Wᵀ (kk × co) · g (co × p); Wᵀ's element (i, j) is W[j·kk + i].
-            gemm_into(
-                cols,
-                [kk, p, co],
-                Operand::col_major(ws, kk),
-                Operand::row_major(g, p),
-                false,
-            );
-            geometry.scatter_add(cols, dx);
-        },
-    );
+    let per = per_group(n);
+    dx.par_chunks_mut(per * c * h * w)
+        .enumerate()
+        .for_each(|(group, dxs)| {
+            let mut cols = take_scratch(kk * p);
+            for (i, dx) in dxs.chunks_mut(c * h * w).enumerate() {
+                let img = group * per + i;
+                let g = &dys[img * co * p..(img + 1) * co * p];
+                // cols (kk × p) = Wᵀ (kk × co) · g (co × p); Wᵀ's element (i, j) is W[j·kk + i].
+                gemm_into(
+                    &mut cols,
+                    [kk, p, co],
+                    Operand::col_major(ws, kk),
+                    Operand::row_major(g, p),
+                    false,
+                );
+                geometry.scatter_add(&cols, dx);
+            }
+            give_scratch(cols);
+        });
     FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]))
 }
 
@@ -381,8 +426,17 @@ impl Im2col {
         }
     }
 
+    ///
+    /// A strided layer reads its input split by column phase ([`column_phases`]), one copy per
+    /// row segment (gathering element by element, im2col was ~7 % of a training step).
     fn fill(&self, image: &[f32], cols: &mut [f32]) {
         let p = self.ho * self.wo;
+        let wq = self.w.div_ceil(self.stride);
+        let phased = (self.stride > 1).then(|| {
+            let mut phased = take_scratch(self.c * self.stride * self.h * wq);
+            column_phases(image, [self.c, self.h, self.w], self.stride, &mut phased);
+            phased
+        });
         for ci in 0..self.c {
             let plane = &image[ci * self.h * self.w..(ci + 1) * self.h * self.w];
             for kh in 0..self.k {
@@ -402,20 +456,20 @@ impl Im2col {
                         out[hi..].fill(0.0);
                         if hi > lo {
                             let first = lo * self.stride + kw - self.pad;
-                            if self.stride == 1 {
-                                out[lo..hi].copy_from_slice(&src[first..first + hi - lo]);
+                            if let Some(phased) = &phased {
+                                let (s, iy) = (self.stride, iy as usize);
+                                let row = ((ci * s + first % s) * self.h + iy) * wq + first / s;
+                                out[lo..hi].copy_from_slice(&phased[row..row + hi - lo]);
                             } else {
-                                for (o, &v) in out[lo..hi]
-                                    .iter_mut()
-                                    .zip(src[first..].iter().step_by(self.stride))
-                                {
-                                    *o = v;
-                                }
+                                out[lo..hi].copy_from_slice(&src[first..first + hi - lo]);
                             }
                         }
                     }
                 }
             }
+        }
+        if let Some(phased) = phased {
+            give_scratch(phased);
         }
     }
 }

@@ -8,7 +8,7 @@ use burn::nn::PaddingConfig2d;
 use rayon::prelude::*;
 
 use super::dense::values;
-use super::kernels::{bias_residual_relu, matmul};
+use super::kernels::{bias_residual_relu, column_phases, matmul};
 use super::kernels::{Image, Workspace};
 use super::winograd::Winograd;
 use crate::ModelError;
@@ -138,7 +138,12 @@ impl ConvLayer {
             let width = width.clamp(1, n);
             let starts: Vec<usize> = (0..n).step_by(width).collect();
             // A strided layer reads its input by column phase (see `im2col`).
-            let phased = (self.stride[1] > 1).then(|| column_phases(x, self.stride[1]));
+            let phased = (self.stride[1] > 1).then(|| {
+                let s = self.stride[1];
+                let mut phased = vec![0.0; x.c * s * x.h * x.w.div_ceil(s)];
+                column_phases(&x.data, [x.c, x.h, x.w], s, &mut phased);
+                phased
+            });
             let phased = phased.as_deref();
             let blocks: Vec<Vec<f32>> = starts
                 .par_iter()
@@ -171,7 +176,7 @@ impl ConvLayer {
     /// The im2col matrix for output positions `start..start + nb` (`nb = cols.len() / k`):
     /// row `(c · kh + ky) · kw + kx` is input plane `c` shifted by `(ky, kx)` and sampled with
     /// the stride, zero outside the image, so that `weight · cols` is the convolution. With a
-    /// column stride `s > 1`, `phased` is [`column_phases`]`(x, s)`, from which each strided row
+    /// column stride `s > 1`, `phased` is `x` split by [`column_phases`], from which each strided row
     /// segment is one contiguous copy (the stem's im2col, gathered element by element, was ~10 %
     /// of a ResNet10 forward at batch 1).
     fn im2col(&self, x: &Image, phased: Option<&[f32]>, ow: usize, start: usize, cols: &mut [f32]) {
@@ -221,26 +226,6 @@ impl ConvLayer {
             }
         }
     }
-}
-
-/// `x`'s columns split by phase for stride `s`: `[c][q][h][⌈w / s⌉]`, where phase `q` of a row
-/// holds its columns `q, q + s, q + 2s, …` (zero past the row's end).
-fn column_phases(x: &Image, s: usize) -> Vec<f32> {
-    let wq = x.w.div_ceil(s);
-    let mut out = vec![0.0f32; x.c * s * x.h * wq];
-    out.par_chunks_mut(s * x.h * wq)
-        .enumerate()
-        .for_each(|(c, phases)| {
-            let plane = x.plane(c);
-            for (q, phase) in phases.chunks_mut(x.h * wq).enumerate() {
-                for (src, dst) in plane.chunks(x.w).zip(phase.chunks_mut(wq)) {
-                    for (d, &v) in dst.iter_mut().zip(src.iter().skip(q).step_by(s)) {
-                        *d = v;
-                    }
-                }
-            }
-        });
-    out
 }
 
 /// Max pooling (padding counts as −∞, as in PyTorch).

@@ -28,6 +28,11 @@ pub(crate) struct Workspace {
 }
 
 impl Workspace {
+    /// No buffers yet (usable in a `static`).
+    pub const fn new() -> Self {
+        Self { free: Vec::new() }
+    }
+
     /// A buffer of `len` values for a layer that writes every one of them: a reused buffer
     /// keeps its old values (only growth is zeroed), which saves a pass over memory per layer.
     pub fn take(&mut self, len: usize) -> Vec<f32> {
@@ -49,6 +54,30 @@ impl Workspace {
     /// Returns a buffer for reuse.
     pub fn give_buffer(&mut self, buffer: Vec<f32>) {
         self.free.push(buffer);
+    }
+}
+
+/// `data`'s (`[c, h, w]`) columns split by phase for stride `s` into `out`
+/// (`[c][q][h][⌈w / s⌉]`): phase `q` of a row holds its columns `q, q + s, q + 2s, …`, zero past
+/// the row's end. A strided im2col row segment is then one contiguous copy.
+pub(crate) fn column_phases(data: &[f32], [c, h, w]: [usize; 3], s: usize, out: &mut [f32]) {
+    let wq = w.div_ceil(s);
+    assert_eq!(
+        out.len(),
+        c * s * h * wq,
+        "column phases of a [{c}, {h}, {w}] image"
+    );
+    for (plane, phases) in data.chunks(h * w).zip(out.chunks_mut(s * h * wq)) {
+        for (q, phase) in phases.chunks_mut(h * wq).enumerate() {
+            for (src, dst) in plane.chunks(w).zip(phase.chunks_mut(wq)) {
+                let taken = src.iter().skip(q).step_by(s);
+                let n = taken.len();
+                for (d, &v) in dst.iter_mut().zip(taken) {
+                    *d = v;
+                }
+                dst[n..].fill(0.0);
+            }
+        }
     }
 }
 

@@ -12,7 +12,7 @@ mod dense;
 mod graph_net;
 mod graph_unet;
 mod hopenet;
-mod kernels;
+pub(crate) mod kernels;
 mod resnet;
 mod winograd;
 
