@@ -24,6 +24,9 @@ fn sync<const D: usize>(t: Tensor<D>) {
 }
 
 fn graph_unet(c: &mut Criterion) {
+    // The first bench, before any thread starts; as `cargo xtask` runs: freed buffers stay in
+    // the heap for the next step.
+    hope_model::memory::reuse_freed_memory();
     let dev = Device::flex();
     dev.seed(1);
     let net = GraphUNetConfig::new().init(&dev);

@@ -9,6 +9,7 @@
 //! - [`graph_unet`], [`graph_net`], [`mlp`], [`lifter`]: the 2D → 3D networks of Tables 1–3.
 //! - [`resnet`], [`hopenet`]: the image encoders and the full cascade.
 //! - [`checkpoint`]: official PyTorch state_dicts in, Burnpack (+ config) out and in.
+//! - [`memory`]: keep the allocator's freed memory for the next training step.
 //!
 //! Every network is built from a `…Config` (JSON-serialisable) with `init(&device)`; the default
 //! device is Burn's pure-Rust `flex` CPU backend.
@@ -25,6 +26,7 @@ pub mod graph_unet;
 pub mod hopenet;
 pub mod inference;
 pub mod lifter;
+pub mod memory;
 pub mod mlp;
 pub mod node_pool;
 pub mod resnet;

@@ -79,6 +79,9 @@ pub struct TrainSummary {
 }
 
 /// Runs (or, with [`TrainOptions::resume`], continues) a training run.
+///
+/// On CPU, call [`hope_model::memory::reuse_freed_memory`] at the start of `main` first (as
+/// `cargo xtask` does): with glibc's defaults every step faults its freed buffers back in.
 pub fn train(config: &TrainingConfig, options: &TrainOptions) -> Result<TrainSummary> {
     match options.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
