@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
-use crate::inference::kernels::{column_phases, Workspace};
+use crate::inference::kernels::{ColumnPhases, Workspace};
 
 /// Whether [`conv2d`] takes its own path on flex (the default), or is Burn's `conv2d` everywhere
 /// (for comparisons: `benches/model.rs` times both in one run).
@@ -207,8 +207,8 @@ fn weight_grad(
     let p = geometry.ho * geometry.wo;
     // Images in fixed contiguous groups, one per thread, summed in order: the same result on
     // every run with the same thread count (training runs are reproducible).
-    let groups = rayon::current_num_threads().clamp(1, n.max(1));
-    let per = n.div_ceil(groups);
+    let per = per_group(n);
+    let groups = n.div_ceil(per);
     let partials: Vec<Vec<f32>> = (0..groups)
         .into_par_iter()
         .map(|g| {
@@ -426,16 +426,19 @@ impl Im2col {
         }
     }
 
-    ///
-    /// A strided layer reads its input split by column phase ([`column_phases`]), one copy per
-    /// row segment (gathering element by element, im2col was ~7 % of a training step).
+    /// The im2col matrix of one image. A strided layer reads its input split by column phase
+    /// ([`ColumnPhases`]), one copy per row segment (gathering element by element, im2col was
+    /// ~7 % of a training step).
     fn fill(&self, image: &[f32], cols: &mut [f32]) {
         let p = self.ho * self.wo;
-        let wq = self.w.div_ceil(self.stride);
         let phased = (self.stride > 1).then(|| {
-            let mut phased = take_scratch(self.c * self.stride * self.h * wq);
-            column_phases(image, [self.c, self.h, self.w], self.stride, &mut phased);
-            phased
+            let (shape, s) = ([self.c, self.h, self.w], self.stride);
+            ColumnPhases::new(
+                image,
+                shape,
+                s,
+                take_scratch(ColumnPhases::buffer_len(shape, s)),
+            )
         });
         for ci in 0..self.c {
             let plane = &image[ci * self.h * self.w..(ci + 1) * self.h * self.w];
@@ -457,9 +460,8 @@ impl Im2col {
                         if hi > lo {
                             let first = lo * self.stride + kw - self.pad;
                             if let Some(phased) = &phased {
-                                let (s, iy) = (self.stride, iy as usize);
-                                let row = ((ci * s + first % s) * self.h + iy) * wq + first / s;
-                                out[lo..hi].copy_from_slice(&phased[row..row + hi - lo]);
+                                let segment = phased.segment(ci, iy as usize, first, hi - lo);
+                                out[lo..hi].copy_from_slice(segment);
                             } else {
                                 out[lo..hi].copy_from_slice(&src[first..first + hi - lo]);
                             }
@@ -469,7 +471,7 @@ impl Im2col {
             }
         }
         if let Some(phased) = phased {
-            give_scratch(phased);
+            give_scratch(phased.into_buffer());
         }
     }
 }

@@ -8,7 +8,7 @@ use burn::nn::PaddingConfig2d;
 use rayon::prelude::*;
 
 use super::dense::values;
-use super::kernels::{bias_residual_relu, column_phases, matmul};
+use super::kernels::{bias_residual_relu, matmul, ColumnPhases};
 use super::kernels::{Image, Workspace};
 use super::winograd::Winograd;
 use crate::ModelError;
@@ -139,18 +139,16 @@ impl ConvLayer {
             let starts: Vec<usize> = (0..n).step_by(width).collect();
             // A strided layer reads its input by column phase (see `im2col`).
             let phased = (self.stride[1] > 1).then(|| {
-                let s = self.stride[1];
-                let mut phased = vec![0.0; x.c * s * x.h * x.w.div_ceil(s)];
-                column_phases(&x.data, [x.c, x.h, x.w], s, &mut phased);
-                phased
+                let (shape, s) = ([x.c, x.h, x.w], self.stride[1]);
+                let buffer = ws.take(ColumnPhases::buffer_len(shape, s));
+                ColumnPhases::new(&x.data, shape, s, buffer)
             });
-            let phased = phased.as_deref();
             let blocks: Vec<Vec<f32>> = starts
                 .par_iter()
                 .map_init(Vec::new, |cols, &start| {
                     let nb = width.min(n - start);
                     cols.resize(k * nb, 0.0);
-                    self.im2col(x, phased, ow, start, &mut cols[..k * nb]);
+                    self.im2col(x, phased.as_ref(), ow, start, &mut cols[..k * nb]);
                     let mut out = vec![0.0f32; m * nb];
                     matmul(&self.weight, &cols[..k * nb], &mut out, m, k, nb, false);
                     out
@@ -164,6 +162,9 @@ impl ConvLayer {
                     epilogue(c, dst, start..start + nb);
                 }
             });
+            if let Some(phased) = phased {
+                ws.give_buffer(phased.into_buffer());
+            }
         }
         Image {
             c: self.out_c,
@@ -176,10 +177,17 @@ impl ConvLayer {
     /// The im2col matrix for output positions `start..start + nb` (`nb = cols.len() / k`):
     /// row `(c · kh + ky) · kw + kx` is input plane `c` shifted by `(ky, kx)` and sampled with
     /// the stride, zero outside the image, so that `weight · cols` is the convolution. With a
-    /// column stride `s > 1`, `phased` is `x` split by [`column_phases`], from which each strided row
-    /// segment is one contiguous copy (the stem's im2col, gathered element by element, was ~10 %
-    /// of a ResNet10 forward at batch 1).
-    fn im2col(&self, x: &Image, phased: Option<&[f32]>, ow: usize, start: usize, cols: &mut [f32]) {
+    /// column stride `s > 1`, `phased` is `x` split by [`ColumnPhases`], from which each strided
+    /// row segment is one contiguous copy (the stem's im2col, gathered element by element, was
+    /// ~10 % of a ResNet10 forward at batch 1).
+    fn im2col(
+        &self,
+        x: &Image,
+        phased: Option<&ColumnPhases>,
+        ow: usize,
+        start: usize,
+        cols: &mut [f32],
+    ) {
         let [kh, kw] = self.kernel;
         let [sy, sx] = self.stride;
         let [py, px] = self.pad;
@@ -219,9 +227,7 @@ impl ConvLayer {
                     dst[l..h].copy_from_slice(&src[first..first + h - l]);
                 } else {
                     let phased = phased.expect("column phases of a strided layer");
-                    let wq = x.w.div_ceil(sx);
-                    let row = ((c * sx + first % sx) * x.h + iy) * wq + first / sx;
-                    dst[l..h].copy_from_slice(&phased[row..row + h - l]);
+                    dst[l..h].copy_from_slice(phased.segment(c, iy, first, h - l));
                 }
             }
         }

@@ -57,27 +57,56 @@ impl Workspace {
     }
 }
 
-/// `data`'s (`[c, h, w]`) columns split by phase for stride `s` into `out`
-/// (`[c][q][h][⌈w / s⌉]`): phase `q` of a row holds its columns `q, q + s, q + 2s, …`, zero past
-/// the row's end. A strided im2col row segment is then one contiguous copy.
-pub(crate) fn column_phases(data: &[f32], [c, h, w]: [usize; 3], s: usize, out: &mut [f32]) {
-    let wq = w.div_ceil(s);
-    assert_eq!(
-        out.len(),
-        c * s * h * wq,
-        "column phases of a [{c}, {h}, {w}] image"
-    );
-    for (plane, phases) in data.chunks(h * w).zip(out.chunks_mut(s * h * wq)) {
-        for (q, phase) in phases.chunks_mut(h * wq).enumerate() {
-            for (src, dst) in plane.chunks(w).zip(phase.chunks_mut(wq)) {
-                let taken = src.iter().skip(q).step_by(s);
-                let n = taken.len();
-                for (d, &v) in dst.iter_mut().zip(taken) {
-                    *d = v;
+/// An image's (`[c, h, w]`) columns split by phase for a column stride `s`, laid out
+/// `[c][q][h][⌈w / s⌉]`: phase `q` of a row holds its columns `q, q + s, q + 2s, …`, zero past
+/// the row's end. A strided im2col row segment is then one contiguous copy ([`Self::segment`]).
+pub(crate) struct ColumnPhases {
+    data: Vec<f32>,
+    h: usize,
+    s: usize,
+    wq: usize,
+}
+
+impl ColumnPhases {
+    /// Values the phases of a `[c, h, w]` image take.
+    pub fn buffer_len([c, h, w]: [usize; 3], s: usize) -> usize {
+        c * s * h * w.div_ceil(s)
+    }
+
+    /// Splits `image` into `buffer` (any old contents; every value is written).
+    pub fn new(image: &[f32], [c, h, w]: [usize; 3], s: usize, mut buffer: Vec<f32>) -> Self {
+        let wq = w.div_ceil(s);
+        assert_eq!(image.len(), c * h * w, "a [{c}, {h}, {w}] image");
+        buffer.resize(Self::buffer_len([c, h, w], s), 0.0);
+        for (plane, phases) in image.chunks(h * w).zip(buffer.chunks_mut(s * h * wq)) {
+            for (q, phase) in phases.chunks_mut(h * wq).enumerate() {
+                for (src, dst) in plane.chunks(w).zip(phase.chunks_mut(wq)) {
+                    let taken = src.iter().skip(q).step_by(s);
+                    let n = taken.len();
+                    for (d, &v) in dst.iter_mut().zip(taken) {
+                        *d = v;
+                    }
+                    dst[n..].fill(0.0);
                 }
-                dst[n..].fill(0.0);
             }
         }
+        Self {
+            data: buffer,
+            h,
+            s,
+            wq,
+        }
+    }
+
+    /// Input columns `first, first + s, …` (`len` of them) of row `iy` of channel `c`.
+    pub fn segment(&self, c: usize, iy: usize, first: usize, len: usize) -> &[f32] {
+        let row = ((c * self.s + first % self.s) * self.h + iy) * self.wq + first / self.s;
+        &self.data[row..row + len]
+    }
+
+    /// The buffer, for reuse.
+    pub fn into_buffer(self) -> Vec<f32> {
+        self.data
     }
 }
 
