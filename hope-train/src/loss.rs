@@ -3,6 +3,7 @@
 
 use hope_model::burn::nn::loss::{MseLoss, Reduction};
 use hope_model::burn::prelude::*;
+use hope_model::hopenet::HopeNetOutput;
 
 use crate::config::LossWeights;
 
@@ -50,6 +51,18 @@ pub fn mse(pred: Tensor<3>, target: Tensor<3>) -> Tensor<1> {
 }
 
 impl Terms {
+    /// All three terms of HOPE-Net's output against the ground truth (the end-to-end stage).
+    ///
+    /// # Shapes
+    /// - `gt2d`: `[B, 29, 2]`, `gt3d`: `[B, 29, 3]`, as `out`'s outputs
+    pub fn end_to_end(out: HopeNetOutput, gt2d: Tensor<3>, gt3d: Tensor<3>) -> Self {
+        Self {
+            init2d: Some(mse(out.points2d_init, gt2d.clone())),
+            refined2d: Some(mse(out.points2d, gt2d)),
+            points3d: Some(mse(out.points3d, gt3d)),
+        }
+    }
+
     /// The weighted sum of the terms present, and every value.
     pub fn weighted(&self, w: &LossWeights) -> (Tensor<1>, TermValues) {
         let parts = [

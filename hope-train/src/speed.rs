@@ -23,7 +23,7 @@ use hope_model::inference::HopeNetInference;
 use hope_model::resnet::ResNetDepth;
 
 use crate::config::LossWeights;
-use crate::loss::{mse, Terms};
+use crate::loss::Terms;
 use crate::pipeline::ImageSource;
 use crate::{Result, TrainError};
 
@@ -35,6 +35,15 @@ pub const PIPELINE_FRAMES: usize = 16;
 const FRAME_SIZE: (u32, u32) = (1920, 1080);
 /// JPEG quality of the generated frames.
 const JPEG_QUALITY: u8 = 90;
+// Issue #13's targets, as speed-ups over PyTorch eager.
+/// HOPE-Net-ResNet10's forward, batch 1 and 16.
+const TARGET_RESNET10_FORWARD: f64 = 1.5;
+/// HOPE-Net-ResNet50's forward (the official model), batch 1.
+const TARGET_RESNET50_FORWARD: f64 = 1.0;
+/// One training step, batch 8.
+const TARGET_TRAIN_STEP: f64 = 1.0;
+/// The input pipeline (against PIL + torchvision).
+const TARGET_PIPELINE: f64 = 2.0;
 
 /// What [`side_by_side`] runs.
 #[derive(Debug, Clone)]
@@ -196,9 +205,9 @@ fn model_rows(reps: usize, progress: &mut impl FnMut(&str)) -> Vec<SpeedRow> {
     device.seed(2);
     let mut rows = Vec::new();
     for (depth, batch, target) in [
-        (ResNetDepth::ResNet10, 1, 1.5),
-        (ResNetDepth::ResNet10, 16, 1.5),
-        (ResNetDepth::ResNet50, 1, 1.0),
+        (ResNetDepth::ResNet10, 1, TARGET_RESNET10_FORWARD),
+        (ResNetDepth::ResNet10, 16, TARGET_RESNET10_FORWARD),
+        (ResNetDepth::ResNet50, 1, TARGET_RESNET50_FORWARD),
     ] {
         let net: HopeNet = HopeNetConfig::with_depth(depth).init(&device);
         let x = images(batch, &device);
@@ -244,7 +253,7 @@ fn model_rows(reps: usize, progress: &mut impl FnMut(&str)) -> Vec<SpeedRow> {
             burn,
         )),
         pytorch: None,
-        target: 1.0,
+        target: TARGET_TRAIN_STEP,
     });
     rows
 }
@@ -276,11 +285,7 @@ impl TrainStep {
     fn run(&mut self) {
         let net = self.net.take().expect("held between steps");
         let out = net.forward(self.images.clone());
-        let terms = Terms {
-            init2d: Some(mse(out.points2d_init, self.y2.clone())),
-            refined2d: Some(mse(out.points2d, self.y2.clone())),
-            points3d: Some(mse(out.points3d, self.y3.clone())),
-        };
+        let terms = Terms::end_to_end(out, self.y2.clone(), self.y3.clone());
         let (loss, _) = terms.weighted(&LossWeights::new(1.0, 1.0, 1.0));
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         let net = self.optimizer.step(1e-3, net, grads);
@@ -332,7 +337,7 @@ fn pipeline_rows(
             ours,
             baseline: None,
             pytorch: None,
-            target: 2.0,
+            target: TARGET_PIPELINE,
         }
     };
     Ok(vec![row(threads, many), row(1, one)])
@@ -351,7 +356,10 @@ pub fn textured_jpegs(dir: &Path, n: usize) -> Result<Vec<PathBuf>> {
             let mut bytes = Vec::new();
             image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, JPEG_QUALITY)
                 .encode_image(&img)
-                .map_err(|e| TrainError::Config(format!("encoding a JPEG: {e}")))?;
+                .map_err(|e| TrainError::Io {
+                    path: path.clone(),
+                    message: format!("encoding the JPEG: {e}"),
+                })?;
             std::fs::write(&path, bytes).map_err(TrainError::io(&path))?;
             Ok(path)
         })

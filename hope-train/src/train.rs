@@ -358,12 +358,7 @@ impl<'a> Run<'a> {
                 }
             }
             (Model::HopeNet(m), Stage::EndToEnd) => {
-                let out = m.forward(images());
-                Terms {
-                    init2d: Some(mse(out.points2d_init, gt2d())),
-                    refined2d: Some(mse(out.points2d, gt2d())),
-                    points3d: Some(mse(out.points3d, gt3d())),
-                }
+                Terms::end_to_end(m.forward(images()), gt2d(), gt3d())
             }
         };
         let (loss, values) = terms.weighted(&sc.loss);
