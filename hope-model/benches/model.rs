@@ -1,7 +1,7 @@
 //! Criterion benchmarks for the shapes on Burn's flex CPU backend: GraphUNet forward at
 //! batch 1 and 512, one Adam training step at batch 64, HOPE-Net (ResNet10) forward at batch 1
 //! with and without BatchNorm folded into the convolutions, and one HOPE-Net (ResNet10) training
-//! step at batch 8, 224². Both networks are also timed in the
+//! step at batch 8, 224², and at the demo's batch 32, 64². Both networks are also timed in the
 //! plain-Rust inference engines (`hope_model::inference`), HOPE-Net at batch 1 and 16 and with
 //! its ResNet50 encoder (the official model). `cargo xtask bench model` times the same rows
 //! beside PyTorch in one run.
@@ -91,19 +91,45 @@ fn hopenet(c: &mut Criterion) {
     });
 
     // One training step as hope-train's end-to-end stage runs it: forward, the three-part loss,
-    // backward, Adam (convolutions through `hope_model::conv_train`).
+    // backward, Adam (convolutions through `hope_model::conv_train`), at the batch 8,
+    // 224², and at the demo's batch 32, 64² (`cargo xtask demo`'s encoder stage).
+    g.sample_size(10).measurement_time(Duration::from_secs(20));
+    train_step(&mut g, 8, 224, "train_step_b8");
+    train_step(&mut g, 32, 64, "train_step_b32_64px");
+    g.finish();
+
+    // The official model: HOPE-Net with its ResNet50 encoder.
+    let net = HopeNetConfig::with_depth(ResNetDepth::ResNet50).init(&dev);
+    let engine = HopeNetInference::new(&net).unwrap();
+    let mut g = c.benchmark_group("hopenet_resnet50");
+    g.sample_size(20).measurement_time(Duration::from_secs(8));
+    g.bench_function("inference_engine_b1", |b| {
+        b.iter(|| std::hint::black_box(engine.forward(&pixels, 224, 224)))
+    });
+    g.finish();
+}
+
+/// Times one HOPE-Net-ResNet10 training step on `batch` random images of `side`² px as `name`,
+/// and the same step on Burn's own conv2d as `{name}_burn_conv` (the baseline, in the same run).
+fn train_step(
+    g: &mut criterion::BenchmarkGroup<criterion::measurement::WallTime>,
+    batch: usize,
+    side: usize,
+    name: &str,
+) {
     let ad = Device::flex().autodiff();
     ad.seed(3);
     let mut net = HopeNetConfig::with_depth(ResNetDepth::ResNet10).init(&ad);
     let mut opt = AdamConfig::new().with_epsilon(1e-8).init();
-    let images = Tensor::<4>::random([8, 3, 224, 224], Distribution::Default, &ad);
-    let y2 = Tensor::<3>::random([8, 29, 2], Distribution::Default, &ad);
-    let y3 = Tensor::<3>::random([8, 29, 3], Distribution::Default, &ad);
-    g.sample_size(10).measurement_time(Duration::from_secs(20));
-    // `_burn_conv`: the same step on Burn's own conv2d (the baseline, in the same run).
-    for (name, own) in [("train_step_b8", true), ("train_step_b8_burn_conv", false)] {
+    let images = Tensor::<4>::random([batch, 3, side, side], Distribution::Default, &ad);
+    let y2 = Tensor::<3>::random([batch, 29, 2], Distribution::Default, &ad);
+    let y3 = Tensor::<3>::random([batch, 29, 3], Distribution::Default, &ad);
+    for (id, own) in [
+        (name.to_string(), true),
+        (format!("{name}_burn_conv"), false),
+    ] {
         hope_model::conv_train::set_own_path(own);
-        g.bench_function(name, |b| {
+        g.bench_function(&id, |b| {
             b.iter(|| {
                 let out = net.forward(images.clone());
                 let mse = MseLoss::new();
@@ -117,17 +143,6 @@ fn hopenet(c: &mut Criterion) {
         });
     }
     hope_model::conv_train::set_own_path(true);
-    g.finish();
-
-    // The official model: HOPE-Net with its ResNet50 encoder.
-    let net = HopeNetConfig::with_depth(ResNetDepth::ResNet50).init(&dev);
-    let engine = HopeNetInference::new(&net).unwrap();
-    let mut g = c.benchmark_group("hopenet_resnet50");
-    g.sample_size(20).measurement_time(Duration::from_secs(8));
-    g.bench_function("inference_engine_b1", |b| {
-        b.iter(|| std::hint::black_box(engine.forward(&pixels, 224, 224)))
-    });
-    g.finish();
 }
 
 criterion_group!(benches, graph_unet, hopenet);

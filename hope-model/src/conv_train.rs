@@ -60,6 +60,40 @@ fn per_group(n: usize) -> usize {
         .max(1)
 }
 
+/// Output pixels per GEMM that [`images_per_gemm`] aims for: layers whose images have fewer
+/// (a ResNet's later layers, and every layer at the demo's 64² px) put several images side by
+/// side in one GEMM, so the weight matrix is packed once for all of them and the weight
+/// gradient's inner dimension is not a handful of pixels (at 64², layer 4 has 2×2 outputs: one
+/// GEMM per image read and wrote the whole 512 × 4,608 gradient for every 4 pixels).
+const GEMM_COLUMNS: usize = 1024;
+
+/// Images in one GEMM for layers with `pixels` output pixels per image, when a thread has
+/// `group` images.
+fn images_per_gemm(pixels: usize, group: usize) -> usize {
+    GEMM_COLUMNS.div_ceil(pixels.max(1)).clamp(1, group.max(1))
+}
+
+/// Copies `images` consecutive `[rows, p]` blocks of `src` side by side into the row-major
+/// `rows × (images·p)` matrix `dst` (image `j`'s pixels in columns `j·p..(j+1)·p`).
+fn gather_images(src: &[f32], [images, rows, p]: [usize; 3], dst: &mut [f32]) {
+    let ld = images * p;
+    for j in 0..images {
+        for r in 0..rows {
+            dst[r * ld + j * p..][..p].copy_from_slice(&src[(j * rows + r) * p..][..p]);
+        }
+    }
+}
+
+/// The inverse of [`gather_images`].
+fn scatter_images(src: &[f32], [images, rows, p]: [usize; 3], dst: &mut [f32]) {
+    let ld = images * p;
+    for j in 0..images {
+        for r in 0..rows {
+            dst[(j * rows + r) * p..][..p].copy_from_slice(&src[r * ld + j * p..][..p]);
+        }
+    }
+}
+
 /// Whether the own flex paths are on (see [`set_own_path`]).
 pub(crate) fn own_path() -> bool {
     OWN_PATH.load(Ordering::Relaxed)
@@ -149,9 +183,10 @@ fn conv2d_autodiff(x: AdTensor, weight: AdTensor, options: ConvOptions<2>) -> Ad
     }
 }
 
-/// `y[n] = W · im2col(x[n])`, images spread over rayon's threads (each GEMM on one thread).
-/// Faster than flex's conv2d on every ResNet layer measured (batch 8, 224²: the 7×7 stem 24 vs
-/// 42 ms, 3×3 layers 12–15 vs 14–24 ms, 1×1 stride-2 1.2 vs 5.7 ms).
+/// `y[n] = W · im2col(x[n])`, images in one contiguous group per rayon thread, each group's
+/// GEMMs on its thread with [`images_per_gemm`] images side by side. Faster than flex's conv2d
+/// on every ResNet layer measured (batch 8, 224²: the 7×7 stem 24 vs 42 ms, 3×3 layers 12–15 vs
+/// 14–24 ms, 1×1 stride-2 1.2 vs 5.7 ms).
 fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexTensor {
     let x = x.to_contiguous();
     let weight = weight.to_contiguous();
@@ -160,26 +195,42 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
     let [n, c, h, w] = x.layout().shape().dims::<4>();
     let [co, _, k, _] = weight.layout().shape().dims::<4>();
     let geometry = Im2col::new([c, h, w], k, options);
-    let (kk, p) = (c * k * k, geometry.ho * geometry.wo);
+    let (kk, p, chw) = (c * k * k, geometry.ho * geometry.wo, c * h * w);
     let mut out = vec![0f32; n * co * p];
     let per = per_group(n);
+    let chunk = images_per_gemm(p, per);
     out.par_chunks_mut(per * co * p)
         .enumerate()
         .for_each(|(group, ys)| {
-            let mut cols = take_scratch(kk * p);
-            for (i, y) in ys.chunks_mut(co * p).enumerate() {
-                let img = group * per + i;
-                geometry.fill(&xs[img * c * h * w..(img + 1) * c * h * w], &mut cols);
-                // y (co × p) = W (co × kk) · cols (kk × p)
+            let mut cols = take_scratch(kk * chunk * p);
+            let mut wide = take_scratch(if chunk > 1 { co * chunk * p } else { 0 });
+            for (i, y) in ys.chunks_mut(chunk * co * p).enumerate() {
+                let first = group * per + i * chunk;
+                let images = y.len() / (co * p);
+                let ld = images * p;
+                for j in 0..images {
+                    let img = first + j;
+                    geometry.fill(&xs[img * chw..(img + 1) * chw], &mut cols, ld, j * p);
+                }
+                // y (co × images·p) = W (co × kk) · cols (kk × images·p)
+                let dst = if images > 1 {
+                    &mut wide[..co * ld]
+                } else {
+                    &mut *y
+                };
                 gemm_into(
-                    y,
-                    [co, p, kk],
+                    dst,
+                    [co, ld, kk],
                     Operand::row_major(ws, kk),
-                    Operand::row_major(&cols, p),
+                    Operand::row_major(&cols, ld),
                     false,
                 );
+                if images > 1 {
+                    scatter_images(&wide, [images, co, p], y);
+                }
             }
             give_scratch(cols);
+            give_scratch(wide);
         });
     FlexTensor::from_data(TensorData::new(out, vec![n, co, geometry.ho, geometry.wo]))
 }
@@ -209,25 +260,45 @@ fn weight_grad(
     // every run with the same thread count (training runs are reproducible).
     let per = per_group(n);
     let groups = n.div_ceil(per);
+    let chunk = images_per_gemm(p, per);
     let partials: Vec<Vec<f32>> = (0..groups)
         .into_par_iter()
         .map(|g| {
             let mut acc = take_scratch(co * kk);
             acc.fill(0.0);
-            let mut cols = take_scratch(kk * p);
-            for img in g * per..((g + 1) * per).min(n) {
-                geometry.fill(&xs[img * c * h * w..(img + 1) * c * h * w], &mut cols);
-                let dy_img = &dys[img * co * p..(img + 1) * co * p];
-                // acc (co × kk) += dy_img (co × p) · colsᵀ (p × kk)
+            let mut cols = take_scratch(kk * chunk * p);
+            let mut wide = take_scratch(if chunk > 1 { co * chunk * p } else { 0 });
+            let end = ((g + 1) * per).min(n);
+            for first in (g * per..end).step_by(chunk) {
+                let images = chunk.min(end - first);
+                let ld = images * p;
+                for j in 0..images {
+                    let img = first + j;
+                    geometry.fill(
+                        &xs[img * c * h * w..(img + 1) * c * h * w],
+                        &mut cols,
+                        ld,
+                        j * p,
+                    );
+                }
+                let dy_imgs = &dys[first * co * p..(first + images) * co * p];
+                let dy_wide = if images > 1 {
+                    gather_images(dy_imgs, [images, co, p], &mut wide);
+                    &wide[..co * ld]
+                } else {
+                    dy_imgs
+                };
+                // acc (co × kk) += dy (co × images·p) · colsᵀ (images·p × kk)
                 gemm_into(
                     &mut acc,
-                    [co, kk, p],
-                    Operand::row_major(dy_img, p),
-                    Operand::col_major(&cols, p),
+                    [co, kk, ld],
+                    Operand::row_major(dy_wide, ld),
+                    Operand::col_major(&cols, ld),
                     true,
                 );
             }
             give_scratch(cols);
+            give_scratch(wide);
             acc
         })
         .collect();
@@ -259,26 +330,41 @@ fn input_grad(
     let [co, _, k, _] = weight.layout().shape().dims::<4>();
     let geometry = Im2col::new([c, h, w], k, options);
     let (kk, p) = (c * k * k, geometry.ho * geometry.wo);
-    let mut dx = vec![0f32; n * c * h * w];
+    let chw = c * h * w;
+    let mut dx = vec![0f32; n * chw];
     let per = per_group(n);
-    dx.par_chunks_mut(per * c * h * w)
+    let chunk = images_per_gemm(p, per);
+    dx.par_chunks_mut(per * chw)
         .enumerate()
         .for_each(|(group, dxs)| {
-            let mut cols = take_scratch(kk * p);
-            for (i, dx) in dxs.chunks_mut(c * h * w).enumerate() {
-                let img = group * per + i;
-                let g = &dys[img * co * p..(img + 1) * co * p];
-                // cols (kk × p) = Wᵀ (kk × co) · g (co × p); Wᵀ's element (i, j) is W[j·kk + i].
+            let mut cols = take_scratch(kk * chunk * p);
+            let mut wide = take_scratch(if chunk > 1 { co * chunk * p } else { 0 });
+            for (i, dx) in dxs.chunks_mut(chunk * chw).enumerate() {
+                let first = group * per + i * chunk;
+                let images = dx.len() / chw;
+                let ld = images * p;
+                let dy_imgs = &dys[first * co * p..(first + images) * co * p];
+                let g = if images > 1 {
+                    gather_images(dy_imgs, [images, co, p], &mut wide);
+                    &wide[..co * ld]
+                } else {
+                    dy_imgs
+                };
+                // cols (kk × images·p) = Wᵀ (kk × co) · g (co × images·p); Wᵀ's element (i, j)
+                // is W[j·kk + i].
                 gemm_into(
                     &mut cols,
-                    [kk, p, co],
+                    [kk, ld, co],
                     Operand::col_major(ws, kk),
-                    Operand::row_major(g, p),
+                    Operand::row_major(g, ld),
                     false,
                 );
-                geometry.scatter_add(&cols, dx);
+                for (j, image) in dx.chunks_mut(chw).enumerate() {
+                    geometry.scatter_add(&cols, ld, j * p, image);
+                }
             }
             give_scratch(cols);
+            give_scratch(wide);
         });
     FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]))
 }
@@ -375,6 +461,87 @@ impl Im2col {
         }
     }
 
+    /// Whether the layer keeps the image's size at stride 1 (`k = 2·pad + 1`: ResNet's 3×3 and
+    /// 1×1 stride-1 convolutions). Then output pixel `(oy, ox)` reads input pixel
+    /// `(oy + kh − pad, ox + kw − pad)`, and one im2col row is the input plane shifted by a
+    /// constant offset, apart from its padding.
+    fn same_size(&self) -> bool {
+        self.stride == 1 && self.ho == self.h && self.wo == self.w
+    }
+
+    /// For a [`same_size`](Self::same_size) layer: the output rows `oy0..oy1` whose input row
+    /// `oy + kh − pad` lies in `0..h`.
+    fn rows_inside(&self, kh: usize) -> (usize, usize) {
+        let oy0 = self.pad.saturating_sub(kh).min(self.ho);
+        let oy1 = (self.h + self.pad).saturating_sub(kh).min(self.ho);
+        (oy0, oy1.max(oy0))
+    }
+
+    /// [`Im2col::fill`] of a [`same_size`](Self::same_size) layer: each row's inside block is
+    /// one copy of the shifted input plane, then the few padding columns of each output row are
+    /// zeroed (row by row, the copies were ~10 % of a training step at 64² px, where layer 4's
+    /// rows are 2 pixels long).
+    fn fill_same_size(&self, image: &[f32], cols: &mut [f32], ld: usize, offset: usize) {
+        let (p, w, wo, pad) = (self.ho * self.wo, self.w, self.wo, self.pad);
+        for ci in 0..self.c {
+            let plane = &image[ci * self.h * w..(ci + 1) * self.h * w];
+            for kh in 0..self.k {
+                let (oy0, oy1) = self.rows_inside(kh);
+                for kw in 0..self.k {
+                    let row = &mut cols[((ci * self.k + kh) * self.k + kw) * ld + offset..][..p];
+                    let (lo, hi) = self.inside(kw);
+                    row[..oy0 * wo].fill(0.0);
+                    row[oy1 * wo..].fill(0.0);
+                    if oy1 == oy0 || hi == lo {
+                        row[oy0 * wo..oy1 * wo].fill(0.0);
+                        continue;
+                    }
+                    let (start, end) = (oy0 * wo + lo, (oy1 - 1) * wo + hi);
+                    let src = (oy0 + kh - pad) * w + lo + kw - pad;
+                    row[start..end].copy_from_slice(&plane[src..src + end - start]);
+                    if lo > 0 || hi < wo {
+                        for out in row[oy0 * wo..oy1 * wo].chunks_exact_mut(wo) {
+                            out[..lo].fill(0.0);
+                            out[hi..].fill(0.0);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// [`Im2col::scatter_add`] of a [`same_size`](Self::same_size) layer: a row without
+    /// padding columns (`kw = pad`) is added as one block.
+    fn scatter_add_same_size(&self, cols: &[f32], ld: usize, offset: usize, image: &mut [f32]) {
+        let (p, w, wo, pad) = (self.ho * self.wo, self.w, self.wo, self.pad);
+        for ci in 0..self.c {
+            let plane = &mut image[ci * self.h * w..(ci + 1) * self.h * w];
+            for kh in 0..self.k {
+                let (oy0, oy1) = self.rows_inside(kh);
+                for kw in 0..self.k {
+                    let row = &cols[((ci * self.k + kh) * self.k + kw) * ld + offset..][..p];
+                    let (lo, hi) = self.inside(kw);
+                    if oy1 == oy0 || hi == lo {
+                        continue;
+                    }
+                    let add = |dst: &mut [f32], src: &[f32]| {
+                        dst.iter_mut().zip(src).for_each(|(d, &v)| *d += v);
+                    };
+                    let first = (oy0 + kh - pad) * w + lo + kw - pad;
+                    if lo == 0 && hi == wo {
+                        let len = (oy1 - oy0) * wo;
+                        add(&mut plane[first..first + len], &row[oy0 * wo..oy1 * wo]);
+                    } else {
+                        for (i, oy) in (oy0..oy1).enumerate() {
+                            let d = first + i * w;
+                            add(&mut plane[d..d + hi - lo], &row[oy * wo + lo..oy * wo + hi]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// The output columns `lo..hi` whose input column `ox·stride + kw − pad` lies in `0..w`.
     fn inside(&self, kw: usize) -> (usize, usize) {
         let lo = self
@@ -392,13 +559,16 @@ impl Im2col {
 
     /// The adjoint of [`Im2col::fill`]: adds each column value back onto the input pixel it was
     /// read from (`image` is zeroed first by the caller).
-    fn scatter_add(&self, cols: &[f32], image: &mut [f32]) {
+    fn scatter_add(&self, cols: &[f32], ld: usize, offset: usize, image: &mut [f32]) {
+        if self.same_size() {
+            return self.scatter_add_same_size(cols, ld, offset, image);
+        }
         let p = self.ho * self.wo;
         for ci in 0..self.c {
             let plane = &mut image[ci * self.h * self.w..(ci + 1) * self.h * self.w];
             for kh in 0..self.k {
                 for kw in 0..self.k {
-                    let row = &cols[((ci * self.k + kh) * self.k + kw) * p..][..p];
+                    let row = &cols[((ci * self.k + kh) * self.k + kw) * ld + offset..][..p];
                     let (lo, hi) = self.inside(kw);
                     if hi <= lo {
                         continue;
@@ -426,10 +596,14 @@ impl Im2col {
         }
     }
 
-    /// The im2col matrix of one image. A strided layer reads its input split by column phase
-    /// ([`ColumnPhases`]), one copy per row segment (gathering element by element, im2col was
-    /// ~7 % of a training step).
-    fn fill(&self, image: &[f32], cols: &mut [f32]) {
+    /// The im2col matrix of one image, written into columns `offset..offset + ho·wo` of the
+    /// row-major `cols` whose rows are `ld` values long. A strided layer reads its input split
+    /// by column phase ([`ColumnPhases`]), one copy per row segment (gathering element by
+    /// element, im2col was ~7 % of a training step).
+    fn fill(&self, image: &[f32], cols: &mut [f32], ld: usize, offset: usize) {
+        if self.same_size() {
+            return self.fill_same_size(image, cols, ld, offset);
+        }
         let p = self.ho * self.wo;
         let phased = (self.stride > 1).then(|| {
             let (shape, s) = ([self.c, self.h, self.w], self.stride);
@@ -444,7 +618,7 @@ impl Im2col {
             let plane = &image[ci * self.h * self.w..(ci + 1) * self.h * self.w];
             for kh in 0..self.k {
                 for kw in 0..self.k {
-                    let row = &mut cols[((ci * self.k + kh) * self.k + kw) * p..][..p];
+                    let row = &mut cols[((ci * self.k + kh) * self.k + kw) * ld + offset..][..p];
                     for oy in 0..self.ho {
                         let out = &mut row[oy * self.wo..(oy + 1) * self.wo];
                         let iy = (oy * self.stride + kh) as isize - self.pad as isize;
@@ -493,7 +667,8 @@ pub(crate) mod tests {
     }
 
     /// Output, input gradient and weight gradient equal Burn's own conv2d on the same autodiff
-    /// device (1e-4 relative), for ResNet's kernel/stride/padding combinations and odd sizes.
+    /// device (1e-4 relative), for ResNet's kernel/stride/padding combinations and odd sizes,
+    /// with one and with several images per GEMM.
     #[test]
     fn gradients_equal_burns_autodiff() {
         let ad = Device::flex().autodiff();
@@ -505,6 +680,13 @@ pub(crate) mod tests {
             (1, 4, 6, 1, 2, 0, 9, 8),
             (2, 3, 5, 1, 1, 0, 5, 6),
             (1, 2, 3, 3, 1, 0, 6, 5),
+            // 20×20 outputs: three images per GEMM, groups of 4 and 3 on two threads.
+            (7, 3, 4, 3, 1, 1, 20, 20),
+            (4, 64, 256, 1, 1, 0, 12, 12),
+            (4, 256, 64, 1, 1, 0, 12, 12),
+            (2, 64, 128, 1, 2, 0, 12, 12),
+            (2, 32, 32, 3, 2, 1, 12, 12),
+            (4, 512, 512, 3, 1, 1, 3, 3),
         ] {
             let x = Tensor::<4>::random([n, ci, h, w], Distribution::Default, &ad);
             let wt = Tensor::<4>::random([co, ci, k, k], Distribution::Default, &ad);
