@@ -6,6 +6,10 @@
 //! [`batch_norm_train`] computes the same: the batch mean and biased variance per channel,
 //! `γ·(x − μ)/√(σ² + ε) + β`, and the exact gradients with respect to `x`, `γ` and `β`. On any
 //! other device it is Burn's `batch_norm_train`.
+//!
+//! [`forward_train_relu`] fuses what follows the norm in a residual network as well,
+//! `relu(bn(x) + residual)`: Burn's separate sum and ReLU cost two more passes forward and
+//! about three backward (a mask, a select, the sum's gradient copies) over each activation.
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
@@ -29,7 +33,66 @@ use crate::conv_train::own_path;
 /// - `x`: `[N, C, H, W]` → `[N, C, H, W]`
 pub fn forward_train(bn: &BatchNorm, x: Tensor<4>) -> Tensor<4> {
     let (out, mean, variance) = batch_norm_train(x, bn.gamma.val(), bn.beta.val(), bn.epsilon);
-    let device = out.device();
+    update_running(bn, mean, variance);
+    out
+}
+
+/// `relu(bn(x) + residual)` (`relu(bn(x))` without a residual) in training mode, with the
+/// running-statistics update of [`forward_train`]: one fused operation on flex, Burn's
+/// `batch_norm_train`, sum and ReLU elsewhere.
+///
+/// # Shapes
+/// - `x`, `residual`: `[N, C, H, W]` → `[N, C, H, W]`
+pub fn forward_train_relu(bn: &BatchNorm, x: Tensor<4>, residual: Option<Tensor<4>>) -> Tensor<4> {
+    let channels = x.dims()[1];
+    let fits = residual
+        .as_ref()
+        .is_none_or(|r| r.dims() == x.dims() && r.dtype() == DType::F32 && r.is_autodiff());
+    if fits && fusable(&x, &bn.gamma.val(), &bn.beta.val(), channels) {
+        let gamma = bn.gamma.val().try_into_primitive::<Autodiff<Flex>>();
+        let beta = bn.beta.val().try_into_primitive::<Autodiff<Flex>>();
+        let xp = x.clone().try_into_primitive::<Autodiff<Flex>>();
+        let rp = residual
+            .clone()
+            .map(|r| r.try_into_primitive::<Autodiff<Flex>>());
+        if let (Ok(xp), Ok(gp), Ok(bp)) = (xp, gamma, beta) {
+            let device = x.device();
+            let (out, mean, variance) = match rp {
+                None => fused_relu_autodiff::<3>(xp, gp, bp, None, bn.epsilon),
+                Some(Ok(rp)) => fused_relu_autodiff::<4>(xp, gp, bp, Some(rp), bn.epsilon),
+                Some(Err(_)) => unreachable!("checked to be an autodiff flex tensor"),
+            };
+            update_running(bn, stats(mean, &device), stats(variance, &device));
+            return Tensor::from_primitive::<Autodiff<Flex>>(out);
+        }
+    }
+    let y = forward_train(bn, x);
+    burn::tensor::activation::relu(match residual {
+        Some(r) => y + r,
+        None => y,
+    })
+}
+
+/// A per-channel statistic as a tensor on `device`.
+fn stats(v: Vec<f32>, device: &Device) -> Tensor<1> {
+    let c = v.len();
+    Tensor::<1>::from_data(TensorData::new(v, [c]), device)
+}
+
+/// Whether the fused flex path takes `x`, `γ` and `β` (shapes Burn would refuse are left to it).
+fn fusable(x: &Tensor<4>, gamma: &Tensor<1>, beta: &Tensor<1>, channels: usize) -> bool {
+    own_path()
+        && gamma.dims() == [channels]
+        && beta.dims() == [channels]
+        && x.is_autodiff()
+        && x.dtype() == DType::F32
+        && gamma.dtype() == DType::F32
+        && beta.dtype() == DType::F32
+}
+
+/// Burn's running-statistics update of `bn` from a batch's mean and variance.
+fn update_running(bn: &BatchNorm, mean: Tensor<1>, variance: Tensor<1>) {
+    let device = mean.device();
     let m = bn.momentum;
     let running_mean = bn.running_mean.value_sync().to_device(&device);
     let running_var = bn.running_var.value_sync().to_device(&device);
@@ -37,7 +100,6 @@ pub fn forward_train(bn: &BatchNorm, x: Tensor<4>) -> Tensor<4> {
     let running_var = running_var.mul_scalar(1.0 - m).add(variance.mul_scalar(m));
     bn.running_mean.update(running_mean.detach());
     bn.running_var.update(running_var.detach());
-    out
 }
 
 /// `(γ·(x − μ)/√(σ² + ε) + β, μ, σ²)` with the batch statistics over `N, H, W` per channel; the
@@ -53,14 +115,7 @@ pub fn batch_norm_train(
 ) -> (Tensor<4>, Tensor<1>, Tensor<1>) {
     // Mismatched shapes are left to Burn, which reports them.
     let channels = x.dims()[1];
-    let fused = own_path()
-        && gamma.dims() == [channels]
-        && beta.dims() == [channels]
-        && x.is_autodiff()
-        && x.dtype() == DType::F32
-        && gamma.dtype() == DType::F32
-        && beta.dtype() == DType::F32;
-    if fused {
+    if fusable(&x, &gamma, &beta, channels) {
         if let (Ok(xp), Ok(gp), Ok(bp)) = (
             x.clone().try_into_primitive::<Autodiff<Flex>>(),
             gamma.clone().try_into_primitive::<Autodiff<Flex>>(),
@@ -68,14 +123,10 @@ pub fn batch_norm_train(
         ) {
             let device = x.device();
             let (out, mean, variance) = fused_autodiff(xp, gp, bp, epsilon);
-            let stats = |v: Vec<f32>| {
-                let c = v.len();
-                Tensor::<1>::from_data(TensorData::new(v, [c]), &device)
-            };
             return (
                 Tensor::from_primitive::<Autodiff<Flex>>(out),
-                stats(mean),
-                stats(variance),
+                stats(mean, &device),
+                stats(variance, &device),
             );
         }
     }
@@ -100,20 +151,86 @@ impl Backward<Flex, 3> for FusedBatchNorm {
         grads: &mut Gradients,
         checkpointer: &mut Checkpointer,
     ) {
-        let [node_x, node_gamma, node_beta] = ops.parents;
+        let [node_x, node_gamma, node_beta] = ops.parents.map(|n| n.map(|n| n.id));
         let grad = grads.consume::<Flex>(&ops.node);
         let (x_state, gamma_state, mean, inv_std) = ops.state;
         let x = checkpointer.retrieve_node_output::<FlexTensor>(x_state);
         let gamma = checkpointer.retrieve_node_output::<FlexTensor>(gamma_state);
-        let x = x.to_contiguous();
         let dy = grad.to_contiguous();
+        let dys: &[f32] = dy.as_slice().expect("contiguous f32 gradient");
+        let norm = NormBackward::new(&x, &gamma, &mean, &inv_std, dys, node_x.is_some());
+        norm.register([node_x, node_gamma, node_beta], grads);
+    }
+}
+
+/// `relu(bn(x) + residual)` (`N = 4` parents: x, γ, β, the residual) or `relu(bn(x))` (`N = 3`).
+#[derive(Debug)]
+struct FusedBatchNormRelu<const N: usize>;
+
+/// [`State`] and the output, whose sign is the ReLU's mask.
+type ReluState = (State, FlexTensor);
+
+impl<const N: usize> Backward<Flex, N> for FusedBatchNormRelu<N> {
+    type State = ReluState;
+
+    fn backward(
+        self,
+        ops: Ops<Self::State, N>,
+        grads: &mut Gradients,
+        checkpointer: &mut Checkpointer,
+    ) {
+        let ids = ops.parents.map(|n| n.map(|n| n.id));
+        let grad = grads.consume::<Flex>(&ops.node);
+        let ((x_state, gamma_state, mean, inv_std), out) = ops.state;
+        let x = checkpointer.retrieve_node_output::<FlexTensor>(x_state);
+        let gamma = checkpointer.retrieve_node_output::<FlexTensor>(gamma_state);
+        let (dy, out) = (grad.to_contiguous(), out.to_contiguous());
+        let dys: &[f32] = dy.as_slice().expect("contiguous f32 gradient");
+        let outs: &[f32] = out.as_slice().expect("contiguous f32 output");
+        // The gradient through the ReLU: dy where the output is positive.
+        let mut masked = vec![0f32; dys.len()];
+        masked
+            .par_chunks_mut(1 << 14)
+            .zip(dys.par_chunks(1 << 14).zip(outs.par_chunks(1 << 14)))
+            .for_each(|(m, (d, o))| {
+                for ((m, &d), &o) in m.iter_mut().zip(d).zip(o) {
+                    *m = if o > 0.0 { d } else { 0.0 };
+                }
+            });
+        let norm = NormBackward::new(&x, &gamma, &mean, &inv_std, &masked, ids[0].is_some());
+        norm.register([ids[0], ids[1], ids[2]], grads);
+        if let Some(node) = ids.get(3).copied().flatten() {
+            let shape = out.layout().shape().dims::<4>();
+            grads.register::<Flex>(node, FlexTensor::from_data(TensorData::new(masked, shape)));
+        }
+    }
+}
+
+/// The norm's gradients from the gradient `dy` of its output.
+struct NormBackward {
+    dims: [usize; 4],
+    /// Per channel: Σ dy and Σ dy·x̂.
+    sums: Vec<(f64, f64)>,
+    dx: Option<Vec<f32>>,
+}
+
+impl NormBackward {
+    /// Σ dy and Σ dy·x̂ per channel, and `dx` when `want_dx`.
+    fn new(
+        x: &FlexTensor,
+        gamma: &FlexTensor,
+        mean: &[f32],
+        inv_std: &[f32],
+        dys: &[f32],
+        want_dx: bool,
+    ) -> Self {
+        let x = x.to_contiguous();
         let gamma = gamma.to_contiguous();
         let xs: &[f32] = x.as_slice().expect("contiguous f32 input");
-        let dys: &[f32] = dy.as_slice().expect("contiguous f32 gradient");
         let gs: &[f32] = gamma.as_slice().expect("contiguous f32 gamma");
-        let [n, c, h, w] = x.layout().shape().dims::<4>();
+        let dims = x.layout().shape().dims::<4>();
+        let [n, c, h, w] = dims;
         let hw = h * w;
-        // Per channel: Σ dy and Σ dy·x̂.
         let sums: Vec<(f64, f64)> = (0..c)
             .into_par_iter()
             .map(|ch| {
@@ -132,7 +249,7 @@ impl Backward<Flex, 3> for FusedBatchNorm {
                 (s, sx)
             })
             .collect();
-        if let Some(node) = node_x {
+        let dx = want_dx.then(|| {
             let count = (n * hw) as f64;
             let mut dx = vec![0f32; n * c * hw];
             dx.par_chunks_mut(hw).enumerate().for_each(|(i, out)| {
@@ -147,18 +264,26 @@ impl Backward<Flex, 3> for FusedBatchNorm {
                     *o = k * (g - mean_dy - xhat * mean_dy_xhat);
                 }
             });
-            let dx = FlexTensor::from_data(TensorData::new(dx, [n, c, h, w]));
-            grads.register::<Flex>(node.id, dx);
+            dx
+        });
+        Self { dims, sums, dx }
+    }
+
+    /// Registers the gradients of x, γ and β for the nodes that want them.
+    fn register(self, [x, gamma, beta]: [Option<NodeId>; 3], grads: &mut Gradients) {
+        if let (Some(node), Some(dx)) = (x, self.dx) {
+            grads.register::<Flex>(node, FlexTensor::from_data(TensorData::new(dx, self.dims)));
         }
+        let c = self.dims[1];
         let per_channel = |f: &dyn Fn(&(f64, f64)) -> f64| {
-            let v: Vec<f32> = sums.iter().map(|s| f(s) as f32).collect();
+            let v: Vec<f32> = self.sums.iter().map(|s| f(s) as f32).collect();
             FlexTensor::from_data(TensorData::new(v, [c]))
         };
-        if let Some(node) = node_gamma {
-            grads.register::<Flex>(node.id, per_channel(&|s| s.1));
+        if let Some(node) = gamma {
+            grads.register::<Flex>(node, per_channel(&|s| s.1));
         }
-        if let Some(node) = node_beta {
-            grads.register::<Flex>(node.id, per_channel(&|s| s.0));
+        if let Some(node) = beta {
+            grads.register::<Flex>(node, per_channel(&|s| s.0));
         }
     }
 }
@@ -183,6 +308,7 @@ fn fused_autodiff(
                 gamma.into_primitive(),
                 beta.into_primitive(),
                 epsilon,
+                Epilogue::default(),
             );
             let out = prep.finish((x_state, gamma_state, mean.clone(), inv_std), out);
             (out, mean, variance)
@@ -193,19 +319,76 @@ fn fused_autodiff(
                 gamma.into_primitive(),
                 beta.into_primitive(),
                 epsilon,
+                Epilogue::default(),
             );
             (prep.finish(out), mean, variance)
         }
     }
 }
 
+/// [`fused_autodiff`] for `relu(bn(x) + residual)`, with `N = 4` parents when there is a
+/// residual and 3 when not.
+fn fused_relu_autodiff<const N: usize>(
+    x: AdTensor,
+    gamma: AdTensor,
+    beta: AdTensor,
+    residual: Option<AdTensor>,
+    epsilon: f64,
+) -> (AdTensor, Vec<f32>, Vec<f32>) {
+    let mut nodes = vec![x.node(), gamma.node(), beta.node()];
+    nodes.extend(residual.as_ref().map(|r| r.node()));
+    let nodes: [_; N] = nodes.try_into().expect("N parents");
+    let prep = FusedBatchNormRelu::<N>
+        .prepare::<NoCheckpointing>(nodes)
+        .compute_bound()
+        .stateful();
+    let residual = residual.map(|r| r.into_primitive());
+    let epilogue = Epilogue {
+        residual: residual.as_ref(),
+        relu: true,
+    };
+    match prep {
+        OpsKind::Tracked(mut prep) => {
+            let x_state = prep.checkpoint(&x);
+            let gamma_state = prep.checkpoint(&gamma);
+            let (out, mean, variance, inv_std) = forward(
+                x.into_primitive(),
+                gamma.into_primitive(),
+                beta.into_primitive(),
+                epsilon,
+                epilogue,
+            );
+            let state = ((x_state, gamma_state, mean.clone(), inv_std), out.clone());
+            (prep.finish(state, out), mean, variance)
+        }
+        OpsKind::UnTracked(prep) => {
+            let (out, mean, variance, _) = forward(
+                x.into_primitive(),
+                gamma.into_primitive(),
+                beta.into_primitive(),
+                epsilon,
+                epilogue,
+            );
+            (prep.finish(out), mean, variance)
+        }
+    }
+}
+
+/// What [`forward`] does after normalising: add a residual, apply a ReLU.
+#[derive(Clone, Copy, Default)]
+struct Epilogue<'a> {
+    residual: Option<&'a FlexTensor>,
+    relu: bool,
+}
+
 /// Statistics per channel (mean, then the mean squared deviation, accumulated in f64 per image
-/// row), then the normalised output.
+/// row), then the normalised output, with the `epilogue`.
 fn forward(
     x: FlexTensor,
     gamma: FlexTensor,
     beta: FlexTensor,
     epsilon: f64,
+    epilogue: Epilogue,
 ) -> (FlexTensor, Vec<f32>, Vec<f32>, Vec<f32>) {
     let x = x.to_contiguous();
     let gamma = gamma.to_contiguous();
@@ -234,13 +417,32 @@ fn forward(
         .iter()
         .map(|&v| 1.0 / (v + epsilon as f32).sqrt())
         .collect();
+    let residual = epilogue.residual.map(|r| r.to_contiguous());
+    let rs: Option<&[f32]> = residual
+        .as_ref()
+        .map(|r| r.as_slice().expect("contiguous f32 residual"));
+    let floor = if epilogue.relu {
+        0.0
+    } else {
+        f32::NEG_INFINITY
+    };
     let mut out = vec![0f32; n * c * hw];
     out.par_chunks_mut(hw).enumerate().for_each(|(i, o)| {
         let ch = i % c;
         let scale = gs[ch] * inv_std[ch];
         let shift = bs[ch] - mean[ch] * scale;
-        for (o, &v) in o.iter_mut().zip(&xs[i * hw..(i + 1) * hw]) {
-            *o = v * scale + shift;
+        let xr = &xs[i * hw..(i + 1) * hw];
+        match rs {
+            Some(rs) => {
+                for ((o, &v), &r) in o.iter_mut().zip(xr).zip(&rs[i * hw..(i + 1) * hw]) {
+                    *o = (v * scale + shift + r).max(floor);
+                }
+            }
+            None => {
+                for (o, &v) in o.iter_mut().zip(xr) {
+                    *o = (v * scale + shift).max(floor);
+                }
+            }
         }
     });
     let out = FlexTensor::from_data(TensorData::new(out, [n, c, h, w]));
@@ -251,6 +453,7 @@ fn forward(
 mod tests {
     use super::*;
     use crate::conv_train::tests::rel;
+    use burn::nn::BatchNormConfig;
     use burn::tensor::Distribution;
 
     /// Output, statistics and the gradients of x, γ and β equal Burn's `batch_norm_train`
@@ -303,6 +506,69 @@ mod tests {
                 rel(b2.grad(&grads2).unwrap(), b1.grad(&grads1).unwrap()) < 1e-4,
                 "{case}: dβ"
             );
+        }
+    }
+
+    /// `relu(bn(x) + residual)` and `relu(bn(x))` equal Burn's norm, sum and ReLU: the output,
+    /// the running statistics and the gradients of x, γ, β and the residual (1e-4 relative).
+    #[test]
+    fn fused_relu_equals_burns_composition() {
+        let ad = Device::flex().autodiff();
+        ad.seed(9);
+        for ([n, c, h, w], with_residual) in [
+            ([2, 3, 5, 4], true),
+            ([4, 8, 3, 3], false),
+            ([1, 2, 7, 1], true),
+        ] {
+            let x = Tensor::<4>::random([n, c, h, w], Distribution::Normal(0.5, 2.0), &ad);
+            let res = Tensor::<4>::random([n, c, h, w], Distribution::Normal(0.0, 1.0), &ad);
+            let r = Tensor::<4>::random([n, c, h, w], Distribution::Default, &ad);
+            let bn_theirs = BatchNormConfig::new(c).init(&ad);
+            let bn_ours = bn_theirs.clone();
+            let (x1, res1) = (x.clone().require_grad(), res.clone().require_grad());
+            let y = bn_theirs.forward(x1.clone());
+            let y = if with_residual { y + res1.clone() } else { y };
+            let theirs = burn::tensor::activation::relu(y);
+            let grads1 = (theirs.clone() * r.clone()).sum().backward();
+            let (x2, res2) = (x.clone().require_grad(), res.clone().require_grad());
+            let ours =
+                forward_train_relu(&bn_ours, x2.clone(), with_residual.then(|| res2.clone()));
+            let grads2 = (ours.clone() * r.clone()).sum().backward();
+            let case = format!("{n}x{c}x{h}x{w} residual {with_residual}");
+            assert!(rel(ours.inner(), theirs.inner()) < 1e-4, "{case}: output");
+            let running = |bn: &BatchNorm| (bn.running_mean.value(), bn.running_var.value());
+            let ((m1, v1), (m2, v2)) = (running(&bn_theirs), running(&bn_ours));
+            assert!(rel(m2.inner(), m1.inner()) < 1e-4, "{case}: running mean");
+            assert!(
+                rel(v2.inner(), v1.inner()) < 1e-4,
+                "{case}: running variance"
+            );
+            let grad = |t: &Tensor<4>, g| t.grad(g).unwrap();
+            assert!(
+                rel(grad(&x2, &grads2), grad(&x1, &grads1)) < 1e-4,
+                "{case}: dx"
+            );
+            let (g1, g2) = (
+                bn_theirs.gamma.val().grad(&grads1).unwrap(),
+                bn_ours.gamma.val().grad(&grads2).unwrap(),
+            );
+            assert!(rel(g2, g1) < 1e-4, "{case}: dγ");
+            let (b1, b2) = (
+                bn_theirs.beta.val().grad(&grads1).unwrap(),
+                bn_ours.beta.val().grad(&grads2).unwrap(),
+            );
+            assert!(rel(b2, b1) < 1e-4, "{case}: dβ");
+            if with_residual {
+                assert!(
+                    rel(grad(&res2, &grads2), grad(&res1, &grads1)) < 1e-4,
+                    "{case}: dres"
+                );
+            } else {
+                assert!(
+                    res2.grad(&grads2).is_none(),
+                    "{case}: no residual, no gradient"
+                );
+            }
         }
     }
 }

@@ -3,9 +3,8 @@
 use burn::nn::conv::Conv2d;
 use burn::nn::BatchNorm;
 use burn::prelude::*;
-use burn::tensor::activation::relu;
 
-use super::conv::{batch_norm, conv, conv_bn, fold_optional};
+use super::conv::{batch_norm, conv, conv_bn_relu, fold_optional};
 use super::downsample::Downsample;
 
 /// Two 3×3 convolutions with a residual connection.
@@ -44,9 +43,8 @@ impl BasicBlock {
     /// - `x`: `[B, inplanes, H, W]` → `[B, planes, H/s, W/s]`
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         let identity = Downsample::identity(&self.downsample, x.clone());
-        let out = relu(conv_bn(&self.conv1, &self.bn1, x));
-        let out = conv_bn(&self.conv2, &self.bn2, out);
-        relu(out + identity)
+        let out = conv_bn_relu(&self.conv1, &self.bn1, x, None);
+        conv_bn_relu(&self.conv2, &self.bn2, out, Some(identity))
     }
 
     /// Fold every BatchNorm into its convolution (inference only).

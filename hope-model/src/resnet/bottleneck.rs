@@ -3,9 +3,8 @@
 use burn::nn::conv::Conv2d;
 use burn::nn::BatchNorm;
 use burn::prelude::*;
-use burn::tensor::activation::relu;
 
-use super::conv::{batch_norm, conv, conv_bn, fold_optional};
+use super::conv::{batch_norm, conv, conv_bn_relu, fold_optional};
 use super::downsample::Downsample;
 
 /// 1×1 reduce, 3×3 (stride here, as torchvision v1.5), 1×1 expand ×4, residual connection.
@@ -51,10 +50,9 @@ impl Bottleneck {
     /// - `x`: `[B, inplanes, H, W]` → `[B, 4·planes, H/s, W/s]`
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         let identity = Downsample::identity(&self.downsample, x.clone());
-        let out = relu(conv_bn(&self.conv1, &self.bn1, x));
-        let out = relu(conv_bn(&self.conv2, &self.bn2, out));
-        let out = conv_bn(&self.conv3, &self.bn3, out);
-        relu(out + identity)
+        let out = conv_bn_relu(&self.conv1, &self.bn1, x, None);
+        let out = conv_bn_relu(&self.conv2, &self.bn2, out, None);
+        conv_bn_relu(&self.conv3, &self.bn3, out, Some(identity))
     }
 
     /// Fold every BatchNorm into its convolution (inference only).

@@ -4,6 +4,7 @@ use burn::module::Param;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, Initializer, PaddingConfig2d};
 use burn::prelude::*;
+use burn::tensor::activation::relu;
 
 /// torchvision's convolution initialisation: Kaiming normal, fan-out, ReLU gain.
 fn kaiming_fan_out() -> Initializer {
@@ -66,6 +67,29 @@ pub fn conv_bn(conv: &Conv2d, bn: &Option<BatchNorm>, x: Tensor<4>) -> Tensor<4>
         Some(bn) => bn.forward(y),
         None => y,
     }
+}
+
+/// `relu(bn(conv(x)) + residual)` (without a residual `relu(bn(conv(x)))`; without a norm, once
+/// folded, `relu(conv(x) + residual)`). In training on flex the norm, the sum and the ReLU are one
+/// fused operation ([`crate::batch_norm_train::forward_train_relu`]).
+pub fn conv_bn_relu(
+    conv: &Conv2d,
+    bn: &Option<BatchNorm>,
+    x: Tensor<4>,
+    residual: Option<Tensor<4>>,
+) -> Tensor<4> {
+    let y = conv_forward(conv, x);
+    let y = match bn {
+        Some(bn) if y.is_autodiff() && bn.training.is_enabled() => {
+            return crate::batch_norm_train::forward_train_relu(bn, y, residual);
+        }
+        Some(bn) => bn.forward(y),
+        None => y,
+    };
+    relu(match residual {
+        Some(r) => y + r,
+        None => y,
+    })
 }
 
 /// [`fold_batch_norm`] when there is a norm left to fold.

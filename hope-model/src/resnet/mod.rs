@@ -14,10 +14,9 @@ use burn::nn::conv::Conv2d;
 use burn::nn::pool::{AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig, MaxPool2d, MaxPool2dConfig};
 use burn::nn::{BatchNorm, Linear, LinearConfig, PaddingConfig2d};
 use burn::prelude::*;
-use burn::tensor::activation::relu;
 
 use crate::adjacency::NUM_NODES;
-use conv::{batch_norm, conv_bn};
+use conv::{batch_norm, conv_bn_relu};
 
 /// Channels of the stem and of the four stages' "planes".
 pub const STAGE_PLANES: [usize; 4] = [64, 128, 256, 512];
@@ -183,7 +182,7 @@ impl ResNet {
     /// - `images`: `[B, 3, H, W]` (224×224 in HOPE) → (`points2d`: `[B, points, 2]` in pixels,
     ///   `features`: `[B, feature_dim]`)
     pub fn forward(&self, images: Tensor<4>) -> (Tensor<3>, Tensor<2>) {
-        let x = relu(conv_bn(&self.conv1, &self.bn1, images));
+        let x = conv_bn_relu(&self.conv1, &self.bn1, images, None);
         let mut x = self.maxpool.forward(x);
         for block in [&self.layer1, &self.layer2, &self.layer3, &self.layer4]
             .into_iter()
