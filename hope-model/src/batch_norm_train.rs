@@ -52,15 +52,16 @@ pub fn forward_train_relu(bn: &BatchNorm, x: Tensor<4>, residual: Option<Tensor<
         let gamma = bn.gamma.val().try_into_primitive::<Autodiff<Flex>>();
         let beta = bn.beta.val().try_into_primitive::<Autodiff<Flex>>();
         let xp = x.clone().try_into_primitive::<Autodiff<Flex>>();
-        let rp = residual
-            .clone()
-            .map(|r| r.try_into_primitive::<Autodiff<Flex>>());
-        if let (Ok(xp), Ok(gp), Ok(bp)) = (xp, gamma, beta) {
+        // `Some(None)`: no residual; `None`: a residual on another backend (Burn's path).
+        let rp = match residual.clone() {
+            None => Some(None),
+            Some(r) => r.try_into_primitive::<Autodiff<Flex>>().ok().map(Some),
+        };
+        if let (Ok(xp), Ok(gp), Ok(bp), Some(rp)) = (xp, gamma, beta, rp) {
             let device = x.device();
             let (out, mean, variance) = match rp {
                 None => fused_relu_autodiff::<3>(xp, gp, bp, None, bn.epsilon),
-                Some(Ok(rp)) => fused_relu_autodiff::<4>(xp, gp, bp, Some(rp), bn.epsilon),
-                Some(Err(_)) => unreachable!("checked to be an autodiff flex tensor"),
+                Some(rp) => fused_relu_autodiff::<4>(xp, gp, bp, Some(rp), bn.epsilon),
             };
             update_running(bn, stats(mean, &device), stats(variance, &device));
             return Tensor::from_primitive::<Autodiff<Flex>>(out);

@@ -238,10 +238,10 @@ fn model_rows(reps: usize, progress: &mut impl FnMut(&str)) -> Vec<SpeedRow> {
     }
     progress("hopenet_resnet10 training step, batch 8");
     let mut step = TrainStep::new(8);
+    let ours = median_ms(reps, || step.run());
     hope_model::conv_train::set_own_path(false);
     let burn = median_ms(reps.min(5), || step.run());
     hope_model::conv_train::set_own_path(true);
-    let ours = median_ms(reps, || step.run());
     rows.push(SpeedRow {
         id: "hopenet_resnet10/train_step_b8".into(),
         pytorch_id: "hopenet_resnet10/train_step_b8".into(),
