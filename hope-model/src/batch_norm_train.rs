@@ -68,6 +68,11 @@ pub fn forward_train_relu(bn: &BatchNorm, x: Tensor<4>, residual: Option<Tensor<
         }
     }
     let y = forward_train(bn, x);
+    add_relu(y, residual)
+}
+
+/// `relu(y + residual)`, or `relu(y)` without a residual, as Burn's operations.
+pub(crate) fn add_relu(y: Tensor<4>, residual: Option<Tensor<4>>) -> Tensor<4> {
     burn::tensor::activation::relu(match residual {
         Some(r) => y + r,
         None => y,
@@ -188,14 +193,15 @@ impl<const N: usize> Backward<Flex, N> for FusedBatchNormRelu<N> {
         let (dy, out) = (grad.to_contiguous(), out.to_contiguous());
         let dys: &[f32] = dy.as_slice().expect("contiguous f32 gradient");
         let outs: &[f32] = out.as_slice().expect("contiguous f32 output");
-        // The gradient through the ReLU: dy where the output is positive.
+        // The gradient through the ReLU: dy where the output is positive (or NaN, as Burn's
+        // `relu_backward` lets it through).
         let mut masked = vec![0f32; dys.len()];
         masked
             .par_chunks_mut(1 << 14)
             .zip(dys.par_chunks(1 << 14).zip(outs.par_chunks(1 << 14)))
             .for_each(|(m, (d, o))| {
                 for ((m, &d), &o) in m.iter_mut().zip(d).zip(o) {
-                    *m = if o > 0.0 { d } else { 0.0 };
+                    *m = if o > 0.0 || o.is_nan() { d } else { 0.0 };
                 }
             });
         let norm = NormBackward::new(&x, &gamma, &mean, &inv_std, &masked, ids[0].is_some());
@@ -422,11 +428,9 @@ fn forward(
     let rs: Option<&[f32]> = residual
         .as_ref()
         .map(|r| r.as_slice().expect("contiguous f32 residual"));
-    let floor = if epilogue.relu {
-        0.0
-    } else {
-        f32::NEG_INFINITY
-    };
+    // As Burn's ReLU, a NaN stays NaN (a diverged batch must show).
+    let relu = epilogue.relu;
+    let act = move |z: f32| if relu && z <= 0.0 { 0.0 } else { z };
     let mut out = vec![0f32; n * c * hw];
     out.par_chunks_mut(hw).enumerate().for_each(|(i, o)| {
         let ch = i % c;
@@ -436,12 +440,12 @@ fn forward(
         match rs {
             Some(rs) => {
                 for ((o, &v), &r) in o.iter_mut().zip(xr).zip(&rs[i * hw..(i + 1) * hw]) {
-                    *o = (v * scale + shift + r).max(floor);
+                    *o = act(v * scale + shift + r);
                 }
             }
             None => {
                 for (o, &v) in o.iter_mut().zip(xr) {
-                    *o = (v * scale + shift).max(floor);
+                    *o = act(v * scale + shift);
                 }
             }
         }
@@ -454,6 +458,7 @@ fn forward(
 mod tests {
     use super::*;
     use crate::conv_train::tests::rel;
+    use burn::module::Param;
     use burn::nn::BatchNormConfig;
     use burn::tensor::Distribution;
 
@@ -524,8 +529,16 @@ mod tests {
             let x = Tensor::<4>::random([n, c, h, w], Distribution::Normal(0.5, 2.0), &ad);
             let res = Tensor::<4>::random([n, c, h, w], Distribution::Normal(0.0, 1.0), &ad);
             let r = Tensor::<4>::random([n, c, h, w], Distribution::Default, &ad);
-            let bn_theirs = BatchNormConfig::new(c).init(&ad);
-            let bn_ours = bn_theirs.clone();
+            // Two norms with their own running statistics (a clone would share them), the same
+            // random γ and β.
+            let gamma = Tensor::<1>::random([c], Distribution::Normal(1.0, 0.5), &ad);
+            let beta = Tensor::<1>::random([c], Distribution::Normal(0.0, 0.5), &ad);
+            let norm = || BatchNorm {
+                gamma: Param::from_tensor(gamma.clone()),
+                beta: Param::from_tensor(beta.clone()),
+                ..BatchNormConfig::new(c).init(&ad)
+            };
+            let (bn_theirs, bn_ours) = (norm(), norm());
             let (x1, res1) = (x.clone().require_grad(), res.clone().require_grad());
             let y = bn_theirs.forward(x1.clone());
             let y = if with_residual { y + res1.clone() } else { y };
@@ -537,7 +550,8 @@ mod tests {
             let grads2 = (ours.clone() * r.clone()).sum().backward();
             let case = format!("{n}x{c}x{h}x{w} residual {with_residual}");
             assert!(rel(ours.inner(), theirs.inner()) < 1e-4, "{case}: output");
-            let running = |bn: &BatchNorm| (bn.running_mean.value(), bn.running_var.value());
+            let running =
+                |bn: &BatchNorm| (bn.running_mean.value_sync(), bn.running_var.value_sync());
             let ((m1, v1), (m2, v2)) = (running(&bn_theirs), running(&bn_ours));
             assert!(rel(m2.inner(), m1.inner()) < 1e-4, "{case}: running mean");
             assert!(

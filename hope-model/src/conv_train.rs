@@ -1,12 +1,13 @@
-//! A 2D convolution on Burn's flex backend as `im2col` + one GEMM per image: the forward, and for
-//! training the input gradient and the weight gradient `dW += dY · im2col(X)ᵀ`.
+//! A 2D convolution on Burn's flex backend as `im2col` + GEMM (one per image, or per few images
+//! where a layer has few output pixels): the forward, and for training the input gradient and
+//! the weight gradient `dW += dY · im2col(X)ᵀ`.
 //!
 //! flex (Burn 0.22) does not implement `conv2d_weight_backward`, so Burn's generic fallback runs:
 //! a convolution of `X` with `dY` whose "batch" is the input channels, one skinny GEMM per input
 //! channel (`N = k·k`), streaming all of `dY` once per channel. Measured on HOPE-Net-ResNet10's
 //! layers at batch 8, 224² (this 2-core machine): 386 ms of weight gradients per step against
-//! 190 ms for all forward convolutions. [`conv2d`] computes all three itself as `im2col` + one
-//! GEMM per image (the forward also without autodiff, e.g. a frozen encoder or validation); on
+//! 190 ms for all forward convolutions. [`conv2d`] computes all three itself as `im2col` + GEMM
+//! (the forward also without autodiff, e.g. a frozen encoder or validation); on
 //! any other device it is Burn's `conv2d`.
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
@@ -71,6 +72,17 @@ const GEMM_COLUMNS: usize = 1024;
 /// `group` images.
 fn images_per_gemm(pixels: usize, group: usize) -> usize {
     GEMM_COLUMNS.div_ceil(pixels.max(1)).clamp(1, group.max(1))
+}
+
+/// The buffer several images' GEMM output or gradient is gathered in: `len` values when
+/// `chunk > 1`, none otherwise (taking an empty buffer from the pool would hold one of its large
+/// buffers for the call).
+fn wide_scratch(chunk: usize, len: usize) -> Vec<f32> {
+    if chunk > 1 {
+        take_scratch(len)
+    } else {
+        Vec::new()
+    }
 }
 
 /// Copies `images` consecutive `[rows, p]` blocks of `src` side by side into the row-major
@@ -203,7 +215,7 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
         .enumerate()
         .for_each(|(group, ys)| {
             let mut cols = take_scratch(kk * chunk * p);
-            let mut wide = take_scratch(if chunk > 1 { co * chunk * p } else { 0 });
+            let mut wide = wide_scratch(chunk, co * chunk * p);
             for (i, y) in ys.chunks_mut(chunk * co * p).enumerate() {
                 let first = group * per + i * chunk;
                 let images = y.len() / (co * p);
@@ -230,7 +242,9 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
                 }
             }
             give_scratch(cols);
-            give_scratch(wide);
+            if chunk > 1 {
+                give_scratch(wide);
+            }
         });
     FlexTensor::from_data(TensorData::new(out, vec![n, co, geometry.ho, geometry.wo]))
 }
@@ -254,8 +268,7 @@ fn weight_grad(
     let (co, k) = (weight_dims[0], weight_dims[2]);
     let geometry = Im2col::new([c, h, w], k, options);
     debug_assert_eq!([geometry.ho, geometry.wo], [yd[2], yd[3]]);
-    let kk = c * k * k;
-    let p = geometry.ho * geometry.wo;
+    let (kk, p, chw) = (c * k * k, geometry.ho * geometry.wo, c * h * w);
     // Images in fixed contiguous groups, one per thread, summed in order: the same result on
     // every run with the same thread count (training runs are reproducible).
     let per = per_group(n);
@@ -267,19 +280,14 @@ fn weight_grad(
             let mut acc = take_scratch(co * kk);
             acc.fill(0.0);
             let mut cols = take_scratch(kk * chunk * p);
-            let mut wide = take_scratch(if chunk > 1 { co * chunk * p } else { 0 });
+            let mut wide = wide_scratch(chunk, co * chunk * p);
             let end = ((g + 1) * per).min(n);
             for first in (g * per..end).step_by(chunk) {
                 let images = chunk.min(end - first);
                 let ld = images * p;
                 for j in 0..images {
                     let img = first + j;
-                    geometry.fill(
-                        &xs[img * c * h * w..(img + 1) * c * h * w],
-                        &mut cols,
-                        ld,
-                        j * p,
-                    );
+                    geometry.fill(&xs[img * chw..(img + 1) * chw], &mut cols, ld, j * p);
                 }
                 let dy_imgs = &dys[first * co * p..(first + images) * co * p];
                 let dy_wide = if images > 1 {
@@ -298,7 +306,9 @@ fn weight_grad(
                 );
             }
             give_scratch(cols);
-            give_scratch(wide);
+            if chunk > 1 {
+                give_scratch(wide);
+            }
             acc
         })
         .collect();
@@ -338,7 +348,7 @@ fn input_grad(
         .enumerate()
         .for_each(|(group, dxs)| {
             let mut cols = take_scratch(kk * chunk * p);
-            let mut wide = take_scratch(if chunk > 1 { co * chunk * p } else { 0 });
+            let mut wide = wide_scratch(chunk, co * chunk * p);
             for (i, dx) in dxs.chunks_mut(chunk * chw).enumerate() {
                 let first = group * per + i * chunk;
                 let images = dx.len() / chw;
@@ -364,7 +374,9 @@ fn input_grad(
                 }
             }
             give_scratch(cols);
-            give_scratch(wide);
+            if chunk > 1 {
+                give_scratch(wide);
+            }
         });
     FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]))
 }
@@ -560,6 +572,7 @@ impl Im2col {
     /// The adjoint of [`Im2col::fill`]: adds each column value back onto the input pixel it was
     /// read from (`image` is zeroed first by the caller).
     fn scatter_add(&self, cols: &[f32], ld: usize, offset: usize, image: &mut [f32]) {
+        debug_assert!(offset + self.ho * self.wo <= ld);
         if self.same_size() {
             return self.scatter_add_same_size(cols, ld, offset, image);
         }
@@ -601,6 +614,7 @@ impl Im2col {
     /// by column phase ([`ColumnPhases`]), one copy per row segment (gathering element by
     /// element, im2col was ~7 % of a training step).
     fn fill(&self, image: &[f32], cols: &mut [f32], ld: usize, offset: usize) {
+        debug_assert!(offset + self.ho * self.wo <= ld);
         if self.same_size() {
             return self.fill_same_size(image, cols, ld, offset);
         }
@@ -673,6 +687,18 @@ pub(crate) mod tests {
     fn gradients_equal_burns_autodiff() {
         let ad = Device::flex().autodiff();
         ad.seed(7);
+        // Two threads, as on this machine, and one: the images per GEMM depend on the images per
+        // thread (`per_group`), so both pools meet other groupings.
+        for threads in [2, 1] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| gradients_match(&ad, threads));
+        }
+    }
+
+    fn gradients_match(ad: &Device, threads: usize) {
         for (n, ci, co, k, s, p, h, w) in [
             (2, 3, 8, 7, 2, 3, 23, 18),
             (3, 5, 4, 3, 1, 1, 9, 11),
@@ -680,26 +706,33 @@ pub(crate) mod tests {
             (1, 4, 6, 1, 2, 0, 9, 8),
             (2, 3, 5, 1, 1, 0, 5, 6),
             (1, 2, 3, 3, 1, 0, 6, 5),
-            // 20×20 outputs: three images per GEMM, groups of 4 and 3 on two threads.
+            // 20×20 outputs, three images per GEMM: groups of 4 and 3 (chunks 3 + 1 and 3) on
+            // two threads, one group of 7 (chunks 3, 3, 1) on one; five images: 3 + 2.
             (7, 3, 4, 3, 1, 1, 20, 20),
+            (5, 3, 4, 3, 1, 1, 20, 20),
             (4, 64, 256, 1, 1, 0, 12, 12),
             (4, 256, 64, 1, 1, 0, 12, 12),
-            (2, 64, 128, 1, 2, 0, 12, 12),
-            (2, 32, 32, 3, 2, 1, 12, 12),
+            // Strided layers with several images per GEMM.
+            (4, 64, 128, 1, 2, 0, 12, 12),
+            (5, 32, 32, 3, 2, 1, 12, 12),
             (4, 512, 512, 3, 1, 1, 3, 3),
+            // Same-size 3×3 on 2×2 and 1×1 images (layer 4 at 64² and 32² px): rows with no
+            // input row inside.
+            (4, 8, 8, 3, 1, 1, 2, 2),
+            (3, 8, 8, 3, 1, 1, 1, 1),
         ] {
-            let x = Tensor::<4>::random([n, ci, h, w], Distribution::Default, &ad);
-            let wt = Tensor::<4>::random([co, ci, k, k], Distribution::Default, &ad);
+            let x = Tensor::<4>::random([n, ci, h, w], Distribution::Default, ad);
+            let wt = Tensor::<4>::random([co, ci, k, k], Distribution::Default, ad);
             let opts = ConvOptions::new([s, s], [p, p], [1, 1], 1);
             let (x1, w1) = (x.clone().require_grad(), wt.clone().require_grad());
             let y1 = burn::tensor::module::conv2d(x1.clone(), w1.clone(), None, opts);
-            let r = Tensor::<4>::random(y1.dims(), Distribution::Default, &ad);
+            let r = Tensor::<4>::random(y1.dims(), Distribution::Default, ad);
             let g1 = (y1.clone() * r.clone()).sum().backward();
             let (x2, w2) = (x.clone().require_grad(), wt.clone().require_grad());
             let y2 = conv2d(x2.clone(), w2.clone(), s, p);
             assert_eq!(y2.dims(), y1.dims());
             let g2 = (y2.clone() * r).sum().backward();
-            let case = format!("n{n} {ci}->{co} k{k} s{s} p{p} {h}x{w}");
+            let case = format!("{threads} threads: n{n} {ci}->{co} k{k} s{s} p{p} {h}x{w}");
             assert!(rel(y2.inner(), y1.inner()) < 1e-4, "{case}: output");
             let (dx1, dx2) = (x1.grad(&g1).unwrap(), x2.grad(&g2).unwrap());
             assert!(rel(dx2, dx1) < 1e-4, "{case}: input gradient");

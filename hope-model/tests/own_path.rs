@@ -1,8 +1,11 @@
 //! The flex training paths of `hope_model` (`conv_train`'s convolution with several images per
 //! GEMM, the fused BatchNorm, and BatchNorm + residual + ReLU) against Burn's own operations over
-//! whole networks: HOPE-Net-ResNet10's every parameter gradient of the three-part loss, and
-//! HOPE-Net-ResNet50's (bottleneck) training-mode outputs, equal to 1e-4 relative. Its own test
-//! binary, because `set_own_path` switches the whole process.
+//! whole networks: HOPE-Net-ResNet10's every parameter gradient of the three-part loss equal to
+//! 1e-4 relative, and HOPE-Net-ResNet50's (bottleneck) training-mode outputs to 1e-3. Its own test
+//! binary, because `set_own_path` switches the whole process; the tests take [`SWITCH`] so that
+//! they do not switch it under each other.
+
+use std::sync::Mutex;
 
 use burn::module::{ModuleVisitor, Param};
 use burn::nn::loss::{MseLoss, Reduction};
@@ -11,6 +14,9 @@ use burn::tensor::{Distribution, Gradients};
 use hope_model::conv_train::set_own_path;
 use hope_model::hopenet::{HopeNet, HopeNetConfig};
 use hope_model::resnet::ResNetDepth;
+
+/// Held by each test for as long as it flips [`set_own_path`].
+static SWITCH: Mutex<()> = Mutex::new(());
 
 /// Every float parameter's gradient, in visiting order.
 struct Collect<'a> {
@@ -58,6 +64,7 @@ fn rel(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn resnet10_gradients_equal_burns() {
+    let _switch = SWITCH.lock().unwrap_or_else(|e| e.into_inner());
     let ad = Device::flex().autodiff();
     ad.seed(11);
     // Batch 5 at 48² px: layer 4 has 2×2 outputs, so several images share each GEMM, and the
@@ -88,6 +95,7 @@ fn resnet10_gradients_equal_burns() {
 /// gradients are, in their unit tests, and ResNet10's whole network above).
 #[test]
 fn resnet50_training_outputs_equal_burns() {
+    let _switch = SWITCH.lock().unwrap_or_else(|e| e.into_inner());
     let ad = Device::flex().autodiff();
     ad.seed(12);
     let net = HopeNetConfig::with_depth(ResNetDepth::ResNet50).init(&ad);

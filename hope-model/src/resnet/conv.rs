@@ -1,10 +1,10 @@
 //! Convolution + BatchNorm helpers shared by the residual blocks, and inference-time folding.
 
+use crate::batch_norm_train::add_relu;
 use burn::module::Param;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, Initializer, PaddingConfig2d};
 use burn::prelude::*;
-use burn::tensor::activation::relu;
 
 /// torchvision's convolution initialisation: Kaiming normal, fan-out, ReLU gain.
 fn kaiming_fan_out() -> Initializer {
@@ -36,8 +36,8 @@ pub fn batch_norm(channels: usize, device: &Device) -> BatchNorm {
     BatchNormConfig::new(channels).init(device)
 }
 
-/// `conv(x)`; on flex through [`crate::conv_train::conv2d`] (im2col + one GEMM per image, and so
-/// the weight gradient in training), for the bias-free, evenly padded and strided convolutions
+/// `conv(x)`; on flex through [`crate::conv_train::conv2d`] (im2col + GEMM, and so the weight
+/// gradient in training), for the bias-free, evenly padded and strided convolutions
 /// ResNet has (`conv2d` itself leaves other kernels to Burn).
 pub fn conv_forward(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
     let square = match conv.padding {
@@ -61,9 +61,7 @@ pub fn conv_forward(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
 pub fn conv_bn(conv: &Conv2d, bn: &Option<BatchNorm>, x: Tensor<4>) -> Tensor<4> {
     let y = conv_forward(conv, x);
     match bn {
-        Some(bn) if y.is_autodiff() && bn.training.is_enabled() => {
-            crate::batch_norm_train::forward_train(bn, y)
-        }
+        Some(bn) if training(bn, &y) => crate::batch_norm_train::forward_train(bn, y),
         Some(bn) => bn.forward(y),
         None => y,
     }
@@ -72,6 +70,9 @@ pub fn conv_bn(conv: &Conv2d, bn: &Option<BatchNorm>, x: Tensor<4>) -> Tensor<4>
 /// `relu(bn(conv(x)) + residual)` (without a residual `relu(bn(conv(x)))`; without a norm, once
 /// folded, `relu(conv(x) + residual)`). In training on flex the norm, the sum and the ReLU are one
 /// fused operation ([`crate::batch_norm_train::forward_train_relu`]).
+///
+/// # Shapes
+/// - `x`: `[B, C_in, H, W]`, `residual`: the output's shape → `[B, C_out, H/s, W/s]`
 pub fn conv_bn_relu(
     conv: &Conv2d,
     bn: &Option<BatchNorm>,
@@ -79,17 +80,18 @@ pub fn conv_bn_relu(
     residual: Option<Tensor<4>>,
 ) -> Tensor<4> {
     let y = conv_forward(conv, x);
-    let y = match bn {
-        Some(bn) if y.is_autodiff() && bn.training.is_enabled() => {
-            return crate::batch_norm_train::forward_train_relu(bn, y, residual);
+    match bn {
+        Some(bn) if training(bn, &y) => {
+            crate::batch_norm_train::forward_train_relu(bn, y, residual)
         }
-        Some(bn) => bn.forward(y),
-        None => y,
-    };
-    relu(match residual {
-        Some(r) => y + r,
-        None => y,
-    })
+        Some(bn) => add_relu(bn.forward(y), residual),
+        None => add_relu(y, residual),
+    }
+}
+
+/// Whether `bn` normalises `y` with batch statistics (training mode with autodiff).
+fn training(bn: &BatchNorm, y: &Tensor<4>) -> bool {
+    y.is_autodiff() && bn.training.is_enabled()
 }
 
 /// [`fold_batch_norm`] when there is a norm left to fold.
