@@ -306,28 +306,20 @@ fn fused_autodiff(
         .prepare::<NoCheckpointing>([x.node(), gamma.node(), beta.node()])
         .compute_bound()
         .stateful();
+    let run = |x: AdTensor, gamma: AdTensor, beta: AdTensor| {
+        let [x, g, b] = [x, gamma, beta].map(|t| t.into_primitive());
+        forward(x, g, b, epsilon, Epilogue::default())
+    };
     match prep {
         OpsKind::Tracked(mut prep) => {
             let x_state = prep.checkpoint(&x);
             let gamma_state = prep.checkpoint(&gamma);
-            let (out, mean, variance, inv_std) = forward(
-                x.into_primitive(),
-                gamma.into_primitive(),
-                beta.into_primitive(),
-                epsilon,
-                Epilogue::default(),
-            );
+            let (out, mean, variance, inv_std) = run(x, gamma, beta);
             let out = prep.finish((x_state, gamma_state, mean.clone(), inv_std), out);
             (out, mean, variance)
         }
         OpsKind::UnTracked(prep) => {
-            let (out, mean, variance, _) = forward(
-                x.into_primitive(),
-                gamma.into_primitive(),
-                beta.into_primitive(),
-                epsilon,
-                Epilogue::default(),
-            );
+            let (out, mean, variance, _) = run(x, gamma, beta);
             (prep.finish(out), mean, variance)
         }
     }
@@ -354,28 +346,20 @@ fn fused_relu_autodiff<const N: usize>(
         residual: residual.as_ref(),
         relu: true,
     };
+    let run = |x: AdTensor, gamma: AdTensor, beta: AdTensor| {
+        let [x, g, b] = [x, gamma, beta].map(|t| t.into_primitive());
+        forward(x, g, b, epsilon, epilogue)
+    };
     match prep {
         OpsKind::Tracked(mut prep) => {
             let x_state = prep.checkpoint(&x);
             let gamma_state = prep.checkpoint(&gamma);
-            let (out, mean, variance, inv_std) = forward(
-                x.into_primitive(),
-                gamma.into_primitive(),
-                beta.into_primitive(),
-                epsilon,
-                epilogue,
-            );
+            let (out, mean, variance, inv_std) = run(x, gamma, beta);
             let state = ((x_state, gamma_state, mean.clone(), inv_std), out.clone());
             (prep.finish(state, out), mean, variance)
         }
         OpsKind::UnTracked(prep) => {
-            let (out, mean, variance, _) = forward(
-                x.into_primitive(),
-                gamma.into_primitive(),
-                beta.into_primitive(),
-                epsilon,
-                epilogue,
-            );
+            let (out, mean, variance, _) = run(x, gamma, beta);
             (prep.finish(out), mean, variance)
         }
     }
