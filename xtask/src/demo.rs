@@ -79,7 +79,7 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         ]
         .map(String::from)
         .to_vec(),
-        // 200 sequences of 6 frames (28,220 training frames), 2 encoder epochs: against 100
+        // 200 sequences of 6 frames (28,510 training frames), 2 encoder epochs: against 100
         // sequences and 3 epochs, validation 2D fell from 115.9 to 109.3 px and test 3D from
         // 64.9 to 60.1 mm. More encoder epochs overfit less on more data, but did not help 3D:
         // a third epoch gave validation 2D 102.9 px and test 3D 61.6 mm.
