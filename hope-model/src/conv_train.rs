@@ -47,8 +47,11 @@ fn take_scratch(len: usize) -> Vec<f32> {
     SCRATCH.lock().unwrap_or_else(|e| e.into_inner()).take(len)
 }
 
-/// Returns a buffer from [`take_scratch`].
+/// Returns a buffer from [`take_scratch`] (an empty one, from [`wide_scratch`], is dropped).
 fn give_scratch(buffer: Vec<f32>) {
+    if buffer.capacity() == 0 {
+        return;
+    }
     SCRATCH
         .lock()
         .unwrap_or_else(|e| e.into_inner())
@@ -94,6 +97,20 @@ fn gather_images(src: &[f32], [images, rows, p]: [usize; 3], dst: &mut [f32]) {
             dst[r * ld + j * p..][..p].copy_from_slice(&src[(j * rows + r) * p..][..p]);
         }
     }
+}
+
+/// `images` consecutive `[rows, p]` blocks of `src` as one row-major `rows × (images·p)`
+/// matrix: `src` itself for one image, else gathered into `wide`.
+fn side_by_side<'a>(
+    src: &'a [f32],
+    [images, rows, p]: [usize; 3],
+    wide: &'a mut [f32],
+) -> &'a [f32] {
+    if images == 1 {
+        return src;
+    }
+    gather_images(src, [images, rows, p], wide);
+    &wide[..rows * images * p]
 }
 
 /// The inverse of [`gather_images`].
@@ -220,10 +237,7 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
                 let first = group * per + i * chunk;
                 let images = y.len() / (co * p);
                 let ld = images * p;
-                for j in 0..images {
-                    let img = first + j;
-                    geometry.fill(&xs[img * chw..(img + 1) * chw], &mut cols, ld, j * p);
-                }
+                geometry.fill_images(&xs[first * chw..(first + images) * chw], &mut cols);
                 // y (co × images·p) = W (co × kk) · cols (kk × images·p)
                 let dst = if images > 1 {
                     &mut wide[..co * ld]
@@ -242,9 +256,7 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
                 }
             }
             give_scratch(cols);
-            if chunk > 1 {
-                give_scratch(wide);
-            }
+            give_scratch(wide);
         });
     FlexTensor::from_data(TensorData::new(out, vec![n, co, geometry.ho, geometry.wo]))
 }
@@ -285,17 +297,9 @@ fn weight_grad(
             for first in (g * per..end).step_by(chunk) {
                 let images = chunk.min(end - first);
                 let ld = images * p;
-                for j in 0..images {
-                    let img = first + j;
-                    geometry.fill(&xs[img * chw..(img + 1) * chw], &mut cols, ld, j * p);
-                }
+                geometry.fill_images(&xs[first * chw..(first + images) * chw], &mut cols);
                 let dy_imgs = &dys[first * co * p..(first + images) * co * p];
-                let dy_wide = if images > 1 {
-                    gather_images(dy_imgs, [images, co, p], &mut wide);
-                    &wide[..co * ld]
-                } else {
-                    dy_imgs
-                };
+                let dy_wide = side_by_side(dy_imgs, [images, co, p], &mut wide);
                 // acc (co × kk) += dy (co × images·p) · colsᵀ (images·p × kk)
                 gemm_into(
                     &mut acc,
@@ -306,9 +310,7 @@ fn weight_grad(
                 );
             }
             give_scratch(cols);
-            if chunk > 1 {
-                give_scratch(wide);
-            }
+            give_scratch(wide);
             acc
         })
         .collect();
@@ -354,12 +356,7 @@ fn input_grad(
                 let images = dx.len() / chw;
                 let ld = images * p;
                 let dy_imgs = &dys[first * co * p..(first + images) * co * p];
-                let g = if images > 1 {
-                    gather_images(dy_imgs, [images, co, p], &mut wide);
-                    &wide[..co * ld]
-                } else {
-                    dy_imgs
-                };
+                let g = side_by_side(dy_imgs, [images, co, p], &mut wide);
                 // cols (kk × images·p) = Wᵀ (kk × co) · g (co × images·p); Wᵀ's element (i, j)
                 // is W[j·kk + i].
                 gemm_into(
@@ -369,14 +366,10 @@ fn input_grad(
                     Operand::row_major(g, ld),
                     false,
                 );
-                for (j, image) in dx.chunks_mut(chw).enumerate() {
-                    geometry.scatter_add(&cols, ld, j * p, image);
-                }
+                geometry.scatter_add_images(&cols, dx);
             }
             give_scratch(cols);
-            if chunk > 1 {
-                give_scratch(wide);
-            }
+            give_scratch(wide);
         });
     FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]))
 }
@@ -569,6 +562,15 @@ impl Im2col {
         (lo, hi.max(lo))
     }
 
+    /// The adjoint of [`Im2col::fill_images`] (`images` zeroed first by the caller).
+    fn scatter_add_images(&self, cols: &[f32], images: &mut [f32]) {
+        let (chw, p) = (self.c * self.h * self.w, self.ho * self.wo);
+        let ld = images.len() / chw * p;
+        for (j, image) in images.chunks_exact_mut(chw).enumerate() {
+            self.scatter_add(cols, ld, j * p, image);
+        }
+    }
+
     /// The adjoint of [`Im2col::fill`]: adds each column value back onto the input pixel it was
     /// read from (`image` is zeroed first by the caller).
     fn scatter_add(&self, cols: &[f32], ld: usize, offset: usize, image: &mut [f32]) {
@@ -606,6 +608,16 @@ impl Im2col {
                     }
                 }
             }
+        }
+    }
+
+    /// The im2col matrices of the `[c, h, w]` images in `images`, side by side in the row-major
+    /// `cols` (image `j` in columns `j·ho·wo..(j + 1)·ho·wo`).
+    fn fill_images(&self, images: &[f32], cols: &mut [f32]) {
+        let (chw, p) = (self.c * self.h * self.w, self.ho * self.wo);
+        let ld = images.len() / chw * p;
+        for (j, image) in images.chunks_exact(chw).enumerate() {
+            self.fill(image, cols, ld, j * p);
         }
     }
 
