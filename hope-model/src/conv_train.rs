@@ -289,6 +289,10 @@ fn weight_grad(
     let per = per_group(n);
     let groups = n.div_ceil(per);
     let chunk = images_per_gemm(p, per);
+    // gemm copies (packs) one operand of every product into its own layout: with dW = dy ·
+    // colsᵀ that is cols (kk × ld), with dWᵀ = cols · dyᵀ it is dy (co × ld). Pack the smaller:
+    // for a 3×3 layer dy is 9 × smaller (packing cols was ~10 % of a training step).
+    let transposed = co < kk;
     let partials: Vec<Vec<f32>> = (0..groups)
         .into_par_iter()
         .map(|g| {
@@ -303,14 +307,25 @@ fn weight_grad(
                 geometry.fill_images(&xs[first * chw..(first + images) * chw], &mut cols);
                 let dy_imgs = &dys[first * co * p..(first + images) * co * p];
                 let dy_wide = side_by_side(dy_imgs, [images, co, p], &mut wide);
-                // acc (co × kk) += dy (co × images·p) · colsᵀ (images·p × kk)
-                gemm_into(
-                    &mut acc,
-                    [co, kk, ld],
-                    Operand::row_major(dy_wide, ld),
-                    Operand::col_major(&cols, ld),
-                    true,
-                );
+                if transposed {
+                    // accᵀ (kk × co) += cols (kk × images·p) · dyᵀ (images·p × co)
+                    gemm_into(
+                        &mut acc,
+                        [kk, co, ld],
+                        Operand::row_major(&cols, ld),
+                        Operand::col_major(dy_wide, ld),
+                        true,
+                    );
+                } else {
+                    // acc (co × kk) += dy (co × images·p) · colsᵀ (images·p × kk)
+                    gemm_into(
+                        &mut acc,
+                        [co, kk, ld],
+                        Operand::row_major(dy_wide, ld),
+                        Operand::col_major(&cols, ld),
+                        true,
+                    );
+                }
             }
             give_scratch(cols);
             give_scratch(wide);
@@ -326,6 +341,9 @@ fn weight_grad(
     for part in partials {
         sum.iter_mut().zip(&part).for_each(|(a, b)| *a += b);
         give_scratch(part);
+    }
+    if transposed {
+        sum = transpose(&sum, kk, co);
     }
     FlexTensor::from_data(TensorData::new(sum, weight_dims.to_vec()))
 }
@@ -375,6 +393,31 @@ fn input_grad(
             give_scratch(wide);
         });
     FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]))
+}
+
+/// The `cols × rows` transpose of the row-major `rows × cols` matrix `m`, in parallel bands of
+/// rows of the result and [`TILE`]-sided tiles (element by element, a layer-4 weight gradient's
+/// transpose took as long as the packing it saves).
+fn transpose(m: &[f32], rows: usize, cols: usize) -> Vec<f32> {
+    /// Side of the square tiles the transpose reads and writes.
+    const TILE: usize = 32;
+    debug_assert_eq!(m.len(), rows * cols);
+    let mut t = vec![0f32; m.len()];
+    t.par_chunks_mut(TILE * rows)
+        .enumerate()
+        .for_each(|(band, out)| {
+            let j0 = band * TILE;
+            let jn = out.len() / rows;
+            for i0 in (0..rows).step_by(TILE) {
+                for i in i0..(i0 + TILE).min(rows) {
+                    let src = &m[i * cols + j0..][..jn];
+                    for (dj, &v) in src.iter().enumerate() {
+                        out[dj * rows + i] = v;
+                    }
+                }
+            }
+        });
+    t
 }
 
 /// A GEMM operand: `data[i·row + j·col]` is element `(i, j)`.
@@ -446,6 +489,23 @@ fn gemm_into(dst: &mut [f32], [m, n, k]: [usize; 3], lhs: Operand, rhs: Operand,
 pub(crate) mod tests {
     use super::*;
     use burn::tensor::Distribution;
+
+    #[test]
+    fn transpose_moves_every_element() {
+        for (rows, cols) in [(1, 1), (3, 70), (33, 65), (64, 576)] {
+            let m: Vec<f32> = (0..rows * cols).map(|v| v as f32).collect();
+            let t = transpose(&m, rows, cols);
+            for i in 0..rows {
+                for j in 0..cols {
+                    assert_eq!(
+                        t[j * rows + i],
+                        m[i * cols + j],
+                        "{rows}×{cols} at ({i}, {j})"
+                    );
+                }
+            }
+        }
+    }
 
     /// Largest |a − b| relative to the largest |b|.
     pub(crate) fn rel<const D: usize>(a: Tensor<D>, b: Tensor<D>) -> f32 {
