@@ -57,7 +57,16 @@ pub struct SpeedOptions {
     pub work: PathBuf,
     /// Fewer repetitions (3 instead of 10), for a smoke run.
     pub quick: bool,
+    /// Rounds of (our rows, then PyTorch's); each number in the table is the median over the
+    /// rounds. One round times our side and PyTorch's minutes apart, and on a shared machine a
+    /// neighbour's load can come and go in between (one such run read 0.51× where the runs
+    /// before and after read 1.30×); alternating sides and taking medians lets one disturbed
+    /// round pass. At least 1.
+    pub rounds: usize,
 }
+
+/// Rounds [`side_by_side`] runs unless told otherwise.
+pub const DEFAULT_ROUNDS: usize = 3;
 
 /// A row's unit, which also says which way is faster.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -119,6 +128,8 @@ pub struct SpeedTable {
     pub threads: usize,
     /// torch and torchvision versions, when PyTorch ran.
     pub pytorch_versions: Option<String>,
+    /// Rounds each number is the median of ([`SpeedOptions::rounds`]).
+    pub rounds: usize,
     pub rows: Vec<SpeedRow>,
 }
 
@@ -148,33 +159,79 @@ impl SpeedTable {
     }
 }
 
-/// Times every row on our side, then (with [`SpeedOptions::hope`]) PyTorch's, and returns the
-/// table. `progress` hears which row is running.
+/// Times every row on our side, then (with [`SpeedOptions::hope`]) PyTorch's, for
+/// [`SpeedOptions::rounds`] rounds, and returns the table of medians. `progress` hears which
+/// row is running.
 pub fn side_by_side(options: &SpeedOptions, mut progress: impl FnMut(&str)) -> Result<SpeedTable> {
+    if options.rounds == 0 {
+        return Err(TrainError::Config(
+            "speed: rounds must be at least 1".into(),
+        ));
+    }
     let reps = if options.quick { 3 } else { 10 };
     std::fs::create_dir_all(&options.work).map_err(TrainError::io(&options.work))?;
     let frames = options.work.join("frames");
     let paths = textured_jpegs(&frames, PIPELINE_FRAMES)?;
-    let mut rows = model_rows(reps, &mut progress);
-    rows.extend(pipeline_rows(&paths, reps, &mut progress)?);
-    let mut table = SpeedTable {
-        threads: rayon::current_num_threads(),
-        pytorch_versions: None,
-        rows,
-    };
-    if let Some(hope) = &options.hope {
-        progress("PyTorch eager (the official modules)");
-        let json = run_pytorch(options, hope, &frames, table.threads)?;
-        for row in &mut table.rows {
-            row.pytorch = json[row.pytorch_id.as_str()].as_f64();
+    let threads = rayon::current_num_threads();
+    let mut rounds: Vec<Vec<SpeedRow>> = Vec::new();
+    let mut pytorch_versions = None;
+    for round in 1..=options.rounds {
+        let mut say = |row: &str| progress(&format!("round {round}/{}: {row}", options.rounds));
+        let mut rows = model_rows(reps, &mut say);
+        rows.extend(pipeline_rows(&paths, reps, &mut say)?);
+        if let Some(hope) = &options.hope {
+            say("PyTorch eager (the official modules)");
+            let json = run_pytorch(options, hope, &frames, threads)?;
+            for row in &mut rows {
+                row.pytorch = json[row.pytorch_id.as_str()].as_f64();
+            }
+            pytorch_versions = Some(format!(
+                "torch {}, torchvision {}",
+                json["torch"].as_str().unwrap_or("?"),
+                json["torchvision"].as_str().unwrap_or("?")
+            ));
         }
-        table.pytorch_versions = Some(format!(
-            "torch {}, torchvision {}",
-            json["torch"].as_str().unwrap_or("?"),
-            json["torchvision"].as_str().unwrap_or("?")
-        ));
+        rounds.push(rows);
     }
-    Ok(table)
+    Ok(SpeedTable {
+        threads,
+        pytorch_versions,
+        rounds: rounds.len(),
+        rows: median_rows(rounds),
+    })
+}
+
+/// Row by row, the median over rounds of our number, the baseline's and PyTorch's (the upper
+/// median for an even count; PyTorch's over the rounds where it gave the row).
+fn median_rows(rounds: Vec<Vec<SpeedRow>>) -> Vec<SpeedRow> {
+    let median = |mut v: Vec<f64>| -> Option<f64> {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied()
+    };
+    let mut rounds = rounds.into_iter();
+    let Some(mut rows) = rounds
+        .next()
+        .map(|r| r.into_iter().map(|row| vec![row]).collect::<Vec<_>>())
+    else {
+        return Vec::new();
+    };
+    for round in rounds {
+        for (all, row) in rows.iter_mut().zip(round) {
+            all.push(row);
+        }
+    }
+    rows.into_iter()
+        .map(|all| {
+            let mut row = all[0].clone();
+            row.ours = median(all.iter().map(|r| r.ours).collect()).unwrap_or(row.ours);
+            if let Some((what, _)) = &row.baseline {
+                let values = all.iter().filter_map(|r| r.baseline.as_ref().map(|b| b.1));
+                row.baseline = median(values.collect()).map(|v| (what.clone(), v));
+            }
+            row.pytorch = median(all.iter().filter_map(|r| r.pytorch).collect());
+            row
+        })
+        .collect()
 }
 
 /// The median of `reps` timed calls of `f` (ms), after one untimed call.
@@ -416,6 +473,48 @@ mod tests {
     }
 
     #[test]
+    fn each_number_is_the_median_over_rounds() {
+        let row = |ours, baseline, pytorch| SpeedRow {
+            id: "a/b".into(),
+            pytorch_id: "a/b".into(),
+            what: "x".into(),
+            unit: Unit::Ms,
+            ours,
+            baseline: Some(("burn".into(), baseline)),
+            pytorch,
+            target: 1.5,
+        };
+        // The second round was disturbed on our side, the third on PyTorch's.
+        let rows = median_rows(vec![
+            vec![row(10.0, 30.0, Some(15.0))],
+            vec![row(25.0, 60.0, Some(16.0))],
+            vec![row(11.0, 31.0, Some(40.0))],
+        ]);
+        assert_eq!(rows.len(), 1);
+        assert_eq!(rows[0].ours, 11.0);
+        assert_eq!(rows[0].baseline, Some(("burn".into(), 31.0)));
+        assert_eq!(rows[0].pytorch, Some(16.0));
+        // A row PyTorch gave in no round has no PyTorch number.
+        let rows = median_rows(vec![vec![row(1.0, 2.0, None)], vec![row(3.0, 4.0, None)]]);
+        assert_eq!(rows[0].pytorch, None);
+        assert_eq!(rows[0].ours, 3.0);
+        assert!(median_rows(Vec::new()).is_empty());
+    }
+
+    #[test]
+    fn no_rounds_is_refused() {
+        let options = SpeedOptions {
+            hope: None,
+            python: PathBuf::from("python3"),
+            work: std::env::temp_dir(),
+            quick: true,
+            rounds: 0,
+        };
+        let err = side_by_side(&options, |_| {}).unwrap_err().to_string();
+        assert!(err.contains("rounds must be at least 1"), "{err}");
+    }
+
+    #[test]
     fn the_table_marks_each_target() {
         let row = |ours, pytorch| SpeedRow {
             id: "a/b".into(),
@@ -430,6 +529,7 @@ mod tests {
         let table = SpeedTable {
             threads: 2,
             pytorch_versions: None,
+            rounds: 1,
             rows: vec![
                 row(10.0, Some(20.0)),
                 row(10.0, Some(12.0)),
@@ -450,6 +550,7 @@ mod tests {
             python: PathBuf::from("sh"),
             work: dir.clone(),
             quick: true,
+            rounds: 1,
         };
         std::fs::create_dir_all(&dir).unwrap();
         // `sh` runs the Python script as a shell script, which fails on its first line.

@@ -194,6 +194,9 @@ pub struct ModelBenchArgs {
     /// Three repetitions instead of ten.
     #[arg(long)]
     pub quick: bool,
+    /// Rounds of (our rows, PyTorch's); the table gives each number's median over them.
+    #[arg(long, default_value_t = hope_train::speed::DEFAULT_ROUNDS)]
+    pub rounds: usize,
     /// Working folder; the table is also written there (`speed.md`, `speed.json`).
     #[arg(long, default_value = "target/hope-bench-model")]
     pub out: PathBuf,
@@ -207,6 +210,7 @@ pub fn run_model(a: &ModelBenchArgs) -> anyhow::Result<()> {
             python: a.python.clone(),
             work: a.out.clone(),
             quick: a.quick,
+            rounds: a.rounds,
         },
         |row| eprintln!("timing {row} …"),
     )?;
@@ -217,8 +221,9 @@ pub fn run_model(a: &ModelBenchArgs) -> anyhow::Result<()> {
             format!("PyTorch eager: {v}")
         });
     let text = format!(
-        "{} threads on each side; {versions}\n\n{}",
+        "{} threads on each side; {versions}; medians of {} rounds\n\n{}",
         table.threads,
+        table.rounds,
         table.markdown()
     );
     println!("{text}");
