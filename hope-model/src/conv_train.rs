@@ -27,7 +27,9 @@ use std::sync::Mutex;
 use crate::inference::kernels::Workspace;
 
 mod im2col;
+mod products;
 use im2col::Im2col;
+use products::{gemm_into, transpose, Operand};
 
 /// Whether [`conv2d`] takes its own path on flex (the default), or is Burn's `conv2d` everywhere
 /// (for comparisons: `benches/model.rs` times both in one run).
@@ -307,25 +309,15 @@ fn weight_grad(
                 geometry.fill_images(&xs[first * chw..(first + images) * chw], &mut cols);
                 let dy_imgs = &dys[first * co * p..(first + images) * co * p];
                 let dy_wide = side_by_side(dy_imgs, [images, co, p], &mut wide);
-                if transposed {
-                    // accᵀ (kk × co) += cols (kk × images·p) · dyᵀ (images·p × co)
-                    gemm_into(
-                        &mut acc,
-                        [kk, co, ld],
-                        Operand::row_major(&cols, ld),
-                        Operand::col_major(dy_wide, ld),
-                        true,
-                    );
+                // acc (co × kk) += dy (co × images·p) · colsᵀ (images·p × kk), or transposed:
+                // accᵀ (kk × co) += cols (kk × images·p) · dyᵀ (images·p × co)
+                let (a, b, [m, n]) = if transposed {
+                    (&cols[..], dy_wide, [kk, co])
                 } else {
-                    // acc (co × kk) += dy (co × images·p) · colsᵀ (images·p × kk)
-                    gemm_into(
-                        &mut acc,
-                        [co, kk, ld],
-                        Operand::row_major(dy_wide, ld),
-                        Operand::col_major(&cols, ld),
-                        true,
-                    );
-                }
+                    (dy_wide, &cols[..], [co, kk])
+                };
+                let (a, b) = (Operand::row_major(a, ld), Operand::col_major(b, ld));
+                gemm_into(&mut acc, [m, n, ld], a, b, true);
             }
             give_scratch(cols);
             give_scratch(wide);
@@ -395,117 +387,10 @@ fn input_grad(
     FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]))
 }
 
-/// The `cols × rows` transpose of the row-major `rows × cols` matrix `m`, in parallel bands of
-/// rows of the result and [`TILE`]-sided tiles (element by element, a layer-4 weight gradient's
-/// transpose took as long as the packing it saves).
-fn transpose(m: &[f32], rows: usize, cols: usize) -> Vec<f32> {
-    /// Side of the square tiles the transpose reads and writes.
-    const TILE: usize = 32;
-    debug_assert_eq!(m.len(), rows * cols);
-    let mut t = vec![0f32; m.len()];
-    t.par_chunks_mut(TILE * rows)
-        .enumerate()
-        .for_each(|(band, out)| {
-            let j0 = band * TILE;
-            let jn = out.len() / rows;
-            for i0 in (0..rows).step_by(TILE) {
-                for i in i0..(i0 + TILE).min(rows) {
-                    let src = &m[i * cols + j0..][..jn];
-                    for (dj, &v) in src.iter().enumerate() {
-                        out[dj * rows + i] = v;
-                    }
-                }
-            }
-        });
-    t
-}
-
-/// A GEMM operand: `data[i·row + j·col]` is element `(i, j)`.
-#[derive(Clone, Copy)]
-struct Operand<'a> {
-    data: &'a [f32],
-    row: usize,
-    col: usize,
-}
-
-impl<'a> Operand<'a> {
-    /// A row-major matrix with rows `stride` values apart.
-    fn row_major(data: &'a [f32], stride: usize) -> Self {
-        Self {
-            data,
-            row: stride,
-            col: 1,
-        }
-    }
-
-    /// A column-major matrix (a row-major one read as its transpose), columns `stride` apart.
-    fn col_major(data: &'a [f32], stride: usize) -> Self {
-        Self {
-            data,
-            row: 1,
-            col: stride,
-        }
-    }
-
-    /// Whether every element of an `rows × cols` matrix lies in `data`.
-    fn covers(&self, rows: usize, cols: usize) -> bool {
-        rows == 0 || cols == 0 || (rows - 1) * self.row + (cols - 1) * self.col < self.data.len()
-    }
-}
-
-/// `dst = lhs · rhs` (or `dst += lhs · rhs` when `accumulate`) on this thread, `dst` row-major
-/// `m × n`, `lhs` `m × k`, `rhs` `k × n`.
-fn gemm_into(dst: &mut [f32], [m, n, k]: [usize; 3], lhs: Operand, rhs: Operand, accumulate: bool) {
-    assert!(dst.len() >= m * n && lhs.covers(m, k) && rhs.covers(k, n));
-    // SAFETY: the assert keeps every element gemm reads (lhs (i, p), rhs (p, j) for i < m,
-    // p < k, j < n) and writes (dst at i·n + j) in bounds; dst is borrowed mutably, so it
-    // aliases neither operand.
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            dst.as_mut_ptr(),
-            1,
-            n as isize,
-            accumulate,
-            lhs.data.as_ptr(),
-            lhs.col as isize,
-            lhs.row as isize,
-            rhs.data.as_ptr(),
-            rhs.col as isize,
-            rhs.row as isize,
-            if accumulate { 1.0 } else { 0.0 },
-            1.0,
-            false,
-            false,
-            false,
-            gemm::Parallelism::None,
-        );
-    }
-}
-
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
     use burn::tensor::Distribution;
-
-    #[test]
-    fn transpose_moves_every_element() {
-        for (rows, cols) in [(1, 1), (3, 70), (33, 65), (64, 576)] {
-            let m: Vec<f32> = (0..rows * cols).map(|v| v as f32).collect();
-            let t = transpose(&m, rows, cols);
-            for i in 0..rows {
-                for j in 0..cols {
-                    assert_eq!(
-                        t[j * rows + i],
-                        m[i * cols + j],
-                        "{rows}×{cols} at ({i}, {j})"
-                    );
-                }
-            }
-        }
-    }
 
     /// Largest |a − b| relative to the largest |b|.
     pub(crate) fn rel<const D: usize>(a: Tensor<D>, b: Tensor<D>) -> f32 {
