@@ -204,24 +204,12 @@ pub fn side_by_side(options: &SpeedOptions, mut progress: impl FnMut(&str)) -> R
 /// Row by row, the median over rounds of our number, the baseline's and PyTorch's (the upper
 /// median for an even count; PyTorch's over the rounds where it gave the row).
 fn median_rows(rounds: Vec<Vec<SpeedRow>>) -> Vec<SpeedRow> {
-    let median = |mut v: Vec<f64>| -> Option<f64> {
-        v.sort_by(f64::total_cmp);
-        v.get(v.len() / 2).copied()
-    };
-    let mut rounds = rounds.into_iter();
-    let Some(mut rows) = rounds
-        .next()
-        .map(|r| r.into_iter().map(|row| vec![row]).collect::<Vec<_>>())
-    else {
+    let Some(first) = rounds.first() else {
         return Vec::new();
     };
-    for round in rounds {
-        for (all, row) in rows.iter_mut().zip(round) {
-            all.push(row);
-        }
-    }
-    rows.into_iter()
-        .map(|all| {
+    (0..first.len())
+        .map(|i| {
+            let all: Vec<&SpeedRow> = rounds.iter().filter_map(|r| r.get(i)).collect();
             let mut row = all[0].clone();
             row.ours = median(all.iter().map(|r| r.ours).collect()).unwrap_or(row.ours);
             if let Some((what, _)) = &row.baseline {
@@ -234,18 +222,23 @@ fn median_rows(rounds: Vec<Vec<SpeedRow>>) -> Vec<SpeedRow> {
         .collect()
 }
 
+/// The median of `values` (the upper one for an even count); `None` when there are none.
+fn median(mut values: Vec<f64>) -> Option<f64> {
+    values.sort_by(f64::total_cmp);
+    values.get(values.len() / 2).copied()
+}
+
 /// The median of `reps` timed calls of `f` (ms), after one untimed call.
 fn median_ms(reps: usize, mut f: impl FnMut()) -> f64 {
     f();
-    let mut times: Vec<f64> = (0..reps)
+    let times: Vec<f64> = (0..reps)
         .map(|_| {
             let start = Instant::now();
             f();
             start.elapsed().as_secs_f64() * 1e3
         })
         .collect();
-    times.sort_by(f64::total_cmp);
-    times[times.len() / 2]
+    median(times).expect("at least one timed call")
 }
 
 fn images(batch: usize, device: &Device) -> Tensor<4> {
