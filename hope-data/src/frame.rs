@@ -25,7 +25,8 @@ pub fn network_input(path: &Path, size: u32) -> Result<Vec<f32>> {
 pub fn resized_rgb(path: &Path, size: u32) -> Result<Vec<u8>> {
     let img = image::open(path)
         .map_err(|e| DataError::invalid(path, format!("cannot decode image: {e}")))?
-        .to_rgb8();
+        // A colour JPEG decodes to RGB already: no copy then (`to_rgb8` copied every frame).
+        .into_rgb8();
     let (w, h) = img.dimensions();
     let s = size as usize;
     Ok(resize_bilinear(
