@@ -120,6 +120,9 @@ mod tests {
             "jpeg-encoder",
             // summary.json
             "serde_json",
+            // run-time dispatch to AVX2 for the Pillow-exact resize (a SIMD crate, no
+            // numerics; already in the tree through gemm)
+            "pulp",
         ];
         for dep in dependencies(&read("hope-data/Cargo.toml")) {
             assert!(
