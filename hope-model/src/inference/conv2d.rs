@@ -8,7 +8,7 @@ use burn::nn::PaddingConfig2d;
 use rayon::prelude::*;
 
 use super::dense::values;
-use super::kernels::{bias_residual_relu, matmul, ColumnPhases};
+use super::kernels::{bias_residual_relu, matmul, ColumnBlocks, ColumnPhases};
 use super::kernels::{Image, Workspace};
 use super::winograd::Winograd;
 use crate::ModelError;
@@ -143,25 +143,19 @@ impl ConvLayer {
                 let buffer = ws.take(ColumnPhases::buffer_len(shape, s));
                 ColumnPhases::new(&x.data, shape, s, buffer)
             });
-            let blocks: Vec<Vec<f32>> = starts
-                .par_iter()
-                .map_init(Vec::new, |cols, &start| {
-                    let nb = width.min(n - start);
+            let blocks = ColumnBlocks::new(&mut data, m, n, &starts);
+            (0..starts.len())
+                .into_par_iter()
+                .for_each_init(Vec::new, |cols, i| {
+                    let mut block = blocks.take(i);
+                    let (start, nb) = (block.start(), block.width());
                     cols.resize(k * nb, 0.0);
                     self.im2col(x, phased.as_ref(), ow, start, &mut cols[..k * nb]);
-                    let mut out = vec![0.0f32; m * nb];
-                    matmul(&self.weight, &cols[..k * nb], &mut out, m, k, nb, false);
-                    out
-                })
-                .collect();
-            data.par_chunks_mut(n).enumerate().for_each(|(c, row)| {
-                for (&start, block) in starts.iter().zip(&blocks) {
-                    let nb = block.len() / m;
-                    let dst = &mut row[start..start + nb];
-                    dst.copy_from_slice(&block[c * nb..(c + 1) * nb]);
-                    epilogue(c, dst, start..start + nb);
-                }
-            });
+                    block.matmul(&self.weight, &cols[..k * nb], k);
+                    for c in 0..m {
+                        epilogue(c, block.row_mut(c), start..start + nb);
+                    }
+                });
             if let Some(phased) = phased {
                 ws.give_buffer(phased.into_buffer());
             }

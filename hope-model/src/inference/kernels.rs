@@ -155,6 +155,132 @@ pub(crate) fn matmul(
     }
 }
 
+/// A row-major `m × n` output that parallel tasks fill in disjoint ranges of columns (the
+/// im2col path's blocks of output positions): gemm writes each block straight into place, so no
+/// block needs a buffer of its own to zero and copy back (~4 MB of each at 224², a batch-1
+/// forward's largest memset and memmove).
+pub(crate) struct ColumnBlocks<'a> {
+    ptr: *mut f32,
+    n: usize,
+    m: usize,
+    /// Column ranges, one per block, disjoint and ascending.
+    starts: &'a [usize],
+    taken: Vec<std::sync::atomic::AtomicBool>,
+    _data: std::marker::PhantomData<&'a mut [f32]>,
+}
+
+// SAFETY: the blocks handed out ([`ColumnBlocks::take`]) cover disjoint columns, and each is
+// handed out once, so threads holding different blocks never touch the same element.
+unsafe impl Send for ColumnBlocks<'_> {}
+// SAFETY: as for `Send`: shared use only hands out disjoint blocks.
+unsafe impl Sync for ColumnBlocks<'_> {}
+
+impl<'a> ColumnBlocks<'a> {
+    /// `data` (`m × n`) split at `starts` (ascending, the first 0): block `i` is columns
+    /// `starts[i] .. starts[i + 1]` (the last to `n`).
+    pub fn new(data: &'a mut [f32], m: usize, n: usize, starts: &'a [usize]) -> Self {
+        assert_eq!(data.len(), m * n, "an {m}×{n} output");
+        assert!(
+            starts.first() == Some(&0)
+                && starts.windows(2).all(|w| w[0] < w[1])
+                && starts.last() < Some(&n),
+            "ascending block starts from 0 within {n} columns"
+        );
+        Self {
+            ptr: data.as_mut_ptr(),
+            n,
+            m,
+            starts,
+            taken: starts
+                .iter()
+                .map(|_| std::sync::atomic::AtomicBool::new(false))
+                .collect(),
+            _data: std::marker::PhantomData,
+        }
+    }
+
+    /// Block `i`, once.
+    ///
+    /// # Panics
+    /// If block `i` was taken before.
+    pub fn take(&self, i: usize) -> ColumnBlock<'_> {
+        let again = self.taken[i].swap(true, std::sync::atomic::Ordering::Relaxed);
+        assert!(!again, "block {i} taken twice");
+        let start = self.starts[i];
+        let end = self.starts.get(i + 1).copied().unwrap_or(self.n);
+        ColumnBlock {
+            blocks: self,
+            start,
+            width: end - start,
+        }
+    }
+}
+
+/// Columns `start .. start + width` of every row of a [`ColumnBlocks`] output.
+pub(crate) struct ColumnBlock<'a> {
+    blocks: &'a ColumnBlocks<'a>,
+    start: usize,
+    width: usize,
+}
+
+impl ColumnBlock<'_> {
+    /// Columns in the block.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// First column.
+    pub fn start(&self) -> usize {
+        self.start
+    }
+
+    /// `block = a · b` for row-major `a` (`m × k`) and `b` (`k × width`), on this thread.
+    pub fn matmul(&mut self, a: &[f32], b: &[f32], k: usize) {
+        let (m, n, w) = (self.blocks.m, self.blocks.n, self.width);
+        assert!(a.len() == m * k && b.len() == k * w);
+        // SAFETY: the output is written at `ptr + i·n + start + j` for i < m, j < width, inside
+        // the `m × n` buffer (`start + width ≤ n`) and in this block's columns only, which no
+        // other block covers; `a` and `b` are read in bounds (the assert) and cannot alias the
+        // output, which `ColumnBlocks` borrows mutably.
+        unsafe {
+            gemm::gemm(
+                m,
+                w,
+                k,
+                self.blocks.ptr.add(self.start),
+                1,
+                n as isize,
+                false,
+                a.as_ptr(),
+                1,
+                k as isize,
+                b.as_ptr(),
+                1,
+                w as isize,
+                0.0,
+                1.0,
+                false,
+                false,
+                false,
+                gemm::Parallelism::None,
+            );
+        }
+    }
+
+    /// Row `c`'s columns of the block.
+    pub fn row_mut(&mut self, c: usize) -> &mut [f32] {
+        assert!(c < self.blocks.m, "row {c} of {}", self.blocks.m);
+        // SAFETY: `c · n + start + width ≤ m · n`: in bounds; these columns belong to this
+        // block alone, and `&mut self` keeps one row borrowed at a time.
+        unsafe {
+            std::slice::from_raw_parts_mut(
+                self.blocks.ptr.add(c * self.blocks.n + self.start),
+                self.width,
+            )
+        }
+    }
+}
+
 /// `relu?(row + bias + residual?)` in place: a convolution's epilogue on a run of one output
 /// channel.
 pub(crate) fn bias_residual_relu(row: &mut [f32], bias: f32, residual: Option<&[f32]>, relu: bool) {
@@ -170,6 +296,37 @@ pub(crate) fn bias_residual_relu(row: &mut [f32], bias: f32, residual: Option<&[
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn column_blocks_fill_their_own_columns() {
+        // a (2×2) · b (2×5), the output split into blocks of columns 0..2, 2..3, 3..5.
+        let (a, b) = ([1., 2., 3., 4.], [1., 0., 2., 1., 0., 0., 1., 3., 1., 2.]);
+        let mut expected = vec![0.0; 10];
+        matmul(&a, &b, &mut expected, 2, 2, 5, false);
+        let mut out = vec![f32::NAN; 10];
+        let starts = [0, 2, 3];
+        let blocks = ColumnBlocks::new(&mut out, 2, 5, &starts);
+        for i in [2, 0, 1] {
+            let mut block = blocks.take(i);
+            let cols: Vec<f32> = (0..2)
+                .flat_map(|p| b[p * 5 + block.start()..][..block.width()].to_vec())
+                .collect();
+            block.matmul(&a, &cols, 2);
+            block.row_mut(1)[0] += 100.0;
+        }
+        // Each block's first column of row 1.
+        for start in starts {
+            expected[5 + start] += 100.0;
+        }
+        assert_eq!(out, expected);
+        assert!(std::panic::catch_unwind(|| {
+            let mut out = vec![0.0; 10];
+            let blocks = ColumnBlocks::new(&mut out, 2, 5, &starts);
+            let _first = blocks.take(1);
+            let _again = blocks.take(1);
+        })
+        .is_err());
+    }
 
     #[test]
     fn matmul_is_row_major() {
