@@ -11,6 +11,9 @@
 /// Fractional bits of the fixed-point coefficients (Pillow: `32 - 8 - 2`).
 pub const PRECISION_BITS: u32 = 22;
 
+/// What every fixed-point sum starts from: one half, so that the final shift rounds.
+const HALF: i32 = 1 << (PRECISION_BITS - 1);
+
 /// The bilinear (triangle) kernel's support at scale 1, in source pixels.
 const BILINEAR_SUPPORT: f64 = 1.0;
 
@@ -107,13 +110,12 @@ fn horizontal_pass(src: &[u8], w: usize, c: &Coefficients, out_w: usize, out: &m
 
 /// One output pixel at a time, the three channels side by side, as Pillow loops.
 fn horizontal_pixels(src: &[u8], w: usize, c: &Coefficients, out_w: usize, out: &mut [u8]) {
-    let half = 1i32 << (PRECISION_BITS - 1);
     for (src_row, out_row) in src.chunks_exact(w * 3).zip(out.chunks_exact_mut(out_w * 3)) {
         for xx in 0..out_w {
             let k = &c.weights[xx * c.taps..(xx + 1) * c.taps];
             let start = c.first[xx];
             let n = c.taps.min(w - start);
-            let mut s = [half; 3];
+            let mut s = [HALF; 3];
             // The sums cannot overflow (bytes times weights that sum to 2^22 < 2^31 / 255):
             // wrapping arithmetic states that and keeps overflow checks out of the hot loop
             // in debug builds (what `cargo xtask` runs).
@@ -166,7 +168,6 @@ fn horizontal_rows(pass: HorizontalRows<'_>) {
         out_w,
         out,
     } = pass;
-    let half = 1i32 << (PRECISION_BITS - 1);
     let (stride, out_stride) = (w * 3, out_w * 3);
     // `columns[j][r]`: byte `j` of the block's row `r` (stale in lanes past a short last block;
     // those lanes are never written out).
@@ -198,12 +199,12 @@ fn horizontal_rows(pass: HorizontalRows<'_>) {
                 column[r] = b;
             }
         }
+        let zero = simd.splat_i32x8(HALF);
         for xx in 0..out_w {
             let start = c.first[xx];
             let n = c.taps.min(w - start);
             let k = &c.weights[xx * c.taps..][..n];
             // Per channel, two halves of the block's rows (named, so they stay in registers).
-            let zero = simd.splat_i32x8(half);
             let (mut r0, mut g0, mut b0, mut r1, mut g1, mut b1) =
                 (zero, zero, zero, zero, zero, zero);
             for (pixel, &kx) in columns[start * 3..(start + n) * 3].chunks_exact(3).zip(k) {
@@ -288,7 +289,6 @@ fn transpose_16x16(simd: pulp::x86::V3, a: [__m128i; 16]) -> [__m128i; 16] {
 pub fn resize_bilinear(rgb: &[u8], w: usize, h: usize, out_w: usize, out_h: usize) -> Vec<u8> {
     assert_eq!(rgb.len(), w * h * 3, "RGB bytes of a {w}×{h} image");
     assert!(w > 0 && h > 0 && out_w > 0 && out_h > 0, "empty image");
-    let half = 1i32 << (PRECISION_BITS - 1);
     let horizontal = |src: &[u8], rows: usize| -> Vec<u8> {
         let c = coefficients(w, out_w);
         let mut out = vec![0u8; rows * out_w * 3];
@@ -304,7 +304,7 @@ pub fn resize_bilinear(rgb: &[u8], w: usize, h: usize, out_w: usize, out_h: usiz
             let k = &c.weights[yy * c.taps..(yy + 1) * c.taps];
             let start = c.first[yy];
             let n = c.taps.min(h - start);
-            sums.fill(half);
+            sums.fill(HALF);
             for (y, &ky) in k.iter().enumerate().take(n) {
                 let row = &src[(start + y) * stride..(start + y + 1) * stride];
                 for (s, &p) in sums.iter_mut().zip(row) {
