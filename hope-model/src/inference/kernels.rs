@@ -127,17 +127,40 @@ pub(crate) fn matmul(
     } else {
         gemm::Parallelism::None
     };
-    // SAFETY: the assert above keeps every element gemm touches in bounds: `a` is read at
-    // `i·k + p`, `b` at `p·n + j` and `c` written at `i·n + j` for i < m, j < n, p < k (column
-    // stride 1, row strides k and n); `c` does not alias `a` or `b` (it is borrowed mutably).
+    // SAFETY: the assert above keeps every element gemm touches in bounds (`c`'s rows are `n`
+    // apart, its `m × n` values all inside it); `c` does not alias `a` or `b` (it is borrowed
+    // mutably).
+    unsafe { gemm_raw(a, b, c.as_mut_ptr(), n, m, k, n, parallelism) }
+}
+
+/// `c = a · b` for row-major `a` (`m × k`) and `b` (`k × n`), into `c` whose rows are `ldc`
+/// values apart: what [`matmul`] and [`ColumnBlock::matmul`] share.
+///
+/// # Safety
+/// `a` and `b` must hold `m · k` and `k · n` values; `c + i·ldc + j` must be valid for writes
+/// for i < m, j < n, not alias `a` or `b`, and not be accessed by anything else meanwhile.
+#[allow(clippy::too_many_arguments)]
+unsafe fn gemm_raw(
+    a: &[f32],
+    b: &[f32],
+    c: *mut f32,
+    ldc: usize,
+    m: usize,
+    k: usize,
+    n: usize,
+    parallelism: gemm::Parallelism,
+) {
+    debug_assert!(a.len() == m * k && b.len() == k * n);
+    // SAFETY: `a` is read at `i·k + p` and `b` at `p·n + j` (in bounds by the caller's
+    // contract), `c` written at `i·ldc + j` as the caller guarantees.
     unsafe {
         gemm::gemm(
             m,
             n,
             k,
-            c.as_mut_ptr(),
+            c,
             1,
-            n as isize,
+            ldc as isize,
             false,
             a.as_ptr(),
             1,
@@ -240,28 +263,17 @@ impl ColumnBlock<'_> {
         assert!(a.len() == m * k && b.len() == k * w);
         // SAFETY: the output is written at `ptr + i·n + start + j` for i < m, j < width, inside
         // the `m × n` buffer (`start + width ≤ n`) and in this block's columns only, which no
-        // other block covers; `a` and `b` are read in bounds (the assert) and cannot alias the
+        // other block covers; `a` and `b` are in bounds (the assert) and cannot alias the
         // output, which `ColumnBlocks` borrows mutably.
         unsafe {
-            gemm::gemm(
-                m,
-                w,
-                k,
+            gemm_raw(
+                a,
+                b,
                 self.blocks.ptr.add(self.start),
-                1,
-                n as isize,
-                false,
-                a.as_ptr(),
-                1,
-                k as isize,
-                b.as_ptr(),
-                1,
-                w as isize,
-                0.0,
-                1.0,
-                false,
-                false,
-                false,
+                n,
+                m,
+                k,
+                w,
                 gemm::Parallelism::None,
             );
         }
