@@ -141,7 +141,7 @@ impl Im2col {
     /// The adjoint of [`Im2col::fill`]: adds each column value back onto the input pixel it was
     /// read from (`image` is zeroed first by the caller).
     fn scatter_add(&self, cols: &[f32], ld: usize, offset: usize, image: &mut [f32]) {
-        debug_assert!(offset + self.ho * self.wo <= ld);
+        assert!(offset + self.ho * self.wo <= ld);
         if self.same_size() {
             return self.scatter_add_same_size(cols, ld, offset, image);
         }
@@ -193,7 +193,7 @@ impl Im2col {
     /// by column phase ([`ColumnPhases`]), one copy per row segment (gathering element by
     /// element, im2col was ~7 % of a training step).
     fn fill(&self, image: &[f32], cols: &mut [f32], ld: usize, offset: usize) {
-        debug_assert!(offset + self.ho * self.wo <= ld);
+        assert!(offset + self.ho * self.wo <= ld);
         if self.same_size() {
             return self.fill_same_size(image, cols, ld, offset);
         }

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 pub(super) fn transpose(m: &[f32], rows: usize, cols: usize) -> Vec<f32> {
     /// Side of the square tiles the transpose reads and writes.
     const TILE: usize = 32;
-    debug_assert_eq!(m.len(), rows * cols);
+    assert_eq!(m.len(), rows * cols);
     let mut t = vec![0f32; m.len()];
     t.par_chunks_mut(TILE * rows)
         .enumerate()

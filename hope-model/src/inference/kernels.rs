@@ -150,7 +150,10 @@ unsafe fn gemm_raw(
     n: usize,
     parallelism: gemm::Parallelism,
 ) {
-    debug_assert!(a.len() == m * k && b.len() == k * n);
+    assert!(
+        a.len() == m * k && b.len() == k * n,
+        "gemm operands of the wrong size"
+    );
     // SAFETY: `a` is read at `i·k + p` and `b` at `p·n + j` (in bounds by the caller's
     // contract), `c` written at `i·ldc + j` as the caller guarantees.
     unsafe {
