@@ -35,8 +35,8 @@ use products::{gemm_into, transpose, Operand};
 /// (for comparisons: `benches/model.rs` times both in one run).
 static OWN_PATH: AtomicBool = AtomicBool::new(true);
 
-/// Turns the own flex paths of [`conv2d`] and [`crate::batch_norm_train`] on or off for the whole
-/// process.
+/// Turns the own flex paths of [`conv2d`], [`crate::batch_norm_train`] and
+/// [`crate::max_pool_train`] on or off for the whole process.
 pub fn set_own_path(enabled: bool) {
     OWN_PATH.store(enabled, Ordering::Relaxed);
 }
@@ -284,7 +284,7 @@ fn weight_grad(
     let (n, c, h, w) = (xd[0], xd[1], xd[2], xd[3]);
     let (co, k) = (weight_dims[0], weight_dims[2]);
     let geometry = Im2col::new([c, h, w], k, options);
-    debug_assert_eq!([geometry.ho, geometry.wo], [yd[2], yd[3]]);
+    assert_eq!([geometry.ho, geometry.wo], [yd[2], yd[3]]);
     let (kk, p, chw) = (c * k * k, geometry.ho * geometry.wo, c * h * w);
     // Images in fixed contiguous groups, one per thread, summed in order: the same result on
     // every run with the same thread count (training runs are reproducible).

@@ -8,6 +8,8 @@
 //!   gPool for the ablation.
 //! - [`graph_unet`], [`graph_net`], [`mlp`], [`lifter`]: the 2D → 3D networks of Tables 1–3.
 //! - [`resnet`], [`hopenet`]: the image encoders and the full cascade.
+//! - [`conv_train`], [`batch_norm_train`], [`max_pool_train`]: the encoder's training operations
+//!   with their own backward on flex.
 //! - [`checkpoint`]: official PyTorch state_dicts in, Burnpack (+ config) out and in.
 //! - [`memory`]: keep the allocator's freed memory for the next training step.
 //!
@@ -26,6 +28,7 @@ pub mod graph_unet;
 pub mod hopenet;
 pub mod inference;
 pub mod lifter;
+pub mod max_pool_train;
 pub mod memory;
 pub mod mlp;
 pub mod node_pool;

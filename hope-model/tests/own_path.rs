@@ -1,9 +1,9 @@
 //! The flex training paths of `hope_model` (`conv_train`'s convolution with several images per
-//! GEMM, the fused BatchNorm, and BatchNorm + residual + ReLU) against Burn's own operations over
-//! whole networks: HOPE-Net-ResNet10's every parameter gradient of the three-part loss equal to
-//! 1e-4 relative, and HOPE-Net-ResNet50's (bottleneck) training-mode outputs to 1e-3. Its own test
-//! binary, because `set_own_path` switches the whole process; the tests take [`SWITCH`] so that
-//! they do not switch it under each other.
+//! GEMM, the fused BatchNorm, BatchNorm + residual + ReLU, and the stem's max pool) against
+//! Burn's own operations over whole networks: HOPE-Net-ResNet10's every parameter gradient of the
+//! three-part loss equal to 1e-4 relative, and HOPE-Net-ResNet50's (bottleneck) training-mode
+//! outputs to 1e-3. Its own test binary, because `set_own_path` switches the whole process; the
+//! tests take [`SWITCH`] so that they do not switch it under each other.
 
 use std::sync::Mutex;
 

@@ -183,7 +183,7 @@ impl ResNet {
     ///   `features`: `[B, feature_dim]`)
     pub fn forward(&self, images: Tensor<4>) -> (Tensor<3>, Tensor<2>) {
         let x = conv_bn_relu(&self.conv1, &self.bn1, images, None);
-        let mut x = self.maxpool.forward(x);
+        let mut x = crate::max_pool_train::max_pool2d(&self.maxpool, x);
         for block in [&self.layer1, &self.layer2, &self.layer3, &self.layer4]
             .into_iter()
             .flatten()
