@@ -121,15 +121,14 @@ pub(crate) fn matmul(
     n: usize,
     parallel: bool,
 ) {
-    assert!(a.len() == m * k && b.len() == k * n && c.len() == m * n);
+    assert!(c.len() == m * n, "gemm output of the wrong size");
     let parallelism = if parallel && m * n * k >= PARALLEL_MACS {
         gemm::Parallelism::Rayon(rayon::current_num_threads())
     } else {
         gemm::Parallelism::None
     };
-    // SAFETY: the assert above keeps every element gemm touches in bounds (`c`'s rows are `n`
-    // apart, its `m × n` values all inside it); `c` does not alias `a` or `b` (it is borrowed
-    // mutably).
+    // SAFETY: the assert above keeps the `m × n` values gemm writes (rows `n` apart) inside
+    // `c`, and `gemm_raw` checks `a` and `b`; `c` does not alias them (it is borrowed mutably).
     unsafe { gemm_raw(a, b, c.as_mut_ptr(), n, m, k, n, parallelism) }
 }
 
@@ -263,10 +262,9 @@ impl ColumnBlock<'_> {
     /// `block = a · b` for row-major `a` (`m × k`) and `b` (`k × width`), on this thread.
     pub fn matmul(&mut self, a: &[f32], b: &[f32], k: usize) {
         let (m, n, w) = (self.blocks.m, self.blocks.n, self.width);
-        assert!(a.len() == m * k && b.len() == k * w);
         // SAFETY: the output is written at `ptr + i·n + start + j` for i < m, j < width, inside
         // the `m × n` buffer (`start + width ≤ n`) and in this block's columns only, which no
-        // other block covers; `a` and `b` are in bounds (the assert) and cannot alias the
+        // other block covers; `a` and `b` are checked by `gemm_raw` and cannot alias the
         // output, which `ColumnBlocks` borrows mutably.
         unsafe {
             gemm_raw(
