@@ -17,63 +17,27 @@ use burn::backend::autodiff::Autodiff;
 use burn::backend::flex::FlexTensor;
 use burn::backend::Flex;
 use burn::nn::pool::MaxPool2d;
-use burn::nn::PaddingConfig2d;
 use burn::prelude::*;
 use burn::tensor::DType;
 use rayon::prelude::*;
 
 use crate::conv_train::own_path;
+use crate::inference::conv2d::PoolWindow as Window;
 
-/// A pool's window: kernel, stride and symmetric padding, `[rows, columns]`.
-#[derive(Debug, Clone, Copy)]
-struct Window {
-    kernel: [usize; 2],
-    stride: [usize; 2],
-    pad: [usize; 2],
-}
-
-impl Window {
-    /// The window of `pool` over `[h, w]` planes, when the own path covers it: no dilation, no
-    /// ceil mode, symmetric explicit (or no) padding of at most half the kernel (PyTorch's
-    /// rule, so no window is all padding), a kernel that fits the padded plane, and planes
-    /// small enough for `u32` offsets.
-    fn of(pool: &MaxPool2d, [h, w]: [usize; 2]) -> Option<Self> {
-        let pad = match pool.padding {
-            PaddingConfig2d::Valid => [0, 0],
-            PaddingConfig2d::Explicit(top, left, bottom, right)
-                if top == bottom && left == right =>
-            {
-                [top, left]
-            }
-            _ => return None,
-        };
-        let (kernel, stride) = (pool.kernel_size, pool.stride);
-        let fits = (0..2).all(|i| {
-            kernel[i] > 0
-                && stride[i] > 0
-                && 2 * pad[i] <= kernel[i]
-                && [h, w][i] + 2 * pad[i] >= kernel[i]
-        });
-        let plain = pool.dilation == [1, 1] && !pool.ceil_mode;
-        (fits && plain && u32::try_from(h * w).is_ok()).then_some(Self {
-            kernel,
-            stride,
-            pad,
-        })
-    }
-
-    /// Output `[rows, columns]` over `[h, w]` planes.
-    fn output(&self, [h, w]: [usize; 2]) -> [usize; 2] {
-        let size = [h, w];
-        [0, 1].map(|i| (size[i] + 2 * self.pad[i] - self.kernel[i]) / self.stride[i] + 1)
-    }
-
-    /// The input rows (`axis` 0) or columns (1) of output `o`'s window, clipped to `size`.
-    fn span(&self, o: usize, axis: usize, size: usize) -> std::ops::Range<usize> {
-        let start = (o * self.stride[axis]).saturating_sub(self.pad[axis]);
-        let end = (o * self.stride[axis] + self.kernel[axis]).saturating_sub(self.pad[axis]);
-        start.min(size)..end.min(size)
-    }
+/// The window of `pool` over `[h, w]` planes, when the own path covers it: the inference
+/// engine's (no dilation, no ceil mode, symmetric padding), with padding of at most half the
+/// kernel (PyTorch's rule, so no window is all padding), a kernel that fits the padded plane,
+/// and planes small enough for `u32` offsets.
+fn window_of(pool: &MaxPool2d, [h, w]: [usize; 2]) -> Option<Window> {
+    let window = Window::of(pool).ok()?;
+    let (kernel, stride, pad) = (window.kernel, window.stride, window.pad);
+    let fits = (0..2).all(|i| {
+        kernel[i] > 0
+            && stride[i] > 0
+            && 2 * pad[i] <= kernel[i]
+            && [h, w][i] + 2 * pad[i] >= kernel[i]
+    });
+    (fits && u32::try_from(h * w).is_ok()).then_some(window)
 }
 
 /// `pool.forward(x)`, on flex as its own operation (forward and backward).
@@ -82,7 +46,7 @@ impl Window {
 /// - `x`: `[N, C, H, W]` → `[N, C, H', W']`
 pub fn max_pool2d(pool: &MaxPool2d, x: Tensor<4>) -> Tensor<4> {
     let [_, _, h, w] = x.dims();
-    let window = Window::of(pool, [h, w]).filter(|_| own_path() && x.dtype() == DType::F32);
+    let window = window_of(pool, [h, w]).filter(|_| own_path() && x.dtype() == DType::F32);
     if let Some(window) = window {
         if x.is_autodiff() {
             if let Ok(xp) = x.clone().try_into_primitive::<Autodiff<Flex>>() {
@@ -165,12 +129,16 @@ fn forward(x: FlexTensor, window: Window) -> (FlexTensor, Vec<u32>) {
         out.par_chunks_mut(oh * ow)
             .zip(argmax.par_chunks_mut(oh * ow))
             .zip(xs.par_chunks(h * w))
-            .for_each(|((out, argmax), plane)| {
-                let rows = out.chunks_mut(ow).zip(argmax.chunks_mut(ow));
-                for (oy, (out, argmax)) in rows.enumerate() {
-                    pool_row(plane, [h, w], window, oy, out, argmax);
-                }
-            });
+            // One row split by column phase, per thread (see `pool_row`).
+            .for_each_init(
+                || vec![0f32; w.next_multiple_of(window.stride[1])],
+                |phases, ((out, argmax), plane)| {
+                    let rows = out.chunks_mut(ow).zip(argmax.chunks_mut(ow));
+                    for (oy, (out, argmax)) in rows.enumerate() {
+                        pool_row(plane, [h, w], window, oy, (out, argmax), phases);
+                    }
+                },
+            );
     }
     let out = FlexTensor::from_data(TensorData::new(out, [n, c, oh, ow]));
     (out, argmax)
@@ -183,16 +151,16 @@ fn wins(v: f32, best: f32) -> bool {
     (v > best) | v.is_nan()
 }
 
-/// Output row `oy` of one plane: the columns whose windows lie inside the plane tap by tap over
-/// all of them (a loop over columns that the compiler vectorises), the few at the edges window
-/// by window.
+/// Output row `oy` of one plane (its values and argmax): the columns whose windows lie inside
+/// the plane tap by tap over all of them (a loop over columns that the compiler vectorises), the
+/// few at the edges window by window. `phases` holds `w` rounded up to the column stride.
 fn pool_row(
     plane: &[f32],
     [h, w]: [usize; 2],
     window: Window,
     oy: usize,
-    out: &mut [f32],
-    argmax: &mut [u32],
+    (out, argmax): (&mut [f32], &mut [u32]),
+    phases: &mut [f32],
 ) {
     let ([k, s, p], ow) = (
         [window.kernel[1], window.stride[1], window.pad[1]],
@@ -215,7 +183,7 @@ fn pool_row(
                 }
             }
         }
-        // `Window::of` keeps every window non-empty.
+        // `window_of` keeps every window non-empty.
         out[ox] = best;
         argmax[ox] = at.unwrap_or(0) as u32;
     }
@@ -226,7 +194,6 @@ fn pool_row(
     // Each input row split by column phase (`phases[r·m + q]` is column `q·s + r`, with `m`
     // columns per phase), so a tap of consecutive output columns is a contiguous run.
     let m = w.div_ceil(s);
-    let mut phases = vec![0f32; s * m];
     let mut first = true;
     for iy in rows {
         let row = &plane[iy * w..(iy + 1) * w];
@@ -253,9 +220,9 @@ fn pool_row(
                 for j in 0..len {
                     let (v, o) = (taps[j], outs[j]);
                     // All ones where `v` wins: a blend of bits, not a branch, so it vectorises.
-                    let m = (wins(v, o) as u32).wrapping_neg();
-                    outs[j] = f32::from_bits((v.to_bits() & m) | (o.to_bits() & !m));
-                    ats[j] = (at & m) | (ats[j] & !m);
+                    let take = (wins(v, o) as u32).wrapping_neg();
+                    outs[j] = f32::from_bits((v.to_bits() & take) | (o.to_bits() & !take));
+                    ats[j] = (at & take) | (ats[j] & !take);
                     at = at.wrapping_add(step);
                 }
             }
@@ -268,6 +235,7 @@ mod tests {
     use super::*;
     use crate::conv_train::tests::rel;
     use burn::nn::pool::MaxPool2dConfig;
+    use burn::nn::PaddingConfig2d;
     use burn::tensor::Distribution;
 
     fn pool(kernel: usize, stride: usize, pad: usize) -> MaxPool2d {

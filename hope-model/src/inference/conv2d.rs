@@ -228,16 +228,19 @@ impl ConvLayer {
     }
 }
 
-/// Max pooling (padding counts as −∞, as in PyTorch).
-#[derive(Debug, Clone)]
-pub(crate) struct MaxPool {
-    kernel: [usize; 2],
-    stride: [usize; 2],
-    pad: [usize; 2],
+/// A max pool's window, `[rows, columns]`: kernel, stride and symmetric padding (padding counts
+/// as −∞, as in PyTorch). Shared by the engine's pool and the training one
+/// ([`crate::max_pool_train`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PoolWindow {
+    pub kernel: [usize; 2],
+    pub stride: [usize; 2],
+    pub pad: [usize; 2],
 }
 
-impl MaxPool {
-    pub fn new(pool: &MaxPool2d) -> Result<Self, ModelError> {
+impl PoolWindow {
+    /// The window of `pool`: no dilation, no ceil mode, symmetric explicit (or no) padding.
+    pub fn of(pool: &MaxPool2d) -> Result<Self, ModelError> {
         if pool.dilation != [1, 1] || pool.ceil_mode {
             return Err(ModelError::Config(
                 "the plain-Rust engine has no dilated or ceil-mode pooling".into(),
@@ -250,18 +253,40 @@ impl MaxPool {
         })
     }
 
+    /// Output `[rows, columns]` over `[h, w]` planes.
+    pub fn output(&self, input: [usize; 2]) -> [usize; 2] {
+        output_size(input, self.kernel, self.stride, self.pad)
+    }
+
+    /// The input rows (`axis` 0) or columns (1) of output `o`'s window, clipped to `size`.
+    pub fn span(&self, o: usize, axis: usize, size: usize) -> std::ops::Range<usize> {
+        let start = (o * self.stride[axis]).saturating_sub(self.pad[axis]);
+        let end = (o * self.stride[axis] + self.kernel[axis]).saturating_sub(self.pad[axis]);
+        start.min(size)..end.min(size)
+    }
+}
+
+/// Max pooling over one image.
+#[derive(Debug, Clone)]
+pub(crate) struct MaxPool {
+    window: PoolWindow,
+}
+
+impl MaxPool {
+    pub fn new(pool: &MaxPool2d) -> Result<Self, ModelError> {
+        Ok(Self {
+            window: PoolWindow::of(pool)?,
+        })
+    }
+
     /// # Shapes
     /// - `x`: `[C, H, W]` → `[C, H', W']`
     pub fn forward(&self, x: &Image, ws: &mut Workspace) -> Image {
-        let [oh, ow] = output_size([x.h, x.w], self.kernel, self.stride, self.pad);
+        let window = &self.window;
+        let [oh, ow] = window.output([x.h, x.w]);
         let mut data = ws.take(x.c * oh * ow);
         // Separable: the maximum over the window's rows (whole rows at once), then over each
         // window's columns of that.
-        let window = |o: usize, i: usize, size: usize| {
-            let start = (o * self.stride[i]).saturating_sub(self.pad[i]);
-            let end = (o * self.stride[i] + self.kernel[i]).saturating_sub(self.pad[i]);
-            start.min(size)..end.min(size)
-        };
         data.par_chunks_mut(oh * ow)
             .enumerate()
             .for_each(|(c, out)| {
@@ -269,12 +294,12 @@ impl MaxPool {
                 let mut rows = vec![f32::NEG_INFINITY; x.w];
                 for (oy, out) in out.chunks_mut(ow).enumerate() {
                     rows.fill(f32::NEG_INFINITY);
-                    for iy in window(oy, 0, x.h) {
+                    for iy in window.span(oy, 0, x.h) {
                         let src = &plane[iy * x.w..(iy + 1) * x.w];
                         rows.iter_mut().zip(src).for_each(|(r, &v)| *r = r.max(v));
                     }
                     for (ox, o) in out.iter_mut().enumerate() {
-                        *o = rows[window(ox, 1, x.w)]
+                        *o = rows[window.span(ox, 1, x.w)]
                             .iter()
                             .fold(f32::NEG_INFINITY, |m, &v| m.max(v));
                     }

@@ -7,7 +7,7 @@
 //!   3×3 stride-1 convolutions by Winograd's F(2×2, 3×3), the others im2col + one matrix
 //!   product (`gemm`), then GraphNet and the Graph U-Net as loops.
 
-mod conv2d;
+pub(crate) mod conv2d;
 mod dense;
 mod graph_net;
 mod graph_unet;
