@@ -1,6 +1,8 @@
 //! A 2D convolution on Burn's flex backend as `im2col` + GEMM (one per image, or per few images
 //! where a layer has few output pixels): the forward, and for training the input gradient and
-//! the weight gradient `dW += dY · im2col(X)ᵀ`.
+//! the weight gradient `dW += dY · im2col(X)ᵀ`. 3×3 stride-1 layers on large images with few
+//! channels (ResNet's layers 1 and 2 at 224²) take Winograd's F(2×2, 3×3) for the forward and
+//! the input gradient instead ([`winograd`]).
 //!
 //! flex (Burn 0.22) does not implement `conv2d_weight_backward`, so Burn's generic fallback runs:
 //! a convolution of `X` with `dY` whose "batch" is the input channels, one skinny GEMM per input
@@ -28,6 +30,7 @@ use crate::inference::kernels::Workspace;
 
 mod im2col;
 mod products;
+mod winograd;
 use im2col::Im2col;
 use products::{gemm_into, transpose, Operand};
 
@@ -231,6 +234,11 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
     let geometry = Im2col::new([c, h, w], k, options);
     let (kk, p, chw) = (c * k * k, geometry.ho * geometry.wo, c * h * w);
     let mut out = vec![0f32; n * co * p];
+    if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
+        let u = winograd::filters(ws, co, c, false);
+        winograd::conv3x3(xs, [n, c, h, w], &u, co, &mut out);
+        return FlexTensor::from_data(TensorData::new(out, vec![n, co, h, w]));
+    }
     let per = per_group(n);
     let chunk = images_per_gemm(p, per);
     out.par_chunks_mut(per * co * p)
@@ -357,6 +365,12 @@ fn input_grad(
     let (kk, p) = (c * k * k, geometry.ho * geometry.wo);
     let chw = c * h * w;
     let mut dx = vec![0f32; n * chw];
+    if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
+        // The same convolution of dY with the filters flipped and transposed.
+        let u = winograd::filters(ws, co, c, true);
+        winograd::conv3x3(dys, [n, co, h, w], &u, c, &mut dx);
+        return FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]));
+    }
     let per = per_group(n);
     let chunk = images_per_gemm(p, per);
     dx.par_chunks_mut(per * chw)
@@ -443,6 +457,11 @@ pub(crate) mod tests {
             // input row inside.
             (4, 8, 8, 3, 1, 1, 2, 2),
             (3, 8, 8, 3, 1, 1, 1, 1),
+            // Winograd's layers (3×3, stride 1, at least 28² pixels): odd and even sizes, with
+            // one image and with several.
+            (2, 3, 5, 3, 1, 1, 29, 30),
+            (1, 4, 3, 3, 1, 1, 28, 28),
+            (3, 2, 2, 3, 1, 1, 33, 27),
         ] {
             let x = Tensor::<4>::random([n, ci, h, w], Distribution::Default, ad);
             let wt = Tensor::<4>::random([co, ci, k, k], Distribution::Default, ad);

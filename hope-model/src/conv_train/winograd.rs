@@ -1,0 +1,409 @@
+//! [`super`]'s 3×3 stride-1 convolutions (padding 1) by Winograd's F(2×2, 3×3), batched: the
+//! forward, and the input gradient, which for these layers is the same convolution of `dY` with
+//! the filters flipped and their channels swapped. 16 multiplies per 2×2 outputs and channel
+//! pair instead of 36, and no im2col matrix to fill or col2im to scatter.
+//!
+//! The transform is [`crate::inference::winograd`]'s: with `d` a 4×4 input tile and `g` a 3×3
+//! filter, the 2×2 output is `Aᵀ [(G g Gᵀ) ⊙ (Bᵀ d B)] A`; summed over input channels, the
+//! products become 16 GEMMs `M[ξ] (out × tiles) = U[ξ] (out × in) · V[ξ] (in × tiles)`. The
+//! inference engine runs one image at a time; here the tiles of all images of a batch are cut
+//! into blocks of whole tile rows (a block may span images), small enough that one block's
+//! `V` and `M` stay in the cache between the input transform, the GEMMs and the output
+//! transform (whole-layer buffers, tens of megabytes at 56² × batch 8, made it memory-bound).
+
+use rayon::prelude::*;
+
+use super::products::{gemm_into, transpose, Operand};
+use super::{give_scratch, take_scratch};
+
+/// Positions in a transformed 4×4 tile.
+const XI: usize = 16;
+
+/// Values of `V` and `M` together (`16 · (in + out) · tiles`) that one block aims at: 256 K
+/// values, 1 MiB, about one core's L2 cache.
+const BLOCK_VALUES: usize = 1 << 18;
+
+/// Fewest tiles per block: narrower GEMMs spend more on packing `U[ξ]` than on multiplying.
+const MIN_BLOCK_TILES: usize = 64;
+
+/// Fewest pixels per image for which [`applies`] takes this path.
+const MIN_PIXELS: usize = 28 * 28;
+
+/// Most input plus output channels for which [`applies`] takes this path.
+const MAX_CHANNELS: usize = 256;
+
+/// Whether a convolution is one this module computes, and one where it is faster than im2col +
+/// GEMM: a 3×3 kernel, stride 1, padding 1, on images of at least [`MIN_PIXELS`] with at most
+/// [`MAX_CHANNELS`] (the same for the forward and the input gradient).
+///
+/// Measured per layer at batch 8 on this 2-core machine (the forward here, then im2col's
+/// forward and input gradient, best of 8): 64 channels at 56² 8.7–9.8 ms against 13.8–16.2 and
+/// 10.5–11.6; 128 at 28² 8.7–9.2 against 10.9–11.3 and 10.0–10.2; but 256 at 14² 10.8–11.1
+/// against ~10, 512 at 7² ~22 against ~10 (transforming 2.4 M weights twice a step and
+/// re-packing 512 × 512 `U[ξ]` for narrow GEMMs), and 64 at 16² (the demo's 64² px) 1.0
+/// against 0.9.
+pub(super) fn applies([c, co, h, w]: [usize; 4], k: usize, stride: usize, padding: usize) -> bool {
+    k == 3 && stride == 1 && padding == 1 && h * w >= MIN_PIXELS && c + co <= MAX_CHANNELS
+}
+
+/// `G g` for a column `g` of 3.
+#[inline(always)]
+fn g(g: [f32; 3]) -> [f32; 4] {
+    [
+        g[0],
+        0.5 * (g[0] + g[1] + g[2]),
+        0.5 * (g[0] - g[1] + g[2]),
+        g[2],
+    ]
+}
+
+/// `Aᵀ m` for a column `m` of 4.
+#[inline(always)]
+fn at(m: [f32; 4]) -> [f32; 2] {
+    [m[0] + m[1] + m[2], m[1] - m[2] - m[3]]
+}
+
+/// The transformed filters `U[ξ · out · in + o · in + i] = (G g_{o,i} Gᵀ)[ξ]` of the 3×3 weights
+/// `weight` (`[co, ci, 3, 3]`, row-major). With `adjoint`, those of the input gradient's
+/// convolution: `ci` outputs from `co` inputs, `g_{i,o}(a, b) = W[o, i, 2 − a, 2 − b]`.
+///
+/// Filter by filter in parallel into `[out · in, 16]`, then transposed: the training step
+/// transforms every layer's weights twice (forward and input gradient), 2.4 M of them for a
+/// 512-channel layer.
+pub(super) fn filters(weight: &[f32], co: usize, ci: usize, adjoint: bool) -> Vec<f32> {
+    assert_eq!(weight.len(), co * ci * 9, "3×3 weights");
+    let mut by_filter = vec![0.0; co * ci * XI];
+    by_filter
+        .par_chunks_mut(XI)
+        .enumerate()
+        .for_each(|(pair, dst)| {
+            // `pair` is `o · ci + i`, or `i · co + o` for the adjoint.
+            let (o, i) = if adjoint {
+                (pair % co, pair / co)
+            } else {
+                (pair / ci, pair % ci)
+            };
+            let f = &weight[(o * ci + i) * 9..][..9];
+            let tap = |a: usize, b: usize| {
+                if adjoint {
+                    f[(2 - a) * 3 + 2 - b]
+                } else {
+                    f[a * 3 + b]
+                }
+            };
+            // G f (4×3): `g` on each of the filter's columns; then (G f) Gᵀ: `g` on each row.
+            let columns: [[f32; 4]; 3] =
+                std::array::from_fn(|b| g([tap(0, b), tap(1, b), tap(2, b)]));
+            for a in 0..4 {
+                let row = g([columns[0][a], columns[1][a], columns[2][a]]);
+                dst[4 * a..4 * a + 4].copy_from_slice(&row);
+            }
+        });
+    transpose(&by_filter, co * ci, XI)
+}
+
+/// The output `[n, co, h, w]`, written by several threads at rows no two of them share.
+#[derive(Clone, Copy)]
+struct Rows {
+    ptr: *mut f32,
+    len: usize,
+}
+
+// SAFETY: `Rows` is only used by `conv3x3`, whose blocks write disjoint rows (see `row`).
+unsafe impl Send for Rows {}
+unsafe impl Sync for Rows {}
+
+impl Rows {
+    /// The `w` values from `start`.
+    ///
+    /// # Safety
+    /// No other reference to these values may exist while the slice lives.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn row(&self, start: usize, w: usize) -> &mut [f32] {
+        assert!(start + w <= self.len, "row inside the output");
+        // SAFETY: in bounds (the assert); exclusive by the caller's contract.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(start), w) }
+    }
+}
+
+/// `out = conv3x3(x)` with stride 1 and padding 1, `u` from [`filters`].
+///
+/// # Shapes
+/// - `x`: `[n, c, h, w]`, `u`: `[16, co, c]` → `out`: `[n, co, h, w]` (every value written).
+pub(super) fn conv3x3(x: &[f32], [n, c, h, w]: [usize; 4], u: &[f32], co: usize, out: &mut [f32]) {
+    let tw = w.div_ceil(2);
+    let block_rows = (BLOCK_VALUES / (XI * (c + co) * tw))
+        .max(MIN_BLOCK_TILES.div_ceil(tw))
+        .max(1);
+    conv3x3_blocks(x, [n, c, h, w], u, co, out, block_rows);
+}
+
+/// [`conv3x3`] in blocks of `block_rows` tile rows (tests choose small ones).
+fn conv3x3_blocks(
+    x: &[f32],
+    [n, c, h, w]: [usize; 4],
+    u: &[f32],
+    co: usize,
+    out: &mut [f32],
+    block_rows: usize,
+) {
+    assert_eq!(x.len(), n * c * h * w, "input [n, c, h, w]");
+    assert_eq!(u.len(), XI * co * c, "transformed filters [16, co, c]");
+    assert_eq!(out.len(), n * co * h * w, "output [n, co, h, w]");
+    let (th, tw) = (h.div_ceil(2), w.div_ceil(2));
+    // Tile rows of all images, `(image, ty)` as `image · th + ty`, cut into blocks; each thread
+    // takes a contiguous run of blocks.
+    let rows = n * th;
+    let blocks = rows.div_ceil(block_rows);
+    let parts = rayon::current_num_threads().clamp(1, blocks.max(1));
+    let per_part = blocks.div_ceil(parts);
+    let dst = Rows {
+        ptr: out.as_mut_ptr(),
+        len: out.len(),
+    };
+    (0..parts).into_par_iter().for_each(|part| {
+        let tiles = block_rows * tw;
+        let mut v = take_scratch(XI * c * tiles);
+        let mut m = take_scratch(XI * co * tiles);
+        // Four zero-padded input rows split by column parity (padded column `2t` in `even[t]`,
+        // `2t + 1` in `odd[t]`, `tw + 1` each), then their `Bᵀ` combinations: tile `tx` reads
+        // padded columns `2tx … 2tx + 3`, i.e. `even[tx], odd[tx], even[tx + 1], odd[tx + 1]`,
+        // so every step below is a contiguous, vectorisable pass.
+        let half = tw + 1;
+        let mut d = vec![0f32; 8 * half];
+        let mut s = vec![0f32; 8 * half];
+        let mut z = vec![0f32; 8 * tw];
+        for block in part * per_part..((part + 1) * per_part).min(blocks) {
+            let first = block * block_rows;
+            let count = block_rows.min(rows - first);
+            let bt_tiles = count * tw;
+            // V[ξ] (c × bt_tiles): rows `ξ · c + ci`, `bt_tiles` long.
+            for ci in 0..c {
+                for r in 0..count {
+                    let (image, ty) = ((first + r) / th, (first + r) % th);
+                    let plane = &x[(image * c + ci) * h * w..][..h * w];
+                    for (k, drow) in d.chunks_exact_mut(2 * half).enumerate() {
+                        // Input row 2·ty + k − 1 at padded columns 1..=w; zero around it.
+                        let (even, odd) = drow.split_at_mut(half);
+                        let iy = (2 * ty + k).wrapping_sub(1);
+                        if iy >= h {
+                            even.fill(0.0);
+                            odd.fill(0.0);
+                            continue;
+                        }
+                        let src = &plane[iy * w..(iy + 1) * w];
+                        // Padded column 2t + 1 is input column 2t, 2t + 2 is 2t + 1.
+                        even[0] = 0.0;
+                        let pairs = src.chunks_exact(2);
+                        if let [last] = pairs.remainder() {
+                            odd[w / 2] = *last;
+                            even[w / 2 + 1] = 0.0;
+                        }
+                        for ((o, e), pair) in odd.iter_mut().zip(&mut even[1..]).zip(pairs) {
+                            (*o, *e) = (pair[0], pair[1]);
+                        }
+                        even[w.div_ceil(2) + 1..].fill(0.0);
+                        odd[w.div_ceil(2)..].fill(0.0);
+                    }
+                    // s = Bᵀ d = (d0 − d2, d1 + d2, d2 − d1, d1 − d3), on even and odd columns alike
+                    // (rows of `2·half`).
+                    {
+                        let n2 = 2 * half;
+                        let (d0, d1, d2, d3) =
+                            (&d[..n2], &d[n2..2 * n2], &d[2 * n2..3 * n2], &d[3 * n2..]);
+                        let (s0, rest) = s.split_at_mut(n2);
+                        let (s1, rest) = rest.split_at_mut(n2);
+                        let (s2, s3) = rest.split_at_mut(n2);
+                        for ((o, &p), &q) in s0.iter_mut().zip(d0).zip(d2) {
+                            *o = p - q;
+                        }
+                        for ((o, &p), &q) in s1.iter_mut().zip(d1).zip(d2) {
+                            *o = p + q;
+                        }
+                        for ((o, &p), &q) in s2.iter_mut().zip(d2).zip(d1) {
+                            *o = p - q;
+                        }
+                        for ((o, &p), &q) in s3.iter_mut().zip(d1).zip(d3) {
+                            *o = p - q;
+                        }
+                    }
+                    // V[4a + b] = (s_a B)_b on each tile's columns: the same combinations of
+                    // columns 2tx … 2tx + 3, i.e. of e0 = even[tx], o0, e1 = even[tx + 1], o1.
+                    for a in 0..4 {
+                        let (e, o) = s[2 * a * half..(2 * a + 2) * half].split_at(half);
+                        let (e0, e1, o0, o1) = (&e[..tw], &e[1..], &o[..tw], &o[1..]);
+                        let base = |b: usize| ((4 * a + b) * c + ci) * bt_tiles + r * tw;
+                        let row = &mut v[base(0)..][..tw];
+                        for ((d, &p), &q) in row.iter_mut().zip(e0).zip(e1) {
+                            *d = p - q;
+                        }
+                        let row = &mut v[base(1)..][..tw];
+                        for ((d, &p), &q) in row.iter_mut().zip(o0).zip(e1) {
+                            *d = p + q;
+                        }
+                        let row = &mut v[base(2)..][..tw];
+                        for ((d, &p), &q) in row.iter_mut().zip(e1).zip(o0) {
+                            *d = p - q;
+                        }
+                        let row = &mut v[base(3)..][..tw];
+                        for ((d, &p), &q) in row.iter_mut().zip(o0).zip(o1) {
+                            *d = p - q;
+                        }
+                    }
+                }
+            }
+            // M[ξ] = U[ξ] · V[ξ].
+            for xi in 0..XI {
+                gemm_into(
+                    &mut m[xi * co * bt_tiles..(xi + 1) * co * bt_tiles],
+                    [co, bt_tiles, c],
+                    Operand::row_major(&u[xi * co * c..(xi + 1) * co * c], c),
+                    Operand::row_major(&v[xi * c * bt_tiles..(xi + 1) * c * bt_tiles], bt_tiles),
+                    false,
+                );
+            }
+            // Y = Aᵀ M A, a row of tiles at a time into two output rows: Z = Aᵀ M (2 × 4 rows
+            // over the tiles), then Y's even and odd columns from Z's rows.
+            for o in 0..co {
+                for r in 0..count {
+                    let (image, ty) = ((first + r) / th, (first + r) % th);
+                    let mrow = |xi: usize| &m[(xi * co + o) * bt_tiles + r * tw..][..tw];
+                    let (z0, z1) = z.split_at_mut(4 * tw);
+                    for j in 0..4 {
+                        let (m0, m1, m2, m3) = (mrow(j), mrow(4 + j), mrow(8 + j), mrow(12 + j));
+                        let (a, b) = (&mut z0[j * tw..][..tw], &mut z1[j * tw..][..tw]);
+                        for (((a, &p0), &p1), &p2) in a.iter_mut().zip(m0).zip(m1).zip(m2) {
+                            *a = p0 + p1 + p2;
+                        }
+                        for (((b, &p1), &p2), &p3) in b.iter_mut().zip(m1).zip(m2).zip(m3) {
+                            *b = p1 - p2 - p3;
+                        }
+                    }
+                    for (i, zi) in [&*z0, &*z1].into_iter().enumerate() {
+                        let oy = 2 * ty + i;
+                        if oy >= h {
+                            continue;
+                        }
+                        // SAFETY: output row (image, o, oy) belongs to tile row
+                        // (image, ty = oy / 2), which is in this block only.
+                        let row = unsafe { dst.row(((image * co + o) * h + oy) * w, w) };
+                        let zr = |j: usize| &zi[j * tw..(j + 1) * tw];
+                        let (q0, q1, q2, q3) = (zr(0), zr(1), zr(2), zr(3));
+                        let (pairs, tail) = row.split_at_mut(w / 2 * 2);
+                        for (t, pair) in pairs.chunks_exact_mut(2).enumerate() {
+                            let y = at([q0[t], q1[t], q2[t], q3[t]]);
+                            (pair[0], pair[1]) = (y[0], y[1]);
+                        }
+                        if let [last] = tail {
+                            let t = w / 2;
+                            *last = at([q0[t], q1[t], q2[t], q3[t]])[0];
+                        }
+                    }
+                }
+            }
+        }
+        give_scratch(v);
+        give_scratch(m);
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A direct 3×3 convolution (stride 1, padding 1) in f64.
+    fn direct(x: &[f32], [n, c, h, w]: [usize; 4], wt: &[f32], co: usize) -> Vec<f64> {
+        let mut out = vec![0f64; n * co * h * w];
+        for b in 0..n {
+            for o in 0..co {
+                for oy in 0..h {
+                    for ox in 0..w {
+                        let mut acc = 0f64;
+                        for i in 0..c {
+                            for a in 0..3 {
+                                for e in 0..3 {
+                                    let (iy, ix) =
+                                        ((oy + a).wrapping_sub(1), (ox + e).wrapping_sub(1));
+                                    if iy < h && ix < w {
+                                        acc += x[((b * c + i) * h + iy) * w + ix] as f64
+                                            * wt[((o * c + i) * 3 + a) * 3 + e] as f64;
+                                    }
+                                }
+                            }
+                        }
+                        out[((b * co + o) * h + oy) * w + ox] = acc;
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn values(len: usize, seed: u32) -> Vec<f32> {
+        let mut s = seed.wrapping_mul(2_654_435_761).max(1);
+        (0..len)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 17;
+                s ^= s << 5;
+                (s % 2001) as f32 / 1000.0 - 1.0
+            })
+            .collect()
+    }
+
+    fn max_rel(a: &[f32], b: &[f64]) -> f64 {
+        let scale = b.iter().fold(0f64, |m, v| m.max(v.abs())).max(1e-30);
+        a.iter()
+            .zip(b)
+            .fold(0f64, |m, (&x, &y)| m.max((x as f64 - y).abs()))
+            / scale
+    }
+
+    /// Odd and even sizes, 1×1 and 1-row images, blocks of one tile row, of several rows, and
+    /// blocks that span images: the direct convolution to 1e-5 relative.
+    #[test]
+    fn equals_the_direct_convolution() {
+        for (n, c, co, h, w) in [
+            (2, 3, 4, 7, 9),
+            (3, 5, 2, 6, 6),
+            (2, 2, 3, 1, 1),
+            (1, 4, 4, 1, 5),
+            (3, 8, 6, 5, 4),
+        ] {
+            let x = values(n * c * h * w, 1 + n as u32);
+            let wt = values(co * c * 9, 7 + c as u32);
+            let reference = direct(&x, [n, c, h, w], &wt, co);
+            let u = filters(&wt, co, c, false);
+            for block_rows in [1, 2, 3, 100] {
+                let mut out = vec![f32::NAN; n * co * h * w];
+                conv3x3_blocks(&x, [n, c, h, w], &u, co, &mut out, block_rows);
+                let e = max_rel(&out, &reference);
+                assert!(
+                    e < 1e-5,
+                    "n{n} {c}->{co} {h}x{w}, {block_rows} rows a block: {e}"
+                );
+            }
+        }
+    }
+
+    /// The adjoint filters give the input gradient: `⟨conv(x), y⟩ = ⟨x, conv_adjoint(y)⟩`.
+    #[test]
+    fn adjoint_filters_give_the_transpose() {
+        let (n, c, co, h, w) = (2, 3, 5, 5, 7);
+        let x = values(n * c * h * w, 3);
+        let y = values(n * co * h * w, 4);
+        let wt = values(co * c * 9, 5);
+        let mut cx = vec![0f32; n * co * h * w];
+        conv3x3(&x, [n, c, h, w], &filters(&wt, co, c, false), co, &mut cx);
+        let mut ty = vec![0f32; n * c * h * w];
+        conv3x3(&y, [n, co, h, w], &filters(&wt, co, c, true), c, &mut ty);
+        let dot = |a: &[f32], b: &[f32]| {
+            a.iter()
+                .zip(b)
+                .map(|(&p, &q)| p as f64 * q as f64)
+                .sum::<f64>()
+        };
+        let (l, r) = (dot(&cx, &y), dot(&x, &ty));
+        assert!((l - r).abs() < 1e-4 * l.abs().max(1.0), "{l} vs {r}");
+    }
+}
