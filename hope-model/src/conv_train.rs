@@ -291,6 +291,10 @@ fn weight_grad(
     let yd = dy.layout().shape().dims::<4>();
     let (n, c, h, w) = (xd[0], xd[1], xd[2], xd[3]);
     let (co, k) = (weight_dims[0], weight_dims[2]);
+    if winograd::applies_to_weight_grad([c, co, h, w], k, options.stride[0], options.padding[0].0) {
+        let dw = winograd::weight_grad(xs, dys, [n, c, h, w], co);
+        return FlexTensor::from_data(TensorData::new(dw, weight_dims.to_vec()));
+    }
     let geometry = Im2col::new([c, h, w], k, options);
     assert_eq!([geometry.ho, geometry.wo], [yd[2], yd[3]]);
     let (kk, p, chw) = (c * k * k, geometry.ho * geometry.wo, c * h * w);
@@ -462,6 +466,8 @@ pub(crate) mod tests {
             (2, 3, 5, 3, 1, 1, 29, 30),
             (1, 4, 3, 3, 1, 1, 28, 28),
             (3, 2, 2, 3, 1, 1, 33, 27),
+            // Winograd's weight gradient only (at least 14², under 28²).
+            (2, 6, 5, 3, 1, 1, 15, 14),
         ] {
             let x = Tensor::<4>::random([n, ci, h, w], Distribution::Default, ad);
             let wt = Tensor::<4>::random([co, ci, k, k], Distribution::Default, ad);

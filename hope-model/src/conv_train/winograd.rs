@@ -46,6 +46,34 @@ pub(super) fn applies([c, co, h, w]: [usize; 4], k: usize, stride: usize, paddin
     k == 3 && stride == 1 && padding == 1 && h * w >= MIN_PIXELS && c + co <= MAX_CHANNELS
 }
 
+/// Fewest pixels per image for which [`applies_to_weight_grad`] takes this path.
+const MIN_PIXELS_WEIGHT_GRAD: usize = 14 * 14;
+
+/// Most input plus output channels for which [`applies_to_weight_grad`] takes this path.
+const MAX_CHANNELS_WEIGHT_GRAD: usize = 512;
+
+/// Whether [`weight_grad`] computes a convolution's weight gradient, and is faster there than
+/// im2col + GEMM: a 3×3 kernel, stride 1, padding 1, at least [`MIN_PIXELS_WEIGHT_GRAD`], at
+/// most [`MAX_CHANNELS_WEIGHT_GRAD`]. Its GEMMs' inner dimension is the tiles, so it pays on
+/// smaller images than the forward does.
+///
+/// Measured per layer at batch 8 (best of 8, a noisy hour): 64 channels at 56² 15.8 ms against
+/// im2col's 23.8; 128 at 28² 16.2 against 22.4; 256 at 14² 18.9 and 16.3 against 24.5 and
+/// 28.8; but 512 at 7² 45.6 against 47.1, 64 at 16² 2.75 against 2.81, 128 at 8² 3.4 against
+/// 2.4.
+pub(super) fn applies_to_weight_grad(
+    [c, co, h, w]: [usize; 4],
+    k: usize,
+    stride: usize,
+    padding: usize,
+) -> bool {
+    k == 3
+        && stride == 1
+        && padding == 1
+        && h * w >= MIN_PIXELS_WEIGHT_GRAD
+        && c + co <= MAX_CHANNELS_WEIGHT_GRAD
+}
+
 /// `G g` for a column `g` of 3.
 #[inline(always)]
 fn g(g: [f32; 3]) -> [f32; 4] {
@@ -126,6 +154,110 @@ impl Rows {
     }
 }
 
+/// The input transform `V = Bᵀ d B` of whole tile rows, with its row buffers.
+///
+/// Four zero-padded input rows are split by column parity (padded column `2t` in `even[t]`,
+/// `2t + 1` in `odd[t]`, `tw + 1` each), then combined by `Bᵀ`: tile `tx` reads padded columns
+/// `2tx … 2tx + 3`, i.e. `even[tx], odd[tx], even[tx + 1], odd[tx + 1]`, so every step is a
+/// contiguous, vectorisable pass (gathering each tile's 4×4 window, the transforms took longer
+/// than the GEMMs).
+struct InputTransform {
+    half: usize,
+    d: Vec<f32>,
+    s: Vec<f32>,
+}
+
+impl InputTransform {
+    fn new(tw: usize) -> Self {
+        let half = tw + 1;
+        Self {
+            half,
+            d: vec![0.0; 8 * half],
+            s: vec![0.0; 8 * half],
+        }
+    }
+
+    /// `V[ξ]` (`c × count·tw`, rows `ξ · c + ci`) of tile rows `first..first + count` (tile row
+    /// `image · th + ty`) of `x` (`[n, c, h, w]`).
+    fn run(
+        &mut self,
+        x: &[f32],
+        [_, c, h, w]: [usize; 4],
+        first: usize,
+        count: usize,
+        v: &mut [f32],
+    ) {
+        let (th, tw, half) = (h.div_ceil(2), w.div_ceil(2), self.half);
+        let bt_tiles = count * tw;
+        assert_eq!(v.len(), XI * c * bt_tiles, "V of the block");
+        for ci in 0..c {
+            for r in 0..count {
+                let (image, ty) = ((first + r) / th, (first + r) % th);
+                let plane = &x[(image * c + ci) * h * w..][..h * w];
+                for (k, drow) in self.d.chunks_exact_mut(2 * half).enumerate() {
+                    // Input row 2·ty + k − 1 at padded columns 1..=w; zero around it.
+                    let (even, odd) = drow.split_at_mut(half);
+                    let iy = (2 * ty + k).wrapping_sub(1);
+                    if iy >= h {
+                        even.fill(0.0);
+                        odd.fill(0.0);
+                        continue;
+                    }
+                    // Padded column 2t + 1 is input column 2t, 2t + 2 is 2t + 1.
+                    deinterleave(&plane[iy * w..(iy + 1) * w], odd, &mut even[1..]);
+                    even[0] = 0.0;
+                }
+                // s = Bᵀ d = (d0 − d2, d1 + d2, d2 − d1, d1 − d3), on even and odd columns
+                // alike (rows of `2·half`).
+                let n2 = 2 * half;
+                let d = &self.d;
+                let (d0, d1, d2, d3) = (&d[..n2], &d[n2..2 * n2], &d[2 * n2..3 * n2], &d[3 * n2..]);
+                let (s0, rest) = self.s.split_at_mut(n2);
+                let (s1, rest) = rest.split_at_mut(n2);
+                let (s2, s3) = rest.split_at_mut(n2);
+                combine(s0, d0, d2, -1.0);
+                combine(s1, d1, d2, 1.0);
+                combine(s2, d2, d1, -1.0);
+                combine(s3, d1, d3, -1.0);
+                // V[4a + b] = (s_a B)_b on each tile's columns: the same combinations of
+                // columns 2tx … 2tx + 3, i.e. of e0 = even[tx], o0, e1 = even[tx + 1], o1.
+                for a in 0..4 {
+                    let (e, o) = self.s[2 * a * half..(2 * a + 2) * half].split_at(half);
+                    let (e0, e1, o0, o1) = (&e[..tw], &e[1..], &o[..tw], &o[1..]);
+                    let base = |b: usize| ((4 * a + b) * c + ci) * bt_tiles + r * tw;
+                    combine(&mut v[base(0)..][..tw], e0, e1, -1.0);
+                    combine(&mut v[base(1)..][..tw], o0, e1, 1.0);
+                    combine(&mut v[base(2)..][..tw], e1, o0, -1.0);
+                    combine(&mut v[base(3)..][..tw], o0, o1, -1.0);
+                }
+            }
+        }
+    }
+}
+
+/// `dst = p + sign · q`, element by element (`sign` ±1).
+#[inline(always)]
+fn combine(dst: &mut [f32], p: &[f32], q: &[f32], sign: f32) {
+    for ((d, &p), &q) in dst.iter_mut().zip(p).zip(q) {
+        *d = p + sign * q;
+    }
+}
+
+/// A row's columns `2t` into `at_even[t]` and `2t + 1` into `at_odd[t]`, each zero past the
+/// row's end.
+fn deinterleave(src: &[f32], at_even: &mut [f32], at_odd: &mut [f32]) {
+    let w = src.len();
+    let pairs = src.chunks_exact(2);
+    if let [last] = pairs.remainder() {
+        at_even[w / 2] = *last;
+    }
+    for ((e, o), pair) in at_even.iter_mut().zip(at_odd.iter_mut()).zip(pairs) {
+        (*e, *o) = (pair[0], pair[1]);
+    }
+    at_even[w.div_ceil(2)..].fill(0.0);
+    at_odd[w / 2..].fill(0.0);
+}
+
 /// `out = conv3x3(x)` with stride 1 and padding 1, `u` from [`filters`].
 ///
 /// # Shapes
@@ -165,93 +297,13 @@ fn conv3x3_blocks(
         let tiles = block_rows * tw;
         let mut v = take_scratch(XI * c * tiles);
         let mut m = take_scratch(XI * co * tiles);
-        // Four zero-padded input rows split by column parity (padded column `2t` in `even[t]`,
-        // `2t + 1` in `odd[t]`, `tw + 1` each), then their `Bᵀ` combinations: tile `tx` reads
-        // padded columns `2tx … 2tx + 3`, i.e. `even[tx], odd[tx], even[tx + 1], odd[tx + 1]`,
-        // so every step below is a contiguous, vectorisable pass.
-        let half = tw + 1;
-        let mut d = vec![0f32; 8 * half];
-        let mut s = vec![0f32; 8 * half];
+        let mut input = InputTransform::new(tw);
         let mut z = vec![0f32; 8 * tw];
         for block in part * per_part..((part + 1) * per_part).min(blocks) {
             let first = block * block_rows;
             let count = block_rows.min(rows - first);
             let bt_tiles = count * tw;
-            // V[ξ] (c × bt_tiles): rows `ξ · c + ci`, `bt_tiles` long.
-            for ci in 0..c {
-                for r in 0..count {
-                    let (image, ty) = ((first + r) / th, (first + r) % th);
-                    let plane = &x[(image * c + ci) * h * w..][..h * w];
-                    for (k, drow) in d.chunks_exact_mut(2 * half).enumerate() {
-                        // Input row 2·ty + k − 1 at padded columns 1..=w; zero around it.
-                        let (even, odd) = drow.split_at_mut(half);
-                        let iy = (2 * ty + k).wrapping_sub(1);
-                        if iy >= h {
-                            even.fill(0.0);
-                            odd.fill(0.0);
-                            continue;
-                        }
-                        let src = &plane[iy * w..(iy + 1) * w];
-                        // Padded column 2t + 1 is input column 2t, 2t + 2 is 2t + 1.
-                        even[0] = 0.0;
-                        let pairs = src.chunks_exact(2);
-                        if let [last] = pairs.remainder() {
-                            odd[w / 2] = *last;
-                            even[w / 2 + 1] = 0.0;
-                        }
-                        for ((o, e), pair) in odd.iter_mut().zip(&mut even[1..]).zip(pairs) {
-                            (*o, *e) = (pair[0], pair[1]);
-                        }
-                        even[w.div_ceil(2) + 1..].fill(0.0);
-                        odd[w.div_ceil(2)..].fill(0.0);
-                    }
-                    // s = Bᵀ d = (d0 − d2, d1 + d2, d2 − d1, d1 − d3), on even and odd columns alike
-                    // (rows of `2·half`).
-                    {
-                        let n2 = 2 * half;
-                        let (d0, d1, d2, d3) =
-                            (&d[..n2], &d[n2..2 * n2], &d[2 * n2..3 * n2], &d[3 * n2..]);
-                        let (s0, rest) = s.split_at_mut(n2);
-                        let (s1, rest) = rest.split_at_mut(n2);
-                        let (s2, s3) = rest.split_at_mut(n2);
-                        for ((o, &p), &q) in s0.iter_mut().zip(d0).zip(d2) {
-                            *o = p - q;
-                        }
-                        for ((o, &p), &q) in s1.iter_mut().zip(d1).zip(d2) {
-                            *o = p + q;
-                        }
-                        for ((o, &p), &q) in s2.iter_mut().zip(d2).zip(d1) {
-                            *o = p - q;
-                        }
-                        for ((o, &p), &q) in s3.iter_mut().zip(d1).zip(d3) {
-                            *o = p - q;
-                        }
-                    }
-                    // V[4a + b] = (s_a B)_b on each tile's columns: the same combinations of
-                    // columns 2tx … 2tx + 3, i.e. of e0 = even[tx], o0, e1 = even[tx + 1], o1.
-                    for a in 0..4 {
-                        let (e, o) = s[2 * a * half..(2 * a + 2) * half].split_at(half);
-                        let (e0, e1, o0, o1) = (&e[..tw], &e[1..], &o[..tw], &o[1..]);
-                        let base = |b: usize| ((4 * a + b) * c + ci) * bt_tiles + r * tw;
-                        let row = &mut v[base(0)..][..tw];
-                        for ((d, &p), &q) in row.iter_mut().zip(e0).zip(e1) {
-                            *d = p - q;
-                        }
-                        let row = &mut v[base(1)..][..tw];
-                        for ((d, &p), &q) in row.iter_mut().zip(o0).zip(e1) {
-                            *d = p + q;
-                        }
-                        let row = &mut v[base(2)..][..tw];
-                        for ((d, &p), &q) in row.iter_mut().zip(e1).zip(o0) {
-                            *d = p - q;
-                        }
-                        let row = &mut v[base(3)..][..tw];
-                        for ((d, &p), &q) in row.iter_mut().zip(o0).zip(o1) {
-                            *d = p - q;
-                        }
-                    }
-                }
-            }
+            input.run(x, [n, c, h, w], first, count, &mut v[..XI * c * bt_tiles]);
             // M[ξ] = U[ξ] · V[ξ].
             for xi in 0..XI {
                 gemm_into(
@@ -305,6 +357,153 @@ fn conv3x3_blocks(
         give_scratch(v);
         give_scratch(m);
     });
+}
+
+/// `Gᵀ s` for a column `s` of 4 (the adjoint of [`g`]).
+#[inline(always)]
+fn gt(s: [f32; 4]) -> [f32; 3] {
+    [
+        s[0] + 0.5 * (s[1] + s[2]),
+        0.5 * (s[1] - s[2]),
+        0.5 * (s[1] + s[2]) + s[3],
+    ]
+}
+
+/// The weight gradient of [`conv3x3`]: `dW` (`[co, c, 3, 3]`) of `y = conv3x3(x, W)` from `dy`.
+///
+/// `y`'s tile is `Aᵀ [(G g Gᵀ) ⊙ V] A`, so `⟨dY, y⟩` summed over tiles is `⟨Gᵀ S G, g⟩` with
+/// `S = Σ_tiles (A dY Aᵀ) ⊙ V`: per tile position 16 GEMMs `S[ξ] (co × c) += (A dY Aᵀ)[ξ]
+/// (co × tiles) · V[ξ]ᵀ (tiles × c)`, whose inner dimension is the tiles (long), then
+/// `Gᵀ S G` per filter. Output tiles past the image's edge have zero gradient there.
+///
+/// # Shapes
+/// - `x`: `[n, c, h, w]`, `dy`: `[n, co, h, w]` → `[co, c, 3, 3]`
+pub(super) fn weight_grad(x: &[f32], dy: &[f32], [n, c, h, w]: [usize; 4], co: usize) -> Vec<f32> {
+    let tw = w.div_ceil(2);
+    let block_rows = (BLOCK_VALUES / (XI * (c + co) * tw))
+        .max(MIN_BLOCK_TILES.div_ceil(tw))
+        .max(1);
+    weight_grad_blocks(x, dy, [n, c, h, w], co, block_rows)
+}
+
+/// [`weight_grad`] in blocks of `block_rows` tile rows; each thread sums its own blocks, and the
+/// threads' sums are added in order (the same result on every run with the same thread count).
+fn weight_grad_blocks(
+    x: &[f32],
+    dy: &[f32],
+    [n, c, h, w]: [usize; 4],
+    co: usize,
+    block_rows: usize,
+) -> Vec<f32> {
+    assert_eq!(x.len(), n * c * h * w, "input [n, c, h, w]");
+    assert_eq!(dy.len(), n * co * h * w, "output gradient [n, co, h, w]");
+    let (th, tw) = (h.div_ceil(2), w.div_ceil(2));
+    let rows = n * th;
+    let blocks = rows.div_ceil(block_rows);
+    let parts = rayon::current_num_threads().clamp(1, blocks.max(1));
+    let per_part = blocks.div_ceil(parts);
+    let partials: Vec<Vec<f32>> = (0..parts)
+        .into_par_iter()
+        .map(|part| {
+            let tiles = block_rows * tw;
+            let mut acc = take_scratch(XI * co * c);
+            acc.fill(0.0);
+            let mut v = take_scratch(XI * c * tiles);
+            let mut mdy = take_scratch(XI * co * tiles);
+            let mut input = InputTransform::new(tw);
+            // dY's two rows of a tile row split by column parity, then one row combination.
+            let mut e = vec![0f32; 2 * tw];
+            let mut o = vec![0f32; 2 * tw];
+            let (mut ea, mut oa) = (vec![0f32; tw], vec![0f32; tw]);
+            for block in part * per_part..((part + 1) * per_part).min(blocks) {
+                let first = block * block_rows;
+                let count = block_rows.min(rows - first);
+                let bt_tiles = count * tw;
+                input.run(x, [n, c, h, w], first, count, &mut v[..XI * c * bt_tiles]);
+                // (A dY Aᵀ)[4a + b]: A on dY's rows (R0, R0 + R1, R0 − R1, −R1), then on the
+                // columns of each (E, E + O, E − O, −O).
+                for oc in 0..co {
+                    for r in 0..count {
+                        let (image, ty) = ((first + r) / th, (first + r) % th);
+                        let plane = &dy[(image * co + oc) * h * w..][..h * w];
+                        for k in 0..2 {
+                            let (ek, ok) = (&mut e[k * tw..][..tw], &mut o[k * tw..][..tw]);
+                            let oy = 2 * ty + k;
+                            if oy < h {
+                                deinterleave(&plane[oy * w..(oy + 1) * w], ek, ok);
+                            } else {
+                                ek.fill(0.0);
+                                ok.fill(0.0);
+                            }
+                        }
+                        let (e0, e1) = e.split_at(tw);
+                        let (o0, o1) = o.split_at(tw);
+                        for a in 0..4 {
+                            match a {
+                                0 => {
+                                    ea.copy_from_slice(e0);
+                                    oa.copy_from_slice(o0);
+                                }
+                                1 => {
+                                    combine(&mut ea, e0, e1, 1.0);
+                                    combine(&mut oa, o0, o1, 1.0);
+                                }
+                                2 => {
+                                    combine(&mut ea, e0, e1, -1.0);
+                                    combine(&mut oa, o0, o1, -1.0);
+                                }
+                                _ => {
+                                    ea.iter_mut().zip(e1).for_each(|(d, &v)| *d = -v);
+                                    oa.iter_mut().zip(o1).for_each(|(d, &v)| *d = -v);
+                                }
+                            }
+                            let base = |b: usize| ((4 * a + b) * co + oc) * bt_tiles + r * tw;
+                            mdy[base(0)..][..tw].copy_from_slice(&ea);
+                            combine(&mut mdy[base(1)..][..tw], &ea, &oa, 1.0);
+                            combine(&mut mdy[base(2)..][..tw], &ea, &oa, -1.0);
+                            let row = &mut mdy[base(3)..][..tw];
+                            row.iter_mut().zip(&oa).for_each(|(d, &v)| *d = -v);
+                        }
+                    }
+                }
+                // S[ξ] += (A dY Aᵀ)[ξ] · V[ξ]ᵀ
+                for xi in 0..XI {
+                    let len = |ch: usize| ch * bt_tiles;
+                    gemm_into(
+                        &mut acc[xi * co * c..(xi + 1) * co * c],
+                        [co, c, bt_tiles],
+                        Operand::row_major(&mdy[xi * len(co)..(xi + 1) * len(co)], bt_tiles),
+                        Operand::col_major(&v[xi * len(c)..(xi + 1) * len(c)], bt_tiles),
+                        true,
+                    );
+                }
+            }
+            give_scratch(v);
+            give_scratch(mdy);
+            acc
+        })
+        .collect();
+    let mut partials = partials.into_iter();
+    let mut sum = partials.next().unwrap_or_else(|| vec![0.0; XI * co * c]);
+    for part in partials {
+        sum.iter_mut().zip(&part).for_each(|(a, b)| *a += b);
+        give_scratch(part);
+    }
+    // dW[o, i] = Gᵀ S[o, i] G: `gt` on S's columns, then on each row of the result.
+    let mut dw = vec![0f32; co * c * 9];
+    dw.par_chunks_mut(c * 9).enumerate().for_each(|(oc, out)| {
+        for (i, f) in out.chunks_exact_mut(9).enumerate() {
+            let at = |p: usize, q: usize| sum[(4 * p + q) * co * c + oc * c + i];
+            let columns: [[f32; 3]; 4] =
+                std::array::from_fn(|q| gt([at(0, q), at(1, q), at(2, q), at(3, q)]));
+            for a in 0..3 {
+                let row = gt([columns[0][a], columns[1][a], columns[2][a], columns[3][a]]);
+                f[3 * a..3 * a + 3].copy_from_slice(&row);
+            }
+        }
+    });
+    give_scratch(sum);
+    dw
 }
 
 #[cfg(test)]
@@ -378,6 +577,52 @@ mod tests {
                 let mut out = vec![f32::NAN; n * co * h * w];
                 conv3x3_blocks(&x, [n, c, h, w], &u, co, &mut out, block_rows);
                 let e = max_rel(&out, &reference);
+                assert!(
+                    e < 1e-5,
+                    "n{n} {c}->{co} {h}x{w}, {block_rows} rows a block: {e}"
+                );
+            }
+        }
+    }
+
+    /// The weight gradient equals `dW[o, i, a, b] = Σ dy[o, y, x] · x[i, y + a − 1, x + b − 1]`
+    /// in f64, for blocks of one, several and all tile rows.
+    #[test]
+    fn weight_gradient_equals_the_direct_sum() {
+        for (n, c, co, h, w) in [
+            (2, 3, 4, 7, 9),
+            (3, 2, 5, 6, 6),
+            (2, 2, 3, 1, 1),
+            (1, 4, 2, 5, 1),
+        ] {
+            let x = values(n * c * h * w, 11 + h as u32);
+            let dy = values(n * co * h * w, 13 + w as u32);
+            let mut reference = vec![0f64; co * c * 9];
+            for b in 0..n {
+                for o in 0..co {
+                    for i in 0..c {
+                        for a in 0..3 {
+                            for e in 0..3 {
+                                let mut acc = 0f64;
+                                for y in 0..h {
+                                    for xx in 0..w {
+                                        let (iy, ix) =
+                                            ((y + a).wrapping_sub(1), (xx + e).wrapping_sub(1));
+                                        if iy < h && ix < w {
+                                            acc += dy[((b * co + o) * h + y) * w + xx] as f64
+                                                * x[((b * c + i) * h + iy) * w + ix] as f64;
+                                        }
+                                    }
+                                }
+                                reference[((o * c + i) * 3 + a) * 3 + e] += acc;
+                            }
+                        }
+                    }
+                }
+            }
+            for block_rows in [1, 2, 100] {
+                let dw = weight_grad_blocks(&x, &dy, [n, c, h, w], co, block_rows);
+                let e = max_rel(&dw, &reference);
                 assert!(
                     e < 1e-5,
                     "n{n} {c}->{co} {h}x{w}, {block_rows} rows a block: {e}"
