@@ -1,8 +1,8 @@
 //! A 2D convolution on Burn's flex backend as `im2col` + GEMM (one per image, or per few images
 //! where a layer has few output pixels): the forward, and for training the input gradient and
-//! the weight gradient `dW += dY · im2col(X)ᵀ`. 3×3 stride-1 layers on large images with few
-//! channels (ResNet's layers 1 and 2 at 224²) take Winograd's F(2×2, 3×3) for the forward and
-//! the input gradient instead ([`winograd`]).
+//! the weight gradient `dW += dY · im2col(X)ᵀ`. 3×3 stride-1 layers on images of at least 14²
+//! with at most 512 channels in and out (ResNet's layers 1–3 at 224²) take Winograd's
+//! F(2×2, 3×3) for all three instead ([`winograd`]).
 //!
 //! flex (Burn 0.22) does not implement `conv2d_weight_backward`, so Burn's generic fallback runs:
 //! a convolution of `X` with `dY` whose "batch" is the input channels, one skinny GEMM per input
@@ -237,6 +237,7 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
     if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
         let u = winograd::filters(ws, co, c, false);
         winograd::conv3x3(xs, [n, c, h, w], &u, co, &mut out);
+        give_scratch(u);
         return FlexTensor::from_data(TensorData::new(out, vec![n, co, h, w]));
     }
     let per = per_group(n);
@@ -291,7 +292,7 @@ fn weight_grad(
     let yd = dy.layout().shape().dims::<4>();
     let (n, c, h, w) = (xd[0], xd[1], xd[2], xd[3]);
     let (co, k) = (weight_dims[0], weight_dims[2]);
-    if winograd::applies_to_weight_grad([c, co, h, w], k, options.stride[0], options.padding[0].0) {
+    if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
         let dw = winograd::weight_grad(xs, dys, [n, c, h, w], co);
         return FlexTensor::from_data(TensorData::new(dw, weight_dims.to_vec()));
     }
@@ -373,6 +374,7 @@ fn input_grad(
         // The same convolution of dY with the filters flipped and transposed.
         let u = winograd::filters(ws, co, c, true);
         winograd::conv3x3(dys, [n, co, h, w], &u, c, &mut dx);
+        give_scratch(u);
         return FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]));
     }
     let per = per_group(n);
@@ -461,12 +463,11 @@ pub(crate) mod tests {
             // input row inside.
             (4, 8, 8, 3, 1, 1, 2, 2),
             (3, 8, 8, 3, 1, 1, 1, 1),
-            // Winograd's layers (3×3, stride 1, at least 28² pixels): odd and even sizes, with
+            // Winograd's layers (3×3, stride 1, at least 14² pixels): odd and even sizes, with
             // one image and with several.
             (2, 3, 5, 3, 1, 1, 29, 30),
             (1, 4, 3, 3, 1, 1, 28, 28),
             (3, 2, 2, 3, 1, 1, 33, 27),
-            // Winograd's weight gradient only (at least 14², under 28²).
             (2, 6, 5, 3, 1, 1, 15, 14),
         ] {
             let x = Tensor::<4>::random([n, ci, h, w], Distribution::Default, ad);

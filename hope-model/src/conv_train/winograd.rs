@@ -13,7 +13,7 @@
 
 use rayon::prelude::*;
 
-use super::products::{gemm_into, transpose, Operand};
+use super::products::{gemm_into, Operand};
 use super::{give_scratch, take_scratch};
 
 /// Positions in a transformed 4×4 tile.
@@ -27,62 +27,25 @@ const BLOCK_VALUES: usize = 1 << 18;
 const MIN_BLOCK_TILES: usize = 64;
 
 /// Fewest pixels per image for which [`applies`] takes this path.
-const MIN_PIXELS: usize = 28 * 28;
+const MIN_PIXELS: usize = 14 * 14;
 
 /// Most input plus output channels for which [`applies`] takes this path.
-const MAX_CHANNELS: usize = 256;
+const MAX_CHANNELS: usize = 512;
 
-/// Whether a convolution is one this module computes, and one where it is faster than im2col +
-/// GEMM: a 3×3 kernel, stride 1, padding 1, on images of at least [`MIN_PIXELS`] with at most
-/// [`MAX_CHANNELS`] (the same for the forward and the input gradient).
+/// Whether a convolution is one this module computes (forward, input and weight gradient), and
+/// one where it is faster than im2col + GEMM: a 3×3 kernel, stride 1, padding 1, on images of
+/// at least [`MIN_PIXELS`] with at most [`MAX_CHANNELS`] (ResNet's layers 1–3 at 224²).
 ///
-/// Measured per layer at batch 8 on this 2-core machine (the forward here, then im2col's
-/// forward and input gradient, best of 8): 64 channels at 56² 8.7–9.8 ms against 13.8–16.2 and
-/// 10.5–11.6; 128 at 28² 8.7–9.2 against 10.9–11.3 and 10.0–10.2; but 256 at 14² 10.8–11.1
-/// against ~10, 512 at 7² ~22 against ~10 (transforming 2.4 M weights twice a step and
-/// re-packing 512 × 512 `U[ξ]` for narrow GEMMs), and 64 at 16² (the demo's 64² px) 1.0
-/// against 0.9.
+/// Measured per layer at batch 8 on this 2-core machine (best of 8–10, a host with 60 % steal
+/// time, so only each line's pair compares):
+/// - forward: 64 channels at 56² 9.8 ms against im2col's 13.5–16.1; 128 at 28² 9.8–10.2
+///   against 12.0–12.2; 256 at 14² 8.9–9.6 against 11.0–12.1; 64 at 16² (the demo's 64² px)
+///   1.1–1.6 against 1.1–1.7; but 512 at 7² 10.3 against 10.8–10.9, 2 ms of it transforming
+///   2.4 M weights (twice a step), so layer 4 stays on im2col;
+/// - weight gradient: 64 at 56² 15.8 against 23.8; 128 at 28² 16.2 against 22.4; 256 at 14²
+///   16.3–18.9 against 24.5–28.8; 512 at 7² 45.6 against 47.1.
 pub(super) fn applies([c, co, h, w]: [usize; 4], k: usize, stride: usize, padding: usize) -> bool {
     k == 3 && stride == 1 && padding == 1 && h * w >= MIN_PIXELS && c + co <= MAX_CHANNELS
-}
-
-/// Fewest pixels per image for which [`applies_to_weight_grad`] takes this path.
-const MIN_PIXELS_WEIGHT_GRAD: usize = 14 * 14;
-
-/// Most input plus output channels for which [`applies_to_weight_grad`] takes this path.
-const MAX_CHANNELS_WEIGHT_GRAD: usize = 512;
-
-/// Whether [`weight_grad`] computes a convolution's weight gradient, and is faster there than
-/// im2col + GEMM: a 3×3 kernel, stride 1, padding 1, at least [`MIN_PIXELS_WEIGHT_GRAD`], at
-/// most [`MAX_CHANNELS_WEIGHT_GRAD`]. Its GEMMs' inner dimension is the tiles, so it pays on
-/// smaller images than the forward does.
-///
-/// Measured per layer at batch 8 (best of 8, a noisy hour): 64 channels at 56² 15.8 ms against
-/// im2col's 23.8; 128 at 28² 16.2 against 22.4; 256 at 14² 18.9 and 16.3 against 24.5 and
-/// 28.8; but 512 at 7² 45.6 against 47.1, 64 at 16² 2.75 against 2.81, 128 at 8² 3.4 against
-/// 2.4.
-pub(super) fn applies_to_weight_grad(
-    [c, co, h, w]: [usize; 4],
-    k: usize,
-    stride: usize,
-    padding: usize,
-) -> bool {
-    k == 3
-        && stride == 1
-        && padding == 1
-        && h * w >= MIN_PIXELS_WEIGHT_GRAD
-        && c + co <= MAX_CHANNELS_WEIGHT_GRAD
-}
-
-/// `G g` for a column `g` of 3.
-#[inline(always)]
-fn g(g: [f32; 3]) -> [f32; 4] {
-    [
-        g[0],
-        0.5 * (g[0] + g[1] + g[2]),
-        0.5 * (g[0] - g[1] + g[2]),
-        g[2],
-    ]
 }
 
 /// `Aᵀ m` for a column `m` of 4.
@@ -91,43 +54,54 @@ fn at(m: [f32; 4]) -> [f32; 2] {
     [m[0] + m[1] + m[2], m[1] - m[2] - m[3]]
 }
 
-/// The transformed filters `U[ξ · out · in + o · in + i] = (G g_{o,i} Gᵀ)[ξ]` of the 3×3 weights
-/// `weight` (`[co, ci, 3, 3]`, row-major). With `adjoint`, those of the input gradient's
-/// convolution: `ci` outputs from `co` inputs, `g_{i,o}(a, b) = W[o, i, 2 − a, 2 − b]`.
+/// The transformed filters (a scratch buffer: return it with `give_scratch`) `U[o · 16 · in + ξ · in + i] = (G g_{o,i} Gᵀ)[ξ]` of the 3×3 weights
+/// `weight` (`[co, ci, 3, 3]`, row-major): `U[ξ]` is the `out × in` matrix at offset `ξ · in`
+/// with rows `16 · in` apart. With `adjoint`, those of the input gradient's convolution: `ci`
+/// outputs from `co` inputs, `g_{i,o}(a, b) = W[o, i, 2 − a, 2 − b]`.
 ///
-/// Filter by filter in parallel into `[out · in, 16]`, then transposed: the training step
-/// transforms every layer's weights twice (forward and input gradient), 2.4 M of them for a
-/// 512-channel layer.
+/// Output channel by output channel in parallel, each writing its own contiguous `[16, in]`
+/// block: the training step transforms every Winograd layer's weights twice (forward and input
+/// gradient); filter by filter into `[out · in, 16]` and transposed, it took longer than the
+/// convolution's GEMMs for a 512-channel layer.
 pub(super) fn filters(weight: &[f32], co: usize, ci: usize, adjoint: bool) -> Vec<f32> {
     assert_eq!(weight.len(), co * ci * 9, "3×3 weights");
-    let mut by_filter = vec![0.0; co * ci * XI];
-    by_filter
-        .par_chunks_mut(XI)
-        .enumerate()
-        .for_each(|(pair, dst)| {
-            // `pair` is `o · ci + i`, or `i · co + o` for the adjoint.
-            let (o, i) = if adjoint {
-                (pair % co, pair / co)
-            } else {
-                (pair / ci, pair % ci)
-            };
-            let f = &weight[(o * ci + i) * 9..][..9];
-            let tap = |a: usize, b: usize| {
-                if adjoint {
-                    f[(2 - a) * 3 + 2 - b]
+    let (outs, ins) = if adjoint { (ci, co) } else { (co, ci) };
+    // Every value is written; a scratch buffer saves faulting in 16 MB for 512 channels.
+    let mut u = take_scratch(outs * XI * ins);
+    u.par_chunks_mut(XI * ins).enumerate().for_each_init(
+        || (vec![0f32; 9 * ins], vec![0f32; 12 * ins]),
+        |(taps, columns), (o, block)| {
+            // taps[(3a + b) · in + i]: tap (a, b) of filter (o, i), which is W[o, i], or W[i, o]
+            // flipped for the adjoint; then every step is a pass over `in` contiguous values.
+            for i in 0..ins {
+                let f = if adjoint {
+                    &weight[(i * ci + o) * 9..][..9]
                 } else {
-                    f[a * 3 + b]
+                    &weight[(o * ci + i) * 9..][..9]
+                };
+                for (k, &v) in f.iter().enumerate() {
+                    let k = if adjoint { 8 - k } else { k };
+                    taps[k * ins + i] = v;
                 }
-            };
-            // G f (4×3): `g` on each of the filter's columns; then (G f) Gᵀ: `g` on each row.
-            let columns: [[f32; 4]; 3] =
-                std::array::from_fn(|b| g([tap(0, b), tap(1, b), tap(2, b)]));
-            for a in 0..4 {
-                let row = g([columns[0][a], columns[1][a], columns[2][a]]);
-                dst[4 * a..4 * a + 4].copy_from_slice(&row);
             }
-        });
-    transpose(&by_filter, co * ci, XI)
+            let tap = |a: usize, b: usize| &taps[(3 * a + b) * ins..][..ins];
+            // G f (4×3): G on each of the filter's columns; column b's entry a is at
+            // columns[(3a + b) · in].
+            for b in 0..3 {
+                let (t0, t1, t2) = (tap(0, b), tap(1, b), tap(2, b));
+                let row = |a: usize| 3 * a + b;
+                expand(columns, ins, [row(0), row(1), row(2), row(3)], t0, t1, t2);
+            }
+            // (G f) Gᵀ: G on each of its rows, into U[4a + b].
+            for a in 0..4 {
+                let c = |b: usize| &columns[(3 * a + b) * ins..][..ins];
+                let (c0, c1, c2) = (c(0), c(1), c(2));
+                let q = |b: usize| 4 * a + b;
+                expand(block, ins, [q(0), q(1), q(2), q(3)], c0, c1, c2);
+            }
+        },
+    );
+    u
 }
 
 /// The output `[n, co, h, w]`, written by several threads at rows no two of them share.
@@ -258,10 +232,25 @@ fn deinterleave(src: &[f32], at_even: &mut [f32], at_odd: &mut [f32]) {
     at_odd[w / 2..].fill(0.0);
 }
 
+/// `G g` for `g = (p, q, r)` on `len`-long rows: rows `at[0..4]` of `dst` become `p`,
+/// `(p + q + r) / 2`, `(p − q + r) / 2` and `r`.
+fn expand(dst: &mut [f32], len: usize, at: [usize; 4], p: &[f32], q: &[f32], r: &[f32]) {
+    dst[at[0] * len..][..len].copy_from_slice(p);
+    let row = &mut dst[at[1] * len..][..len];
+    for (((d, &p), &q), &r) in row.iter_mut().zip(p).zip(q).zip(r) {
+        *d = 0.5 * (p + q + r);
+    }
+    let row = &mut dst[at[2] * len..][..len];
+    for (((d, &p), &q), &r) in row.iter_mut().zip(p).zip(q).zip(r) {
+        *d = 0.5 * (p - q + r);
+    }
+    dst[at[3] * len..][..len].copy_from_slice(r);
+}
+
 /// `out = conv3x3(x)` with stride 1 and padding 1, `u` from [`filters`].
 ///
 /// # Shapes
-/// - `x`: `[n, c, h, w]`, `u`: `[16, co, c]` → `out`: `[n, co, h, w]` (every value written).
+/// - `x`: `[n, c, h, w]`, `u`: `[co, 16, c]` → `out`: `[n, co, h, w]` (every value written).
 pub(super) fn conv3x3(x: &[f32], [n, c, h, w]: [usize; 4], u: &[f32], co: usize, out: &mut [f32]) {
     let tw = w.div_ceil(2);
     let block_rows = (BLOCK_VALUES / (XI * (c + co) * tw))
@@ -280,7 +269,7 @@ fn conv3x3_blocks(
     block_rows: usize,
 ) {
     assert_eq!(x.len(), n * c * h * w, "input [n, c, h, w]");
-    assert_eq!(u.len(), XI * co * c, "transformed filters [16, co, c]");
+    assert_eq!(u.len(), co * XI * c, "transformed filters [co, 16, c]");
     assert_eq!(out.len(), n * co * h * w, "output [n, co, h, w]");
     let (th, tw) = (h.div_ceil(2), w.div_ceil(2));
     // Tile rows of all images, `(image, ty)` as `image · th + ty`, cut into blocks; each thread
@@ -309,7 +298,7 @@ fn conv3x3_blocks(
                 gemm_into(
                     &mut m[xi * co * bt_tiles..(xi + 1) * co * bt_tiles],
                     [co, bt_tiles, c],
-                    Operand::row_major(&u[xi * co * c..(xi + 1) * co * c], c),
+                    Operand::row_major(&u[xi * c..], XI * c),
                     Operand::row_major(&v[xi * c * bt_tiles..(xi + 1) * c * bt_tiles], bt_tiles),
                     false,
                 );
@@ -359,7 +348,7 @@ fn conv3x3_blocks(
     });
 }
 
-/// `Gᵀ s` for a column `s` of 4 (the adjoint of [`g`]).
+/// `Gᵀ s` for a column `s` of 4 (the adjoint of [`expand`]'s `G g`).
 #[inline(always)]
 fn gt(s: [f32; 4]) -> [f32; 3] {
     [
