@@ -15,6 +15,7 @@ use rayon::prelude::*;
 
 use super::products::{gemm_into, Operand};
 use super::{give_scratch, take_scratch};
+use crate::inference::winograd::{b_columns, combine, deinterleave, output_rows};
 
 /// Positions in a transformed 4×4 tile.
 const XI: usize = 16;
@@ -46,12 +47,6 @@ const MAX_CHANNELS: usize = 512;
 ///   16.3–18.9 against 24.5–28.8; 512 at 7² 45.6 against 47.1.
 pub(super) fn applies([c, co, h, w]: [usize; 4], k: usize, stride: usize, padding: usize) -> bool {
     k == 3 && stride == 1 && padding == 1 && h * w >= MIN_PIXELS && c + co <= MAX_CHANNELS
-}
-
-/// `Aᵀ m` for a column `m` of 4.
-#[inline(always)]
-fn at(m: [f32; 4]) -> [f32; 2] {
-    [m[0] + m[1] + m[2], m[1] - m[2] - m[3]]
 }
 
 /// The transformed filters (a scratch buffer: return it with `give_scratch`) `U[o · 16 · in + ξ · in + i] = (G g_{o,i} Gᵀ)[ξ]` of the 3×3 weights
@@ -128,6 +123,19 @@ impl Rows {
     }
 }
 
+/// The four `len`-long rows of `v` at `0, stride, 2·stride, 3·stride`.
+fn four_rows(v: &mut [f32], stride: usize, len: usize) -> [&mut [f32]; 4] {
+    let (r0, rest) = v.split_at_mut(stride);
+    let (r1, rest) = rest.split_at_mut(stride);
+    let (r2, rest) = rest.split_at_mut(stride);
+    [
+        &mut r0[..len],
+        &mut r1[..len],
+        &mut r2[..len],
+        &mut rest[..len],
+    ]
+}
+
 /// The input transform `V = Bᵀ d B` of whole tile rows, with its row buffers.
 ///
 /// Four zero-padded input rows are split by column parity (padded column `2t` in `even[t]`,
@@ -197,39 +205,12 @@ impl InputTransform {
                 // columns 2tx … 2tx + 3, i.e. of e0 = even[tx], o0, e1 = even[tx + 1], o1.
                 for a in 0..4 {
                     let (e, o) = self.s[2 * a * half..(2 * a + 2) * half].split_at(half);
-                    let (e0, e1, o0, o1) = (&e[..tw], &e[1..], &o[..tw], &o[1..]);
-                    let base = |b: usize| ((4 * a + b) * c + ci) * bt_tiles + r * tw;
-                    combine(&mut v[base(0)..][..tw], e0, e1, -1.0);
-                    combine(&mut v[base(1)..][..tw], o0, e1, 1.0);
-                    combine(&mut v[base(2)..][..tw], e1, o0, -1.0);
-                    combine(&mut v[base(3)..][..tw], o0, o1, -1.0);
+                    let start = ((4 * a) * c + ci) * bt_tiles + r * tw;
+                    b_columns(e, o, four_rows(&mut v[start..], c * bt_tiles, tw));
                 }
             }
         }
     }
-}
-
-/// `dst = p + sign · q`, element by element (`sign` ±1).
-#[inline(always)]
-fn combine(dst: &mut [f32], p: &[f32], q: &[f32], sign: f32) {
-    for ((d, &p), &q) in dst.iter_mut().zip(p).zip(q) {
-        *d = p + sign * q;
-    }
-}
-
-/// A row's columns `2t` into `at_even[t]` and `2t + 1` into `at_odd[t]`, each zero past the
-/// row's end.
-fn deinterleave(src: &[f32], at_even: &mut [f32], at_odd: &mut [f32]) {
-    let w = src.len();
-    let pairs = src.chunks_exact(2);
-    if let [last] = pairs.remainder() {
-        at_even[w / 2] = *last;
-    }
-    for ((e, o), pair) in at_even.iter_mut().zip(at_odd.iter_mut()).zip(pairs) {
-        (*e, *o) = (pair[0], pair[1]);
-    }
-    at_even[w.div_ceil(2)..].fill(0.0);
-    at_odd[w / 2..].fill(0.0);
 }
 
 /// `G g` for `g = (p, q, r)` on `len`-long rows: rows `at[0..4]` of `dst` become `p`,
@@ -303,43 +284,19 @@ fn conv3x3_blocks(
                     false,
                 );
             }
-            // Y = Aᵀ M A, a row of tiles at a time into two output rows: Z = Aᵀ M (2 × 4 rows
-            // over the tiles), then Y's even and odd columns from Z's rows.
+            // Y = Aᵀ M A, a row of tiles at a time into two output rows.
             for o in 0..co {
                 for r in 0..count {
                     let (image, ty) = ((first + r) / th, (first + r) % th);
-                    let mrow = |xi: usize| &m[(xi * co + o) * bt_tiles + r * tw..][..tw];
-                    let (z0, z1) = z.split_at_mut(4 * tw);
-                    for j in 0..4 {
-                        let (m0, m1, m2, m3) = (mrow(j), mrow(4 + j), mrow(8 + j), mrow(12 + j));
-                        let (a, b) = (&mut z0[j * tw..][..tw], &mut z1[j * tw..][..tw]);
-                        for (((a, &p0), &p1), &p2) in a.iter_mut().zip(m0).zip(m1).zip(m2) {
-                            *a = p0 + p1 + p2;
-                        }
-                        for (((b, &p1), &p2), &p3) in b.iter_mut().zip(m1).zip(m2).zip(m3) {
-                            *b = p1 - p2 - p3;
-                        }
-                    }
-                    for (i, zi) in [&*z0, &*z1].into_iter().enumerate() {
-                        let oy = 2 * ty + i;
-                        if oy >= h {
-                            continue;
-                        }
+                    let mrow: [&[f32]; XI] =
+                        std::array::from_fn(|xi| &m[(xi * co + o) * bt_tiles + r * tw..][..tw]);
+                    let row = |oy: usize| {
                         // SAFETY: output row (image, o, oy) belongs to tile row
                         // (image, ty = oy / 2), which is in this block only.
-                        let row = unsafe { dst.row(((image * co + o) * h + oy) * w, w) };
-                        let zr = |j: usize| &zi[j * tw..(j + 1) * tw];
-                        let (q0, q1, q2, q3) = (zr(0), zr(1), zr(2), zr(3));
-                        let (pairs, tail) = row.split_at_mut(w / 2 * 2);
-                        for (t, pair) in pairs.chunks_exact_mut(2).enumerate() {
-                            let y = at([q0[t], q1[t], q2[t], q3[t]]);
-                            (pair[0], pair[1]) = (y[0], y[1]);
-                        }
-                        if let [last] = tail {
-                            let t = w / 2;
-                            *last = at([q0[t], q1[t], q2[t], q3[t]])[0];
-                        }
-                    }
+                        unsafe { dst.row(((image * co + o) * h + oy) * w, w) }
+                    };
+                    let bottom = (2 * ty + 1 < h).then(|| row(2 * ty + 1));
+                    output_rows(mrow, &mut z, row(2 * ty), bottom);
                 }
             }
         }

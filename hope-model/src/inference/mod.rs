@@ -14,7 +14,7 @@ mod graph_unet;
 mod hopenet;
 pub(crate) mod kernels;
 mod resnet;
-mod winograd;
+pub(crate) mod winograd;
 
 pub use graph_net::GraphNetInference;
 pub use graph_unet::GraphUNetInference;

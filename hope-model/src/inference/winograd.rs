@@ -35,8 +35,85 @@ fn g(g: [f32; 3]) -> [f32; 4] {
 
 /// `Aᵀ m` for a column `m` of 4 (a transformed tile's rows, then its columns).
 #[inline(always)]
-fn at(m: [f32; 4]) -> [f32; 2] {
+pub(crate) fn at(m: [f32; 4]) -> [f32; 2] {
     [m[0] + m[1] + m[2], m[1] - m[2] - m[3]]
+}
+
+/// `dst = p + sign · q`, element by element (`sign` ±1).
+#[inline(always)]
+pub(crate) fn combine(dst: &mut [f32], p: &[f32], q: &[f32], sign: f32) {
+    for ((d, &p), &q) in dst.iter_mut().zip(p).zip(q) {
+        *d = p + sign * q;
+    }
+}
+
+/// A row's columns `2t` into `at_even[t]` and `2t + 1` into `at_odd[t]`, each zero past the
+/// row's end.
+pub(crate) fn deinterleave(src: &[f32], at_even: &mut [f32], at_odd: &mut [f32]) {
+    let w = src.len();
+    let pairs = src.chunks_exact(2);
+    if let [last] = pairs.remainder() {
+        at_even[w / 2] = *last;
+    }
+    for ((e, o), pair) in at_even.iter_mut().zip(at_odd.iter_mut()).zip(pairs) {
+        (*e, *o) = (pair[0], pair[1]);
+    }
+    at_even[w.div_ceil(2)..].fill(0.0);
+    at_odd[w / 2..].fill(0.0);
+}
+
+/// `· B` on a row of tiles: `s` is one row of `Bᵀ d` over padded columns, split into its even
+/// columns `e` and odd columns `o` (`tiles + 1` each); tile `t` reads padded columns
+/// `2t … 2t + 3`, i.e. `e[t], o[t], e[t + 1], o[t + 1]`, and its four values go to `out[b][t]`.
+/// Contiguous passes (gathering each tile's window, the transforms took longer than the GEMMs).
+pub(crate) fn b_columns(e: &[f32], o: &[f32], out: [&mut [f32]; 4]) {
+    let tiles = out[0].len();
+    let (e0, e1, o0, o1) = (&e[..tiles], &e[1..=tiles], &o[..tiles], &o[1..=tiles]);
+    let [v0, v1, v2, v3] = out;
+    combine(v0, e0, e1, -1.0);
+    combine(v1, o0, e1, 1.0);
+    combine(v2, e1, o0, -1.0);
+    combine(v3, o0, o1, -1.0);
+}
+
+/// The output transform `Aᵀ M A` of one row of tiles: `m[ξ]` the 16 rows of `M` (one value per
+/// tile), `z` scratch of `8 · tiles`; writes the two output rows `top` and, unless the image
+/// ends, `bottom` (each at most `2 · tiles` long).
+pub(crate) fn output_rows(
+    m: [&[f32]; 16],
+    z: &mut [f32],
+    top: &mut [f32],
+    bottom: Option<&mut [f32]>,
+) {
+    let tiles = m[0].len();
+    // Z = Aᵀ M: 2 × 4 rows over the tiles.
+    let (z0, z1) = z[..8 * tiles].split_at_mut(4 * tiles);
+    for j in 0..4 {
+        let (m0, m1, m2, m3) = (m[j], m[4 + j], m[8 + j], m[12 + j]);
+        let (a, b) = (&mut z0[j * tiles..][..tiles], &mut z1[j * tiles..][..tiles]);
+        for (((a, &p0), &p1), &p2) in a.iter_mut().zip(m0).zip(m1).zip(m2) {
+            *a = p0 + p1 + p2;
+        }
+        for (((b, &p1), &p2), &p3) in b.iter_mut().zip(m1).zip(m2).zip(m3) {
+            *b = p1 - p2 - p3;
+        }
+    }
+    // Y = Z A: each row's even and odd columns.
+    for (zi, row) in [(&*z0, Some(top)), (&*z1, bottom)] {
+        let Some(row) = row else { continue };
+        let zr = |j: usize| &zi[j * tiles..(j + 1) * tiles];
+        let (q0, q1, q2, q3) = (zr(0), zr(1), zr(2), zr(3));
+        let w = row.len();
+        let (pairs, tail) = row.split_at_mut(w / 2 * 2);
+        for (t, pair) in pairs.chunks_exact_mut(2).enumerate() {
+            let y = at([q0[t], q1[t], q2[t], q3[t]]);
+            (pair[0], pair[1]) = (y[0], y[1]);
+        }
+        if let [last] = tail {
+            let t = w / 2;
+            *last = at([q0[t], q1[t], q2[t], q3[t]])[0];
+        }
+    }
 }
 
 /// The transformed filters of one 3×3 convolution (stride 1, padding 1).
@@ -116,6 +193,8 @@ impl Winograd {
                     vec![0.0; pw],
                     vec![0.0; pw],
                 ];
+                // One row of `s` split by column parity.
+                let mut eo = vec![0.0f32; 2 * (tw + 1)];
                 for ty in 0..th {
                     // Bᵀ d on whole rows: rows 2ty … 2ty + 3 of the padded image.
                     let r = |k: usize| &img[(2 * ty + k) * pw..(2 * ty + k + 1) * pw];
@@ -132,11 +211,9 @@ impl Winograd {
                         let row = ty * tw..(ty + 1) * tw;
                         let (o0, o1) = (&mut o0[row.clone()], &mut o1[row.clone()]);
                         let (o2, o3) = (&mut o2[row.clone()], &mut o3[row]);
-                        for tx in 0..tw {
-                            let q = &sa[2 * tx..2 * tx + 4];
-                            let t = bt([q[0], q[1], q[2], q[3]]);
-                            (o0[tx], o1[tx], o2[tx], o3[tx]) = (t[0], t[1], t[2], t[3]);
-                        }
+                        let (e, o) = eo.split_at_mut(tw + 1);
+                        deinterleave(sa, e, o);
+                        b_columns(e, o, [o0, o1, o2, o3]);
                     }
                 }
             });
@@ -152,30 +229,17 @@ impl Winograd {
         // tiles of a row), into two output rows; then bias, residual and ReLU on whole rows.
         let mut data = ws.take(oc * h * w);
         data.par_chunks_mut(h * w).enumerate().for_each_init(
-            || [vec![0.0f32; 2 * tw], vec![0.0f32; 2 * tw]],
-            |rows, (o, out)| {
+            || vec![0.0f32; 8 * tw],
+            |z, (o, out)| {
                 let b = bias[o];
                 for ty in 0..th {
                     let mx: [&[f32]; XI] =
                         std::array::from_fn(|xi| &m[xi * oc * tiles + o * tiles + ty * tw..][..tw]);
-                    let [r0, r1] = rows;
-                    for tx in 0..tw {
-                        // Z = Aᵀ M (2×4): `at` on each column; then Y = Z A (2×2): on each row.
-                        let z: [[f32; 2]; 4] = std::array::from_fn(|j| {
-                            at([mx[j][tx], mx[4 + j][tx], mx[8 + j][tx], mx[12 + j][tx]])
-                        });
-                        let y0 = at([z[0][0], z[1][0], z[2][0], z[3][0]]);
-                        let y1 = at([z[0][1], z[1][1], z[2][1], z[3][1]]);
-                        (r0[2 * tx], r0[2 * tx + 1]) = (y0[0], y0[1]);
-                        (r1[2 * tx], r1[2 * tx + 1]) = (y1[0], y1[1]);
-                    }
-                    for (i, row) in [&*r0, &*r1].into_iter().enumerate() {
-                        let oy = 2 * ty + i;
-                        if oy >= h {
-                            break;
-                        }
+                    let (top, rest) = out[2 * ty * w..].split_at_mut(w);
+                    let bottom = (2 * ty + 1 < h).then(|| &mut rest[..w]);
+                    output_rows(mx, z, top, bottom);
+                    for oy in 2 * ty..(2 * ty + 2).min(h) {
                         let dst = &mut out[oy * w..(oy + 1) * w];
-                        dst.copy_from_slice(&row[..w]);
                         let res = residual.map(|r| &r.data[o * h * w + oy * w..][..w]);
                         bias_residual_relu(dst, b, res, relu);
                     }
