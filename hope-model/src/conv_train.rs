@@ -1,7 +1,7 @@
 //! A 2D convolution on Burn's flex backend as `im2col` + GEMM (one per image, or per few images
 //! where a layer has few output pixels): the forward, and for training the input gradient and
 //! the weight gradient `dW += dY · im2col(X)ᵀ`. 3×3 stride-1 layers on images of at least 14²
-//! with at most 512 channels in and out (ResNet's layers 1–3 at 224²) take Winograd's
+//! with at most 512 input plus output channels (ResNet's layers 1–3 at 224²) take Winograd's
 //! F(2×2, 3×3) for all three instead ([`winograd`]).
 //!
 //! flex (Burn 0.22) does not implement `conv2d_weight_backward`, so Burn's generic fallback runs:
@@ -293,6 +293,11 @@ fn weight_grad(
     let (n, c, h, w) = (xd[0], xd[1], xd[2], xd[3]);
     let (co, k) = (weight_dims[0], weight_dims[2]);
     if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
+        assert_eq!(
+            [h, w],
+            [yd[2], yd[3]],
+            "a same-size layer's output gradient"
+        );
         let dw = winograd::weight_grad(xs, dys, [n, c, h, w], co);
         return FlexTensor::from_data(TensorData::new(dw, weight_dims.to_vec()));
     }
@@ -449,10 +454,13 @@ pub(crate) mod tests {
             (1, 4, 6, 1, 2, 0, 9, 8),
             (2, 3, 5, 1, 1, 0, 5, 6),
             (1, 2, 3, 3, 1, 0, 6, 5),
-            // 20×20 outputs, three images per GEMM: groups of 4 and 3 (chunks 3 + 1 and 3) on
-            // two threads, one group of 7 (chunks 3, 3, 1) on one; five images: 3 + 2.
+            // 20×20 outputs on im2col (513 channels in and out, past Winograd's gate), three
+            // images per GEMM: groups of 4 and 3 (chunks 3 + 1 and 3) on two threads, one group
+            // of 7 (chunks 3, 3, 1) on one; five images: 3 + 2.
+            (7, 3, 510, 3, 1, 1, 20, 20),
+            (5, 3, 510, 3, 1, 1, 20, 20),
+            // The same sizes on Winograd.
             (7, 3, 4, 3, 1, 1, 20, 20),
-            (5, 3, 4, 3, 1, 1, 20, 20),
             (4, 64, 256, 1, 1, 0, 12, 12),
             (4, 256, 64, 1, 1, 0, 12, 12),
             // Strided layers with several images per GEMM.

@@ -1,7 +1,8 @@
 //! [`super`]'s 3×3 stride-1 convolutions (padding 1) by Winograd's F(2×2, 3×3), batched: the
-//! forward, and the input gradient, which for these layers is the same convolution of `dY` with
-//! the filters flipped and their channels swapped. 16 multiplies per 2×2 outputs and channel
-//! pair instead of 36, and no im2col matrix to fill or col2im to scatter.
+//! forward; the input gradient, which for these layers is the same convolution of `dY` with the
+//! filters flipped and their channels swapped; and the weight gradient ([`weight_grad`]). 16
+//! multiplies per 2×2 outputs and channel pair instead of 36, and no im2col matrix to fill or
+//! col2im to scatter.
 //!
 //! The transform is [`crate::inference::winograd`]'s: with `d` a 4×4 input tile and `g` a 3×3
 //! filter, the 2×2 output is `Aᵀ [(G g Gᵀ) ⊙ (Bᵀ d B)] A`; summed over input channels, the
@@ -15,10 +16,7 @@ use rayon::prelude::*;
 
 use super::products::{gemm_into, Operand};
 use super::{give_scratch, take_scratch};
-use crate::inference::winograd::{b_columns, combine, deinterleave, output_rows};
-
-/// Positions in a transformed 4×4 tile.
-const XI: usize = 16;
+use crate::inference::winograd::{b_columns, combine, deinterleave, output_rows, XI};
 
 /// Values of `V` and `M` together (`16 · (in + out) · tiles`) that one block aims at: 256 K
 /// values, 1 MiB, about one core's L2 cache.
@@ -30,26 +28,29 @@ const MIN_BLOCK_TILES: usize = 64;
 /// Fewest pixels per image for which [`applies`] takes this path.
 const MIN_PIXELS: usize = 14 * 14;
 
-/// Most input plus output channels for which [`applies`] takes this path.
+/// Most input plus output channels (`c + co`) for which [`applies`] takes this path.
 const MAX_CHANNELS: usize = 512;
 
 /// Whether a convolution is one this module computes (forward, input and weight gradient), and
 /// one where it is faster than im2col + GEMM: a 3×3 kernel, stride 1, padding 1, on images of
-/// at least [`MIN_PIXELS`] with at most [`MAX_CHANNELS`] (ResNet's layers 1–3 at 224²).
+/// at least [`MIN_PIXELS`] with at most [`MAX_CHANNELS`] input plus output channels (ResNet's
+/// layers 1–3 at 224²; layer 4, 512 channels at 7², is outside on both counts).
 ///
 /// Measured per layer at batch 8 on this 2-core machine (best of 8–10, a host with 60 % steal
 /// time, so only each line's pair compares):
 /// - forward: 64 channels at 56² 9.8 ms against im2col's 13.5–16.1; 128 at 28² 9.8–10.2
 ///   against 12.0–12.2; 256 at 14² 8.9–9.6 against 11.0–12.1; 64 at 16² (the demo's 64² px)
-///   1.1–1.6 against 1.1–1.7; but 512 at 7² 10.3 against 10.8–10.9, 2 ms of it transforming
-///   2.4 M weights (twice a step), so layer 4 stays on im2col;
+///   1.1–1.6 against 1.1–1.7;
 /// - weight gradient: 64 at 56² 15.8 against 23.8; 128 at 28² 16.2 against 22.4; 256 at 14²
-///   16.3–18.9 against 24.5–28.8; 512 at 7² 45.6 against 47.1.
+///   16.3–18.9 against 24.5–28.8;
+/// - layer 4 is a tie within the noise: forward 10.3 against 10.8–10.9 ms (2 ms of it
+///   transforming 2.4 M weights, twice a step), weight gradient 45.6 against 47.1.
 pub(super) fn applies([c, co, h, w]: [usize; 4], k: usize, stride: usize, padding: usize) -> bool {
     k == 3 && stride == 1 && padding == 1 && h * w >= MIN_PIXELS && c + co <= MAX_CHANNELS
 }
 
-/// The transformed filters (a scratch buffer: return it with `give_scratch`) `U[o · 16 · in + ξ · in + i] = (G g_{o,i} Gᵀ)[ξ]` of the 3×3 weights
+/// The transformed filters `U[o · 16 · in + ξ · in + i] = (G g_{o,i} Gᵀ)[ξ]` (a scratch buffer:
+/// return it with `give_scratch`) of the 3×3 weights
 /// `weight` (`[co, ci, 3, 3]`, row-major): `U[ξ]` is the `out × in` matrix at offset `ξ · in`
 /// with rows `16 · in` apart. With `adjoint`, those of the input gradient's convolution: `ci`
 /// outputs from `co` inputs, `g_{i,o}(a, b) = W[o, i, 2 − a, 2 − b]`.
@@ -100,7 +101,6 @@ pub(super) fn filters(weight: &[f32], co: usize, ci: usize, adjoint: bool) -> Ve
 }
 
 /// The output `[n, co, h, w]`, written by several threads at rows no two of them share.
-#[derive(Clone, Copy)]
 struct Rows {
     ptr: *mut f32,
     len: usize,
@@ -484,6 +484,13 @@ mod tests {
         out
     }
 
+    fn pool(threads: usize) -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    }
+
     fn values(len: usize, seed: u32) -> Vec<f32> {
         let mut s = seed.wrapping_mul(2_654_435_761).max(1);
         (0..len)
@@ -519,9 +526,11 @@ mod tests {
             let wt = values(co * c * 9, 7 + c as u32);
             let reference = direct(&x, [n, c, h, w], &wt, co);
             let u = filters(&wt, co, c, false);
-            for block_rows in [1, 2, 3, 100] {
+            // Blocks spread over two threads (several parts writing through `Rows`) and on one.
+            for (threads, block_rows) in [(2, 1), (2, 2), (1, 3), (2, 3), (2, 100)] {
                 let mut out = vec![f32::NAN; n * co * h * w];
-                conv3x3_blocks(&x, [n, c, h, w], &u, co, &mut out, block_rows);
+                pool(threads)
+                    .install(|| conv3x3_blocks(&x, [n, c, h, w], &u, co, &mut out, block_rows));
                 let e = max_rel(&out, &reference);
                 assert!(
                     e < 1e-5,
@@ -566,8 +575,10 @@ mod tests {
                     }
                 }
             }
-            for block_rows in [1, 2, 100] {
-                let dw = weight_grad_blocks(&x, &dy, [n, c, h, w], co, block_rows);
+            // Several threads' partial sums, and one.
+            for (threads, block_rows) in [(2, 1), (2, 2), (1, 2), (2, 100)] {
+                let dw = pool(threads)
+                    .install(|| weight_grad_blocks(&x, &dy, [n, c, h, w], co, block_rows));
                 let e = max_rel(&dw, &reference);
                 assert!(
                     e < 1e-5,

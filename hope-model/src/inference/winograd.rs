@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use super::kernels::{bias_residual_relu, matmul, Image, Workspace};
 
 /// Positions in a transformed tile.
-const XI: usize = 16;
+pub(crate) const XI: usize = 16;
 
 /// `Bᵀ d` for a column `d` of 4 (applied to the rows, then to the columns, of an input tile).
 #[inline(always)]
@@ -35,7 +35,7 @@ fn g(g: [f32; 3]) -> [f32; 4] {
 
 /// `Aᵀ m` for a column `m` of 4 (a transformed tile's rows, then its columns).
 #[inline(always)]
-pub(crate) fn at(m: [f32; 4]) -> [f32; 2] {
+fn at(m: [f32; 4]) -> [f32; 2] {
     [m[0] + m[1] + m[2], m[1] - m[2] - m[3]]
 }
 
