@@ -315,6 +315,89 @@ fn gt(s: [f32; 4]) -> [f32; 3] {
     ]
 }
 
+/// The output gradient's transform `A dY Aᵀ` of whole tile rows, with its row buffers: `A` on
+/// dY's two rows (`R0, R0 + R1, R0 − R1, −R1`), then on the columns of each (`E, E + O, E − O,
+/// −O` with `E`, `O` its even and odd columns), as contiguous passes. Outputs past the image's
+/// edge have zero gradient.
+struct GradTransform {
+    /// The two rows' even and odd columns (`2 · tw` each), then one row combination's.
+    e: Vec<f32>,
+    o: Vec<f32>,
+    ea: Vec<f32>,
+    oa: Vec<f32>,
+}
+
+impl GradTransform {
+    fn new(tw: usize) -> Self {
+        Self {
+            e: vec![0.0; 2 * tw],
+            o: vec![0.0; 2 * tw],
+            ea: vec![0.0; tw],
+            oa: vec![0.0; tw],
+        }
+    }
+
+    /// `(A dY Aᵀ)[ξ]` (`co × count·tw`, rows `ξ · co + o`) of tile rows `first..first + count`
+    /// of `dy` (`[n, co, h, w]`).
+    fn run(
+        &mut self,
+        dy: &[f32],
+        [_, co, h, w]: [usize; 4],
+        first: usize,
+        count: usize,
+        out: &mut [f32],
+    ) {
+        let (th, tw) = (h.div_ceil(2), w.div_ceil(2));
+        let bt_tiles = count * tw;
+        assert_eq!(out.len(), XI * co * bt_tiles, "(A dY Aᵀ) of the block");
+        let Self { e, o, ea, oa } = self;
+        for oc in 0..co {
+            for r in 0..count {
+                let (image, ty) = ((first + r) / th, (first + r) % th);
+                let plane = &dy[(image * co + oc) * h * w..][..h * w];
+                for k in 0..2 {
+                    let (ek, ok) = (&mut e[k * tw..][..tw], &mut o[k * tw..][..tw]);
+                    let oy = 2 * ty + k;
+                    if oy < h {
+                        deinterleave(&plane[oy * w..(oy + 1) * w], ek, ok);
+                    } else {
+                        ek.fill(0.0);
+                        ok.fill(0.0);
+                    }
+                }
+                let (e0, e1) = e.split_at(tw);
+                let (o0, o1) = o.split_at(tw);
+                for a in 0..4 {
+                    match a {
+                        0 => {
+                            ea.copy_from_slice(e0);
+                            oa.copy_from_slice(o0);
+                        }
+                        1 => {
+                            combine(ea, e0, e1, 1.0);
+                            combine(oa, o0, o1, 1.0);
+                        }
+                        2 => {
+                            combine(ea, e0, e1, -1.0);
+                            combine(oa, o0, o1, -1.0);
+                        }
+                        _ => {
+                            ea.iter_mut().zip(e1).for_each(|(d, &v)| *d = -v);
+                            oa.iter_mut().zip(o1).for_each(|(d, &v)| *d = -v);
+                        }
+                    }
+                    let base = |b: usize| ((4 * a + b) * co + oc) * bt_tiles + r * tw;
+                    out[base(0)..][..tw].copy_from_slice(ea);
+                    combine(&mut out[base(1)..][..tw], ea, oa, 1.0);
+                    combine(&mut out[base(2)..][..tw], ea, oa, -1.0);
+                    let row = &mut out[base(3)..][..tw];
+                    row.iter_mut().zip(oa.iter()).for_each(|(d, &v)| *d = -v);
+                }
+            }
+        }
+    }
+}
+
 /// The weight gradient of [`conv3x3`]: `dW` (`[co, c, 3, 3]`) of `y = conv3x3(x, W)` from `dy`.
 ///
 /// `y`'s tile is `Aᵀ [(G g Gᵀ) ⊙ V] A`, so `⟨dY, y⟩` summed over tiles is `⟨Gᵀ S G, g⟩` with
@@ -357,61 +440,19 @@ fn weight_grad_blocks(
             let mut v = take_scratch(XI * c * tiles);
             let mut mdy = take_scratch(XI * co * tiles);
             let mut input = InputTransform::new(tw);
-            // dY's two rows of a tile row split by column parity, then one row combination.
-            let mut e = vec![0f32; 2 * tw];
-            let mut o = vec![0f32; 2 * tw];
-            let (mut ea, mut oa) = (vec![0f32; tw], vec![0f32; tw]);
+            let mut grad = GradTransform::new(tw);
             for block in part * per_part..((part + 1) * per_part).min(blocks) {
                 let first = block * block_rows;
                 let count = block_rows.min(rows - first);
                 let bt_tiles = count * tw;
                 input.run(x, [n, c, h, w], first, count, &mut v[..XI * c * bt_tiles]);
-                // (A dY Aᵀ)[4a + b]: A on dY's rows (R0, R0 + R1, R0 − R1, −R1), then on the
-                // columns of each (E, E + O, E − O, −O).
-                for oc in 0..co {
-                    for r in 0..count {
-                        let (image, ty) = ((first + r) / th, (first + r) % th);
-                        let plane = &dy[(image * co + oc) * h * w..][..h * w];
-                        for k in 0..2 {
-                            let (ek, ok) = (&mut e[k * tw..][..tw], &mut o[k * tw..][..tw]);
-                            let oy = 2 * ty + k;
-                            if oy < h {
-                                deinterleave(&plane[oy * w..(oy + 1) * w], ek, ok);
-                            } else {
-                                ek.fill(0.0);
-                                ok.fill(0.0);
-                            }
-                        }
-                        let (e0, e1) = e.split_at(tw);
-                        let (o0, o1) = o.split_at(tw);
-                        for a in 0..4 {
-                            match a {
-                                0 => {
-                                    ea.copy_from_slice(e0);
-                                    oa.copy_from_slice(o0);
-                                }
-                                1 => {
-                                    combine(&mut ea, e0, e1, 1.0);
-                                    combine(&mut oa, o0, o1, 1.0);
-                                }
-                                2 => {
-                                    combine(&mut ea, e0, e1, -1.0);
-                                    combine(&mut oa, o0, o1, -1.0);
-                                }
-                                _ => {
-                                    ea.iter_mut().zip(e1).for_each(|(d, &v)| *d = -v);
-                                    oa.iter_mut().zip(o1).for_each(|(d, &v)| *d = -v);
-                                }
-                            }
-                            let base = |b: usize| ((4 * a + b) * co + oc) * bt_tiles + r * tw;
-                            mdy[base(0)..][..tw].copy_from_slice(&ea);
-                            combine(&mut mdy[base(1)..][..tw], &ea, &oa, 1.0);
-                            combine(&mut mdy[base(2)..][..tw], &ea, &oa, -1.0);
-                            let row = &mut mdy[base(3)..][..tw];
-                            row.iter_mut().zip(&oa).for_each(|(d, &v)| *d = -v);
-                        }
-                    }
-                }
+                grad.run(
+                    dy,
+                    [n, co, h, w],
+                    first,
+                    count,
+                    &mut mdy[..XI * co * bt_tiles],
+                );
                 // S[ξ] += (A dY Aᵀ)[ξ] · V[ξ]ᵀ
                 for xi in 0..XI {
                     let len = |ch: usize| ch * bt_tiles;
