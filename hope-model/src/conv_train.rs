@@ -131,6 +131,23 @@ fn scatter_images(src: &[f32], [images, rows, p]: [usize; 3], dst: &mut [f32]) {
     }
 }
 
+/// The sum of the threads' partial weight gradients (scratch buffers of at least `len` values,
+/// returned to the pool), added in order: the same result on every run with the same thread
+/// count.
+fn sum_in_order(partials: Vec<Vec<f32>>, len: usize) -> Vec<f32> {
+    let mut partials = partials.into_iter();
+    let mut sum = vec![0f32; len];
+    if let Some(first) = partials.next() {
+        sum.copy_from_slice(&first[..len]);
+        give_scratch(first);
+    }
+    for part in partials {
+        sum.iter_mut().zip(&part).for_each(|(a, b)| *a += b);
+        give_scratch(part);
+    }
+    sum
+}
+
 /// Whether the own flex paths are on (see [`set_own_path`]).
 pub(crate) fn own_path() -> bool {
     OWN_PATH.load(Ordering::Relaxed)
@@ -342,16 +359,7 @@ fn weight_grad(
             acc
         })
         .collect();
-    let mut partials = partials.into_iter();
-    let mut sum = vec![0f32; co * kk];
-    if let Some(first) = partials.next() {
-        sum.copy_from_slice(&first);
-        give_scratch(first);
-    }
-    for part in partials {
-        sum.iter_mut().zip(&part).for_each(|(a, b)| *a += b);
-        give_scratch(part);
-    }
+    let mut sum = sum_in_order(partials, co * kk);
     if transposed {
         sum = transpose(&sum, kk, co);
     }

@@ -1,6 +1,6 @@
 //! [`super`]'s 3×3 stride-1 convolutions (padding 1) by Winograd's F(2×2, 3×3), batched: the
 //! forward; the input gradient, which for these layers is the same convolution of `dY` with the
-//! filters flipped and their channels swapped; and the weight gradient ([`weight_grad`]). 16
+//! filters flipped and their channels swapped; and the weight gradient ([`weight_grad()`]). 16
 //! multiplies per 2×2 outputs and channel pair instead of 36, and no im2col matrix to fill or
 //! col2im to scatter.
 //!
@@ -17,6 +17,9 @@ use rayon::prelude::*;
 use super::products::{gemm_into, Operand};
 use super::{give_scratch, take_scratch};
 use crate::inference::winograd::{b_columns, combine, deinterleave, output_rows, XI};
+
+mod weight_grad;
+pub(super) use weight_grad::weight_grad;
 
 /// Values of `V` and `M` together (`16 · (in + out) · tiles`) that one block aims at: 256 K
 /// values, 1 MiB, about one core's L2 cache.
@@ -233,11 +236,46 @@ fn expand(dst: &mut [f32], len: usize, at: [usize; 4], p: &[f32], q: &[f32], r: 
 /// # Shapes
 /// - `x`: `[n, c, h, w]`, `u`: `[co, 16, c]` → `out`: `[n, co, h, w]` (every value written).
 pub(super) fn conv3x3(x: &[f32], [n, c, h, w]: [usize; 4], u: &[f32], co: usize, out: &mut [f32]) {
+    conv3x3_blocks(x, [n, c, h, w], u, co, out, block_rows(c + co, w));
+}
+
+/// Tile rows per block for `channels` (input plus output) and images `w` wide: about
+/// [`BLOCK_VALUES`] of `V` and `M`, at least [`MIN_BLOCK_TILES`] tiles.
+fn block_rows(channels: usize, w: usize) -> usize {
     let tw = w.div_ceil(2);
-    let block_rows = (BLOCK_VALUES / (XI * (c + co) * tw))
+    (BLOCK_VALUES / (XI * channels * tw))
         .max(MIN_BLOCK_TILES.div_ceil(tw))
-        .max(1);
-    conv3x3_blocks(x, [n, c, h, w], u, co, out, block_rows);
+        .max(1)
+}
+
+/// The tile rows of all images (`image · th + ty`), cut into blocks of `block_rows`; each of
+/// `parts` threads takes a contiguous run of blocks.
+struct TileBlocks {
+    rows: usize,
+    block_rows: usize,
+    blocks: usize,
+    parts: usize,
+}
+
+impl TileBlocks {
+    fn new(rows: usize, block_rows: usize) -> Self {
+        let blocks = rows.div_ceil(block_rows);
+        Self {
+            rows,
+            block_rows,
+            blocks,
+            parts: rayon::current_num_threads().clamp(1, blocks.max(1)),
+        }
+    }
+
+    /// Part `part`'s blocks as (first tile row, tile rows).
+    fn of(&self, part: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let per_part = self.blocks.div_ceil(self.parts);
+        (part * per_part..((part + 1) * per_part).min(self.blocks)).map(|block| {
+            let first = block * self.block_rows;
+            (first, self.block_rows.min(self.rows - first))
+        })
+    }
 }
 
 /// [`conv3x3`] in blocks of `block_rows` tile rows (tests choose small ones).
@@ -253,25 +291,18 @@ fn conv3x3_blocks(
     assert_eq!(u.len(), co * XI * c, "transformed filters [co, 16, c]");
     assert_eq!(out.len(), n * co * h * w, "output [n, co, h, w]");
     let (th, tw) = (h.div_ceil(2), w.div_ceil(2));
-    // Tile rows of all images, `(image, ty)` as `image · th + ty`, cut into blocks; each thread
-    // takes a contiguous run of blocks.
-    let rows = n * th;
-    let blocks = rows.div_ceil(block_rows);
-    let parts = rayon::current_num_threads().clamp(1, blocks.max(1));
-    let per_part = blocks.div_ceil(parts);
+    let tile_blocks = TileBlocks::new(n * th, block_rows);
     let dst = Rows {
         ptr: out.as_mut_ptr(),
         len: out.len(),
     };
-    (0..parts).into_par_iter().for_each(|part| {
+    (0..tile_blocks.parts).into_par_iter().for_each(|part| {
         let tiles = block_rows * tw;
         let mut v = take_scratch(XI * c * tiles);
         let mut m = take_scratch(XI * co * tiles);
         let mut input = InputTransform::new(tw);
         let mut z = vec![0f32; 8 * tw];
-        for block in part * per_part..((part + 1) * per_part).min(blocks) {
-            let first = block * block_rows;
-            let count = block_rows.min(rows - first);
+        for (first, count) in tile_blocks.of(part) {
             let bt_tiles = count * tw;
             input.run(x, [n, c, h, w], first, count, &mut v[..XI * c * bt_tiles]);
             // M[ξ] = U[ξ] · V[ξ].
@@ -305,196 +336,8 @@ fn conv3x3_blocks(
     });
 }
 
-/// `Gᵀ s` for a column `s` of 4 (the adjoint of [`expand`]'s `G g`).
-#[inline(always)]
-fn gt(s: [f32; 4]) -> [f32; 3] {
-    [
-        s[0] + 0.5 * (s[1] + s[2]),
-        0.5 * (s[1] - s[2]),
-        0.5 * (s[1] + s[2]) + s[3],
-    ]
-}
-
-/// The output gradient's transform `A dY Aᵀ` of whole tile rows, with its row buffers: `A` on
-/// dY's two rows (`R0, R0 + R1, R0 − R1, −R1`), then on the columns of each (`E, E + O, E − O,
-/// −O` with `E`, `O` its even and odd columns), as contiguous passes. Outputs past the image's
-/// edge have zero gradient.
-struct GradTransform {
-    /// The two rows' even and odd columns (`2 · tw` each), then one row combination's.
-    e: Vec<f32>,
-    o: Vec<f32>,
-    ea: Vec<f32>,
-    oa: Vec<f32>,
-}
-
-impl GradTransform {
-    fn new(tw: usize) -> Self {
-        Self {
-            e: vec![0.0; 2 * tw],
-            o: vec![0.0; 2 * tw],
-            ea: vec![0.0; tw],
-            oa: vec![0.0; tw],
-        }
-    }
-
-    /// `(A dY Aᵀ)[ξ]` (`co × count·tw`, rows `ξ · co + o`) of tile rows `first..first + count`
-    /// of `dy` (`[n, co, h, w]`).
-    fn run(
-        &mut self,
-        dy: &[f32],
-        [_, co, h, w]: [usize; 4],
-        first: usize,
-        count: usize,
-        out: &mut [f32],
-    ) {
-        let (th, tw) = (h.div_ceil(2), w.div_ceil(2));
-        let bt_tiles = count * tw;
-        assert_eq!(out.len(), XI * co * bt_tiles, "(A dY Aᵀ) of the block");
-        let Self { e, o, ea, oa } = self;
-        for oc in 0..co {
-            for r in 0..count {
-                let (image, ty) = ((first + r) / th, (first + r) % th);
-                let plane = &dy[(image * co + oc) * h * w..][..h * w];
-                for k in 0..2 {
-                    let (ek, ok) = (&mut e[k * tw..][..tw], &mut o[k * tw..][..tw]);
-                    let oy = 2 * ty + k;
-                    if oy < h {
-                        deinterleave(&plane[oy * w..(oy + 1) * w], ek, ok);
-                    } else {
-                        ek.fill(0.0);
-                        ok.fill(0.0);
-                    }
-                }
-                let (e0, e1) = e.split_at(tw);
-                let (o0, o1) = o.split_at(tw);
-                for a in 0..4 {
-                    match a {
-                        0 => {
-                            ea.copy_from_slice(e0);
-                            oa.copy_from_slice(o0);
-                        }
-                        1 => {
-                            combine(ea, e0, e1, 1.0);
-                            combine(oa, o0, o1, 1.0);
-                        }
-                        2 => {
-                            combine(ea, e0, e1, -1.0);
-                            combine(oa, o0, o1, -1.0);
-                        }
-                        _ => {
-                            ea.iter_mut().zip(e1).for_each(|(d, &v)| *d = -v);
-                            oa.iter_mut().zip(o1).for_each(|(d, &v)| *d = -v);
-                        }
-                    }
-                    let base = |b: usize| ((4 * a + b) * co + oc) * bt_tiles + r * tw;
-                    out[base(0)..][..tw].copy_from_slice(ea);
-                    combine(&mut out[base(1)..][..tw], ea, oa, 1.0);
-                    combine(&mut out[base(2)..][..tw], ea, oa, -1.0);
-                    let row = &mut out[base(3)..][..tw];
-                    row.iter_mut().zip(oa.iter()).for_each(|(d, &v)| *d = -v);
-                }
-            }
-        }
-    }
-}
-
-/// The weight gradient of [`conv3x3`]: `dW` (`[co, c, 3, 3]`) of `y = conv3x3(x, W)` from `dy`.
-///
-/// `y`'s tile is `Aᵀ [(G g Gᵀ) ⊙ V] A`, so `⟨dY, y⟩` summed over tiles is `⟨Gᵀ S G, g⟩` with
-/// `S = Σ_tiles (A dY Aᵀ) ⊙ V`: per tile position 16 GEMMs `S[ξ] (co × c) += (A dY Aᵀ)[ξ]
-/// (co × tiles) · V[ξ]ᵀ (tiles × c)`, whose inner dimension is the tiles (long), then
-/// `Gᵀ S G` per filter. Output tiles past the image's edge have zero gradient there.
-///
-/// # Shapes
-/// - `x`: `[n, c, h, w]`, `dy`: `[n, co, h, w]` → `[co, c, 3, 3]`
-pub(super) fn weight_grad(x: &[f32], dy: &[f32], [n, c, h, w]: [usize; 4], co: usize) -> Vec<f32> {
-    let tw = w.div_ceil(2);
-    let block_rows = (BLOCK_VALUES / (XI * (c + co) * tw))
-        .max(MIN_BLOCK_TILES.div_ceil(tw))
-        .max(1);
-    weight_grad_blocks(x, dy, [n, c, h, w], co, block_rows)
-}
-
-/// [`weight_grad`] in blocks of `block_rows` tile rows; each thread sums its own blocks, and the
-/// threads' sums are added in order (the same result on every run with the same thread count).
-fn weight_grad_blocks(
-    x: &[f32],
-    dy: &[f32],
-    [n, c, h, w]: [usize; 4],
-    co: usize,
-    block_rows: usize,
-) -> Vec<f32> {
-    assert_eq!(x.len(), n * c * h * w, "input [n, c, h, w]");
-    assert_eq!(dy.len(), n * co * h * w, "output gradient [n, co, h, w]");
-    let (th, tw) = (h.div_ceil(2), w.div_ceil(2));
-    let rows = n * th;
-    let blocks = rows.div_ceil(block_rows);
-    let parts = rayon::current_num_threads().clamp(1, blocks.max(1));
-    let per_part = blocks.div_ceil(parts);
-    let partials: Vec<Vec<f32>> = (0..parts)
-        .into_par_iter()
-        .map(|part| {
-            let tiles = block_rows * tw;
-            let mut acc = take_scratch(XI * co * c);
-            acc.fill(0.0);
-            let mut v = take_scratch(XI * c * tiles);
-            let mut mdy = take_scratch(XI * co * tiles);
-            let mut input = InputTransform::new(tw);
-            let mut grad = GradTransform::new(tw);
-            for block in part * per_part..((part + 1) * per_part).min(blocks) {
-                let first = block * block_rows;
-                let count = block_rows.min(rows - first);
-                let bt_tiles = count * tw;
-                input.run(x, [n, c, h, w], first, count, &mut v[..XI * c * bt_tiles]);
-                grad.run(
-                    dy,
-                    [n, co, h, w],
-                    first,
-                    count,
-                    &mut mdy[..XI * co * bt_tiles],
-                );
-                // S[ξ] += (A dY Aᵀ)[ξ] · V[ξ]ᵀ
-                for xi in 0..XI {
-                    let len = |ch: usize| ch * bt_tiles;
-                    gemm_into(
-                        &mut acc[xi * co * c..(xi + 1) * co * c],
-                        [co, c, bt_tiles],
-                        Operand::row_major(&mdy[xi * len(co)..(xi + 1) * len(co)], bt_tiles),
-                        Operand::col_major(&v[xi * len(c)..(xi + 1) * len(c)], bt_tiles),
-                        true,
-                    );
-                }
-            }
-            give_scratch(v);
-            give_scratch(mdy);
-            acc
-        })
-        .collect();
-    let mut partials = partials.into_iter();
-    let mut sum = partials.next().unwrap_or_else(|| vec![0.0; XI * co * c]);
-    for part in partials {
-        sum.iter_mut().zip(&part).for_each(|(a, b)| *a += b);
-        give_scratch(part);
-    }
-    // dW[o, i] = Gᵀ S[o, i] G: `gt` on S's columns, then on each row of the result.
-    let mut dw = vec![0f32; co * c * 9];
-    dw.par_chunks_mut(c * 9).enumerate().for_each(|(oc, out)| {
-        for (i, f) in out.chunks_exact_mut(9).enumerate() {
-            let at = |p: usize, q: usize| sum[(4 * p + q) * co * c + oc * c + i];
-            let columns: [[f32; 3]; 4] =
-                std::array::from_fn(|q| gt([at(0, q), at(1, q), at(2, q), at(3, q)]));
-            for a in 0..3 {
-                let row = gt([columns[0][a], columns[1][a], columns[2][a], columns[3][a]]);
-                f[3 * a..3 * a + 3].copy_from_slice(&row);
-            }
-        }
-    });
-    give_scratch(sum);
-    dw
-}
-
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     /// A direct 3×3 convolution (stride 1, padding 1) in f64.
@@ -525,14 +368,14 @@ mod tests {
         out
     }
 
-    fn pool(threads: usize) -> rayon::ThreadPool {
+    pub(super) fn pool(threads: usize) -> rayon::ThreadPool {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap()
     }
 
-    fn values(len: usize, seed: u32) -> Vec<f32> {
+    pub(super) fn values(len: usize, seed: u32) -> Vec<f32> {
         let mut s = seed.wrapping_mul(2_654_435_761).max(1);
         (0..len)
             .map(|_| {
@@ -544,7 +387,7 @@ mod tests {
             .collect()
     }
 
-    fn max_rel(a: &[f32], b: &[f64]) -> f64 {
+    pub(super) fn max_rel(a: &[f32], b: &[f64]) -> f64 {
         let scale = b.iter().fold(0f64, |m, v| m.max(v.abs())).max(1e-30);
         a.iter()
             .zip(b)
@@ -573,54 +416,6 @@ mod tests {
                 pool(threads)
                     .install(|| conv3x3_blocks(&x, [n, c, h, w], &u, co, &mut out, block_rows));
                 let e = max_rel(&out, &reference);
-                assert!(
-                    e < 1e-5,
-                    "n{n} {c}->{co} {h}x{w}, {block_rows} rows a block: {e}"
-                );
-            }
-        }
-    }
-
-    /// The weight gradient equals `dW[o, i, a, b] = Σ dy[o, y, x] · x[i, y + a − 1, x + b − 1]`
-    /// in f64, for blocks of one, several and all tile rows.
-    #[test]
-    fn weight_gradient_equals_the_direct_sum() {
-        for (n, c, co, h, w) in [
-            (2, 3, 4, 7, 9),
-            (3, 2, 5, 6, 6),
-            (2, 2, 3, 1, 1),
-            (1, 4, 2, 5, 1),
-        ] {
-            let x = values(n * c * h * w, 11 + h as u32);
-            let dy = values(n * co * h * w, 13 + w as u32);
-            let mut reference = vec![0f64; co * c * 9];
-            for b in 0..n {
-                for o in 0..co {
-                    for i in 0..c {
-                        for a in 0..3 {
-                            for e in 0..3 {
-                                let mut acc = 0f64;
-                                for y in 0..h {
-                                    for xx in 0..w {
-                                        let (iy, ix) =
-                                            ((y + a).wrapping_sub(1), (xx + e).wrapping_sub(1));
-                                        if iy < h && ix < w {
-                                            acc += dy[((b * co + o) * h + y) * w + xx] as f64
-                                                * x[((b * c + i) * h + iy) * w + ix] as f64;
-                                        }
-                                    }
-                                }
-                                reference[((o * c + i) * 3 + a) * 3 + e] += acc;
-                            }
-                        }
-                    }
-                }
-            }
-            // Several threads' partial sums, and one.
-            for (threads, block_rows) in [(2, 1), (2, 2), (1, 2), (2, 100)] {
-                let dw = pool(threads)
-                    .install(|| weight_grad_blocks(&x, &dy, [n, c, h, w], co, block_rows));
-                let e = max_rel(&dw, &reference);
                 assert!(
                     e < 1e-5,
                     "n{n} {c}->{co} {h}x{w}, {block_rows} rows a block: {e}"
