@@ -26,13 +26,13 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
-use crate::inference::kernels::Workspace;
+use crate::inference::kernels::{gemm_into, Operand, Workspace};
 
 mod im2col;
 mod products;
 mod winograd;
 use im2col::Im2col;
-use products::{gemm_into, transpose, Operand};
+use products::transpose;
 
 /// Whether [`conv2d`] takes its own path on flex (the default), or is Burn's `conv2d` everywhere
 /// (for comparisons: `benches/model.rs` times both in one run).

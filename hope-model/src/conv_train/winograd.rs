@@ -14,7 +14,7 @@
 
 use rayon::prelude::*;
 
-use super::products::{gemm_into, Operand};
+use crate::inference::kernels::{gemm_into, Operand};
 use super::{give_scratch, take_scratch};
 use crate::inference::winograd::{b_columns, combine, deinterleave, output_rows, XI};
 

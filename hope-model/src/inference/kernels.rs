@@ -127,34 +127,97 @@ pub(crate) fn matmul(
     } else {
         gemm::Parallelism::None
     };
+    let (a, b) = (dense(a, m, k), dense(b, k, n));
     // SAFETY: the assert above keeps the `m × n` values gemm writes (rows `n` apart) inside
-    // `c`, and `gemm_raw` checks `a` and `b`; `c` does not alias them (it is borrowed mutably).
-    unsafe { gemm_raw(a, b, c.as_mut_ptr(), n, m, k, n, parallelism) }
+    // `c`, and `gemm_at` checks `a` and `b`; `c` does not alias them (it is borrowed mutably).
+    unsafe { gemm_at(c.as_mut_ptr(), n, [m, n, k], a, b, false, parallelism) }
 }
 
-/// `c = a · b` for row-major `a` (`m × k`) and `b` (`k × n`), into `c` whose rows are `ldc`
-/// values apart: what [`matmul`] and [`ColumnBlock::matmul`] share.
+/// A GEMM operand: `data[i·row + j·col]` is element `(i, j)`.
+#[derive(Clone, Copy)]
+pub(crate) struct Operand<'a> {
+    data: &'a [f32],
+    row: usize,
+    col: usize,
+}
+
+impl<'a> Operand<'a> {
+    /// A row-major matrix with rows `stride` values apart.
+    pub(crate) fn row_major(data: &'a [f32], stride: usize) -> Self {
+        Self {
+            data,
+            row: stride,
+            col: 1,
+        }
+    }
+
+    /// A column-major matrix (a row-major one read as its transpose), columns `stride` apart.
+    pub(crate) fn col_major(data: &'a [f32], stride: usize) -> Self {
+        Self {
+            data,
+            row: 1,
+            col: stride,
+        }
+    }
+
+    /// Whether every element of an `rows × cols` matrix lies in `data`.
+    fn covers(&self, rows: usize, cols: usize) -> bool {
+        rows == 0 || cols == 0 || (rows - 1) * self.row + (cols - 1) * self.col < self.data.len()
+    }
+}
+
+/// A dense row-major `rows × cols` operand, checked to be exactly that size.
+fn dense(data: &[f32], rows: usize, cols: usize) -> Operand<'_> {
+    assert_eq!(data.len(), rows * cols, "gemm operand of the wrong size");
+    Operand::row_major(data, cols)
+}
+
+/// `dst = lhs · rhs` (or `dst += lhs · rhs` when `accumulate`) on this thread, `dst` row-major
+/// `m × n`, `lhs` `m × k`, `rhs` `k × n`.
+pub(crate) fn gemm_into(
+    dst: &mut [f32],
+    [m, n, k]: [usize; 3],
+    lhs: Operand,
+    rhs: Operand,
+    accumulate: bool,
+) {
+    assert!(dst.len() >= m * n, "gemm output of the wrong size");
+    // SAFETY: the assert keeps every element gemm writes (dst at i·n + j) in bounds, and
+    // `gemm_at` checks the operands; dst is borrowed mutably, so it aliases neither.
+    unsafe {
+        gemm_at(
+            dst.as_mut_ptr(),
+            n,
+            [m, n, k],
+            lhs,
+            rhs,
+            accumulate,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
+/// `c = lhs · rhs` (or `c += …` when `accumulate`) into `c`, whose rows are `ldc` values
+/// apart: the one gemm call that [`matmul`], [`gemm_into`] and [`ColumnBlock::matmul`] share.
 ///
 /// # Safety
-/// `a` and `b` must hold `m · k` and `k · n` values; `c + i·ldc + j` must be valid for writes
-/// for i < m, j < n, not alias `a` or `b`, and not be accessed by anything else meanwhile.
-#[allow(clippy::too_many_arguments)]
-unsafe fn gemm_raw(
-    a: &[f32],
-    b: &[f32],
+/// `c + i·ldc + j` must be valid for writes for i < m, j < n, not alias `lhs` or `rhs`, and not
+/// be accessed by anything else meanwhile.
+unsafe fn gemm_at(
     c: *mut f32,
     ldc: usize,
-    m: usize,
-    k: usize,
-    n: usize,
+    [m, n, k]: [usize; 3],
+    lhs: Operand,
+    rhs: Operand,
+    accumulate: bool,
     parallelism: gemm::Parallelism,
 ) {
     assert!(
-        a.len() == m * k && b.len() == k * n,
+        lhs.covers(m, k) && rhs.covers(k, n),
         "gemm operands of the wrong size"
     );
-    // SAFETY: `a` is read at `i·k + p` and `b` at `p·n + j` (in bounds by the caller's
-    // contract), `c` written at `i·ldc + j` as the caller guarantees.
+    // SAFETY: `lhs` is read at `i·row + p·col` and `rhs` at `p·row + j·col`, in bounds (the
+    // assert); `c` is written at `i·ldc + j` as the caller guarantees.
     unsafe {
         gemm::gemm(
             m,
@@ -163,14 +226,14 @@ unsafe fn gemm_raw(
             c,
             1,
             ldc as isize,
-            false,
-            a.as_ptr(),
-            1,
-            k as isize,
-            b.as_ptr(),
-            1,
-            n as isize,
-            0.0,
+            accumulate,
+            lhs.data.as_ptr(),
+            lhs.col as isize,
+            lhs.row as isize,
+            rhs.data.as_ptr(),
+            rhs.col as isize,
+            rhs.row as isize,
+            if accumulate { 1.0 } else { 0.0 },
             1.0,
             false,
             false,
@@ -264,17 +327,17 @@ impl ColumnBlock<'_> {
         let (m, n, w) = (self.blocks.m, self.blocks.n, self.width);
         // SAFETY: the output is written at `ptr + i·n + start + j` for i < m, j < width, inside
         // the `m × n` buffer (`start + width ≤ n`) and in this block's columns only, which no
-        // other block covers; `a` and `b` are checked by `gemm_raw` and cannot alias the
+        // other block covers; `a` and `b` are checked by `gemm_at` and cannot alias the
         // output, which `ColumnBlocks` borrows mutably.
+        let (a, b) = (dense(a, m, k), dense(b, k, w));
         unsafe {
-            gemm_raw(
-                a,
-                b,
+            gemm_at(
                 self.blocks.ptr.add(self.start),
                 n,
-                m,
-                k,
-                w,
+                [m, w, k],
+                a,
+                b,
+                false,
                 gemm::Parallelism::None,
             );
         }

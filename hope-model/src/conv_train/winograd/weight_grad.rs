@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 
-use super::super::products::{gemm_into, Operand};
+use crate::inference::kernels::{gemm_into, Operand};
 use super::super::{give_scratch, sum_in_order, take_scratch};
 use super::{block_rows, InputTransform, TileBlocks};
 use crate::inference::winograd::{combine, deinterleave, XI};
