@@ -24,9 +24,8 @@ use burn::tensor::ops::ConvOptions;
 use burn::tensor::DType;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Mutex;
 
-use crate::inference::kernels::{gemm_into, Operand, Workspace};
+use crate::inference::kernels::{gemm_into, give_scratch, take_scratch, Operand};
 
 mod im2col;
 mod products;
@@ -42,28 +41,6 @@ static OWN_PATH: AtomicBool = AtomicBool::new(true);
 /// [`crate::max_pool_train`] on or off for the whole process.
 pub fn set_own_path(enabled: bool) {
     OWN_PATH.store(enabled, Ordering::Relaxed);
-}
-
-/// Scratch buffers (im2col matrices, weight-gradient partial sums) kept from call to call, one
-/// per thread at a time: fresh ones, megabytes per layer at 224², fault in every 4 KiB page on
-/// every call (page faults and page clearing were ~7 % of a training step's profile).
-static SCRATCH: Mutex<Workspace> = Mutex::new(Workspace::new());
-
-/// A scratch buffer of `len` values, holding whatever it held before.
-fn take_scratch(len: usize) -> Vec<f32> {
-    // A poisoned lock only means another call panicked; the buffers are still usable.
-    SCRATCH.lock().unwrap_or_else(|e| e.into_inner()).take(len)
-}
-
-/// Returns a buffer from [`take_scratch`] (an empty one, from [`wide_scratch`], is dropped).
-fn give_scratch(buffer: Vec<f32>) {
-    if buffer.capacity() == 0 {
-        return;
-    }
-    SCRATCH
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .give_buffer(buffer);
 }
 
 /// Images per group when `n` images are spread over rayon's threads in contiguous groups.

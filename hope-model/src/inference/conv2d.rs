@@ -372,6 +372,8 @@ mod tests {
         }
     }
 
+    /// Both schedules ([`Winograd::forward`] splits large images by tile rows, small ones by
+    /// output channels) on 1 and 2 threads, at every size parity.
     #[test]
     fn winograd_equals_burn_on_every_size_parity() {
         let dev = Device::flex();
@@ -385,6 +387,8 @@ mod tests {
             (5, 8),
             (7, 7),
             (8, 5),
+            (24, 23),
+            (33, 31),
         ] {
             let (cin, cout) = (3, 5);
             let conv = Conv2dConfig::new([cin, cout], [3, 3])
@@ -396,19 +400,26 @@ mod tests {
             let (r, rt) = image(cout, h, w, &dev);
             let mut ws = Workspace::default();
             let winograd = layer.winograd.as_ref().unwrap();
+            let plain = values(conv.forward(xt.clone()));
+            let fused = values(burn::tensor::activation::relu(conv.forward(xt) + rt));
             // Without residual and ReLU, then with both; twice, reusing the workspace.
-            for _ in 0..2 {
-                let want = values(conv.forward(xt.clone()));
-                let got = winograd.forward(&x, &layer.bias, None, false, &mut ws);
+            for threads in [1, 2, 1, 2] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let got = pool.install(|| winograd.forward(&x, &layer.bias, None, false, &mut ws));
                 assert_eq!((got.c, got.h, got.w), (cout, h, w));
-                let err = max_err(&got.data, &want);
-                assert!(err < 1e-4, "{h}×{w}: {err}");
-                let want = values(burn::tensor::activation::relu(
-                    conv.forward(xt.clone()) + rt.clone(),
-                ));
-                let got = winograd.forward(&x, &layer.bias, Some(&r), true, &mut ws);
-                let err = max_err(&got.data, &want);
-                assert!(err < 1e-4, "{h}×{w} with residual: {err}");
+                let err = max_err(&got.data, &plain);
+                assert!(err < 1e-4, "{h}×{w} on {threads} threads: {err}");
+                ws.give(got);
+                let got =
+                    pool.install(|| winograd.forward(&x, &layer.bias, Some(&r), true, &mut ws));
+                let err = max_err(&got.data, &fused);
+                assert!(
+                    err < 1e-4,
+                    "{h}×{w} with residual on {threads} threads: {err}"
+                );
                 ws.give(got);
             }
         }

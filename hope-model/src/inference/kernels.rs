@@ -2,6 +2,8 @@
 //! channels-first [`Image`], the [`Workspace`] of reused buffers, the row-major GEMM and the
 //! bias/residual/ReLU epilogue. Both import from here, so neither imports the other.
 
+use std::sync::Mutex;
+
 /// Products smaller than this many multiply-adds run on one thread.
 const PARALLEL_MACS: usize = 1 << 20;
 
@@ -55,6 +57,28 @@ impl Workspace {
     pub fn give_buffer(&mut self, buffer: Vec<f32>) {
         self.free.push(buffer);
     }
+}
+
+/// Scratch buffers (the training step's im2col matrices and weight-gradient partial sums, the
+/// Winograd blocks' `V` and `M`) kept from call to call, one per thread at a time: fresh ones, megabytes per layer at 224², fault in every 4 KiB page on
+/// every call (page faults and page clearing were ~7 % of a training step's profile).
+static SCRATCH: Mutex<Workspace> = Mutex::new(Workspace::new());
+
+/// A scratch buffer of `len` values, holding whatever it held before.
+pub(crate) fn take_scratch(len: usize) -> Vec<f32> {
+    // A poisoned lock only means another call panicked; the buffers are still usable.
+    SCRATCH.lock().unwrap_or_else(|e| e.into_inner()).take(len)
+}
+
+/// Returns a buffer from [`take_scratch`] (an empty one is dropped).
+pub(crate) fn give_scratch(buffer: Vec<f32>) {
+    if buffer.capacity() == 0 {
+        return;
+    }
+    SCRATCH
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .give_buffer(buffer);
 }
 
 /// An image's (`[c, h, w]`) columns split by phase for a column stride `s`, laid out

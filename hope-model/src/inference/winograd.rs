@@ -11,27 +11,20 @@
 
 use rayon::prelude::*;
 
-use super::kernels::{bias_residual_relu, matmul, Image, Workspace};
+use super::kernels::{bias_residual_relu, gemm_into, give_scratch, take_scratch};
+use super::kernels::{Image, Operand, Workspace};
+
+mod blocks;
+#[cfg(test)]
+pub(crate) use blocks::tests;
+pub(crate) use blocks::{block_rows, conv3x3, conv3x3_then, InputTransform, TileBlocks};
 
 /// Positions in a transformed tile.
 pub(crate) const XI: usize = 16;
 
-/// `Bᵀ d` for a column `d` of 4 (applied to the rows, then to the columns, of an input tile).
-#[inline(always)]
-fn bt(d: [f32; 4]) -> [f32; 4] {
-    [d[0] - d[2], d[1] + d[2], d[2] - d[1], d[1] - d[3]]
-}
-
-/// `G g` for a column `g` of 3 (the filter's rows, then its columns).
-#[inline(always)]
-fn g(g: [f32; 3]) -> [f32; 4] {
-    [
-        g[0],
-        0.5 * (g[0] + g[1] + g[2]),
-        0.5 * (g[0] - g[1] + g[2]),
-        g[2],
-    ]
-}
+/// Tiles per thread below which the engine's layers split by output channels
+/// ([`Winograd::by_channels`]) rather than by tile rows.
+const MIN_TILES_PER_THREAD: usize = 128;
 
 /// `Aᵀ m` for a column `m` of 4 (a transformed tile's rows, then its columns).
 #[inline(always)]
@@ -116,40 +109,107 @@ pub(crate) fn output_rows(
     }
 }
 
+/// Writes into `u` (`[out, 16, in]`, every value) the transformed filters
+/// `U[o · 16 · in + ξ · in + i] = (G g_{o,i} Gᵀ)[ξ]` of the 3×3 weights `weight`
+/// (`[co, ci, 3, 3]`, row-major): `U[ξ]` is the `out × in` matrix at offset `ξ · in` with rows
+/// `16 · in` apart. With `adjoint`, those of the input gradient's convolution: `ci`
+/// outputs from `co` inputs, `g_{i,o}(a, b) = W[o, i, 2 − a, 2 − b]`.
+///
+/// Output channel by output channel in parallel, each writing its own contiguous `[16, in]`
+/// block: the training step transforms every Winograd layer's weights twice (forward and input
+/// gradient); filter by filter into `[out · in, 16]` and transposed, it took longer than the
+/// convolution's GEMMs for a 512-channel layer.
+pub(crate) fn filters_into(weight: &[f32], co: usize, ci: usize, adjoint: bool, u: &mut [f32]) {
+    assert_eq!(weight.len(), co * ci * 9, "3×3 weights");
+    let (outs, ins) = if adjoint { (ci, co) } else { (co, ci) };
+    assert_eq!(
+        u.len(),
+        outs * XI * ins,
+        "transformed filters [out, 16, in]"
+    );
+    u.par_chunks_mut(XI * ins).enumerate().for_each_init(
+        || (vec![0f32; 9 * ins], vec![0f32; 12 * ins]),
+        |(taps, columns), (o, block)| {
+            // taps[(3a + b) · in + i]: tap (a, b) of filter (o, i), which is W[o, i], or W[i, o]
+            // flipped for the adjoint; then every step is a pass over `in` contiguous values.
+            for i in 0..ins {
+                let f = if adjoint {
+                    &weight[(i * ci + o) * 9..][..9]
+                } else {
+                    &weight[(o * ci + i) * 9..][..9]
+                };
+                for (k, &v) in f.iter().enumerate() {
+                    let k = if adjoint { 8 - k } else { k };
+                    taps[k * ins + i] = v;
+                }
+            }
+            let tap = |a: usize, b: usize| &taps[(3 * a + b) * ins..][..ins];
+            // G f (4×3): G on each of the filter's columns; column b's entry a is at
+            // columns[(3a + b) · in].
+            for b in 0..3 {
+                let (t0, t1, t2) = (tap(0, b), tap(1, b), tap(2, b));
+                let row = |a: usize| 3 * a + b;
+                expand(columns, ins, [row(0), row(1), row(2), row(3)], t0, t1, t2);
+            }
+            // (G f) Gᵀ: G on each of its rows, into U[4a + b].
+            for a in 0..4 {
+                let c = |b: usize| &columns[(3 * a + b) * ins..][..ins];
+                let (c0, c1, c2) = (c(0), c(1), c(2));
+                let q = |b: usize| 4 * a + b;
+                expand(block, ins, [q(0), q(1), q(2), q(3)], c0, c1, c2);
+            }
+        },
+    );
+}
+
+/// [`filters_into`] a scratch buffer (return it with [`give_scratch`]): the training step
+/// transforms its weights on every call, and a fresh buffer would fault in 16 MB for 512
+/// channels each time.
+pub(crate) fn filters(weight: &[f32], co: usize, ci: usize, adjoint: bool) -> Vec<f32> {
+    let mut u = take_scratch(co * XI * ci);
+    filters_into(weight, co, ci, adjoint, &mut u);
+    u
+}
+
+/// `G g` for `g = (p, q, r)` on `len`-long rows: rows `at[0..4]` of `dst` become `p`,
+/// `(p + q + r) / 2`, `(p − q + r) / 2` and `r`.
+fn expand(dst: &mut [f32], len: usize, at: [usize; 4], p: &[f32], q: &[f32], r: &[f32]) {
+    dst[at[0] * len..][..len].copy_from_slice(p);
+    let row = &mut dst[at[1] * len..][..len];
+    for (((d, &p), &q), &r) in row.iter_mut().zip(p).zip(q).zip(r) {
+        *d = 0.5 * (p + q + r);
+    }
+    let row = &mut dst[at[2] * len..][..len];
+    for (((d, &p), &q), &r) in row.iter_mut().zip(p).zip(q).zip(r) {
+        *d = 0.5 * (p - q + r);
+    }
+    dst[at[3] * len..][..len].copy_from_slice(r);
+}
+
 /// The transformed filters of one 3×3 convolution (stride 1, padding 1).
 #[derive(Debug, Clone)]
 pub(crate) struct Winograd {
     out_c: usize,
     in_c: usize,
-    /// `u[ξ · out · in + o · in + i]` = `(G g_{o,i} Gᵀ)[ξ]`.
+    /// `[out, 16, in]`, from [`filters_into`].
     u: Vec<f32>,
 }
 
 impl Winograd {
     /// From 3×3 weights `[out, in · 3 · 3]`, row-major.
     pub fn new(weight: &[f32], out_c: usize, in_c: usize) -> Self {
-        assert_eq!(weight.len(), out_c * in_c * 9, "3×3 weights");
-        let mut u = vec![0.0; XI * out_c * in_c];
-        for (oi, f) in weight.chunks_exact(9).enumerate() {
-            // G f (4×3): `g` on each of the filter's columns; then (G f) Gᵀ: `g` on each row.
-            let columns: [[f32; 4]; 3] = std::array::from_fn(|j| g([f[j], f[3 + j], f[6 + j]]));
-            for a in 0..4 {
-                let row = g([columns[0][a], columns[1][a], columns[2][a]]);
-                for (b, &v) in row.iter().enumerate() {
-                    u[(4 * a + b) * out_c * in_c + oi] = v;
-                }
-            }
-        }
+        let mut u = vec![0.0; out_c * XI * in_c];
+        filters_into(weight, out_c, in_c, false, &mut u);
         Self { out_c, in_c, u }
     }
 
-    /// `relu?(conv(x) + bias + residual?)` for a 3×3 convolution with stride 1 and padding 1.
+    /// `relu?(conv(x) + bias + residual?)` for a 3×3 convolution with stride 1 and padding 1:
+    /// [`conv3x3_then`] on one image (each thread a run of tile rows), or on small images
+    /// [`by_channels`](Self::by_channels); the bias, residual and ReLU are applied to each
+    /// output row as it is written.
     ///
     /// # Shapes
     /// - `x`: `[in, H, W]` → `[out, H, W]`; `residual`, if any: `[out, H, W]`; `bias`: `[out]`
-    ///
-    /// Over 100 lines: the three Winograd stages (input transform, one GEMM per tile element,
-    /// output transform with the epilogue) share the tile buffers inside one parallel loop.
     pub fn forward(
         &self,
         x: &Image,
@@ -159,96 +219,73 @@ impl Winograd {
         ws: &mut Workspace,
     ) -> Image {
         assert_eq!(x.c, self.in_c, "input channels");
-        let (h, w) = (x.h, x.w);
-        let (th, tw) = (h.div_ceil(2), w.div_ceil(2));
-        let tiles = th * tw;
-        // The input, zero-padded by one on the top and left and to 2·tiles + 2 in all: every
-        // tile's 4×4 window is then inside it.
-        let (ph, pw) = (2 * th + 2, 2 * tw + 2);
-        let mut padded = ws.take(self.in_c * ph * pw);
-        padded
-            .par_chunks_mut(ph * pw)
-            .zip(x.data.par_chunks(h * w))
-            .for_each(|(dst, src)| {
-                dst.fill(0.0);
-                for (y, row) in src.chunks_exact(w).enumerate() {
-                    dst[(y + 1) * pw + 1..][..w].copy_from_slice(row);
-                }
-            });
-        // V[ξ] = (Bᵀ d B)[ξ] for every channel and tile: `v[ξ · in · tiles + c · tiles + t]`.
-        let mut v = ws.take(XI * self.in_c * tiles);
-        {
-            // Channel by channel in parallel: split each ξ plane into per-channel rows.
-            let mut rows: Vec<Vec<&mut [f32]>> = (0..self.in_c).map(|_| Vec::new()).collect();
-            for plane in v.chunks_mut(self.in_c * tiles) {
-                for (c, row) in plane.chunks_mut(tiles).enumerate() {
-                    rows[c].push(row);
-                }
-            }
-            rows.par_iter_mut().enumerate().for_each(|(c, out)| {
-                let img = &padded[c * ph * pw..(c + 1) * ph * pw];
-                let mut s = [
-                    vec![0.0f32; pw],
-                    vec![0.0; pw],
-                    vec![0.0; pw],
-                    vec![0.0; pw],
-                ];
-                // One row of `s` split by column parity.
-                let mut eo = vec![0.0f32; 2 * (tw + 1)];
-                for ty in 0..th {
-                    // Bᵀ d on whole rows: rows 2ty … 2ty + 3 of the padded image.
-                    let r = |k: usize| &img[(2 * ty + k) * pw..(2 * ty + k + 1) * pw];
-                    let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
-                    for j in 0..pw {
-                        let t = bt([r0[j], r1[j], r2[j], r3[j]]);
-                        (s[0][j], s[1][j], s[2][j], s[3][j]) = (t[0], t[1], t[2], t[3]);
-                    }
-                    // … then · B on each tile's four columns.
-                    for (a, sa) in s.iter().enumerate() {
-                        let [o0, o1, o2, o3, ..] = &mut out[4 * a..] else {
-                            unreachable!("16 rows")
-                        };
-                        let row = ty * tw..(ty + 1) * tw;
-                        let (o0, o1) = (&mut o0[row.clone()], &mut o1[row.clone()]);
-                        let (o2, o3) = (&mut o2[row.clone()], &mut o3[row]);
-                        let (e, o) = eo.split_at_mut(tw + 1);
-                        deinterleave(sa, e, o);
-                        b_columns(e, o, [o0, o1, o2, o3]);
-                    }
-                }
-            });
+        let (oc, h, w) = (self.out_c, x.h, x.w);
+        if let Some(r) = residual {
+            assert_eq!([r.c, r.h, r.w], [oc, h, w], "residual [out, H, W]");
         }
-        // M[ξ] = U[ξ] · V[ξ]: 16 products, in parallel.
-        let (oc, ic) = (self.out_c, self.in_c);
-        let mut m = ws.take(XI * oc * tiles);
-        m.par_chunks_mut(oc * tiles)
-            .zip(v.par_chunks(ic * tiles))
-            .zip(self.u.par_chunks(oc * ic))
-            .for_each(|((m, v), u)| matmul(u, v, m, oc, ic, tiles, false));
-        // Y = Aᵀ M A per tile, a row of tiles at a time (M's rows are contiguous over the
-        // tiles of a row), into two output rows; then bias, residual and ReLU on whole rows.
         let mut data = ws.take(oc * h * w);
-        data.par_chunks_mut(h * w).enumerate().for_each_init(
-            || vec![0.0f32; 8 * tw],
-            |z, (o, out)| {
-                let b = bias[o];
-                for ty in 0..th {
-                    let mx: [&[f32]; XI] =
-                        std::array::from_fn(|xi| &m[xi * oc * tiles + o * tiles + ty * tw..][..tw]);
-                    let (top, rest) = out[2 * ty * w..].split_at_mut(w);
-                    let bottom = (2 * ty + 1 < h).then(|| &mut rest[..w]);
-                    output_rows(mx, z, top, bottom);
-                    for oy in 2 * ty..(2 * ty + 2).min(h) {
-                        let dst = &mut out[oy * w..(oy + 1) * w];
-                        let res = residual.map(|r| &r.data[o * h * w + oy * w..][..w]);
-                        bias_residual_relu(dst, b, res, relu);
-                    }
-                }
-            },
-        );
-        for buffer in [padded, v, m] {
-            ws.give_buffer(buffer);
+        let epilogue = |o: usize, oy: usize, row: &mut [f32]| {
+            let res = residual.map(|r| &r.data[(o * h + oy) * w..][..w]);
+            bias_residual_relu(row, bias[o], res, relu);
+        };
+        let tiles = h.div_ceil(2) * w.div_ceil(2);
+        if tiles >= MIN_TILES_PER_THREAD * rayon::current_num_threads() {
+            conv3x3_then(&x.data, [1, x.c, h, w], &self.u, oc, &mut data, epilogue);
+        } else {
+            self.by_channels(x, &mut data, epilogue);
         }
         Image { c: oc, h, w, data }
+    }
+
+    /// The convolution of a small image (ResNet's 14² and 7² layers at 224²) split by output
+    /// channels: `V` for the whole image on this thread, then each thread the 16 GEMMs and the
+    /// output transform of its channels. Split by tile rows, every thread would read all of `U`
+    /// (16 MB for 512 channels) for a few dozen tiles.
+    fn by_channels(
+        &self,
+        x: &Image,
+        data: &mut [f32],
+        epilogue: impl Fn(usize, usize, &mut [f32]) + Sync,
+    ) {
+        let (c, h, w) = (self.in_c, x.h, x.w);
+        let (th, tw) = (h.div_ceil(2), w.div_ceil(2));
+        let tiles = th * tw;
+        let mut v = take_scratch(XI * c * tiles);
+        InputTransform::new(tw).run(&x.data, [1, c, h, w], 0, th, &mut v);
+        let group = self
+            .out_c
+            .div_ceil(rayon::current_num_threads().clamp(1, self.out_c));
+        data.par_chunks_mut(group * h * w)
+            .enumerate()
+            .for_each(|(g, out)| {
+                let (first, count) = (g * group, out.len() / (h * w));
+                let mut m = take_scratch(XI * count * tiles);
+                for xi in 0..XI {
+                    gemm_into(
+                        &mut m[xi * count * tiles..(xi + 1) * count * tiles],
+                        [count, tiles, c],
+                        Operand::row_major(&self.u[first * XI * c + xi * c..], XI * c),
+                        Operand::row_major(&v[xi * c * tiles..(xi + 1) * c * tiles], tiles),
+                        false,
+                    );
+                }
+                let mut z = vec![0f32; 8 * tw];
+                for (o, plane) in out.chunks_exact_mut(h * w).enumerate() {
+                    for ty in 0..th {
+                        let mrow: [&[f32]; XI] = std::array::from_fn(|xi| {
+                            &m[(xi * count + o) * tiles + ty * tw..][..tw]
+                        });
+                        let (top, rest) = plane[2 * ty * w..].split_at_mut(w);
+                        let mut bottom = (2 * ty + 1 < h).then(|| &mut rest[..w]);
+                        output_rows(mrow, &mut z, top, bottom.as_deref_mut());
+                        epilogue(first + o, 2 * ty, top);
+                        if let Some(bottom) = bottom {
+                            epilogue(first + o, 2 * ty + 1, bottom);
+                        }
+                    }
+                }
+                give_scratch(m);
+            });
+        give_scratch(v);
     }
 }

@@ -3,12 +3,13 @@
 
 use rayon::prelude::*;
 
-use crate::inference::kernels::{gemm_into, Operand};
-use super::super::{give_scratch, sum_in_order, take_scratch};
-use super::{block_rows, InputTransform, TileBlocks};
-use crate::inference::winograd::{combine, deinterleave, XI};
+use super::super::sum_in_order;
+use crate::inference::kernels::{gemm_into, give_scratch, take_scratch, Operand};
+use crate::inference::winograd::{
+    block_rows, combine, deinterleave, InputTransform, TileBlocks, XI,
+};
 
-/// `Gᵀ s` for a column `s` of 4 (the adjoint of [`super::filters`]' `G g`).
+/// `Gᵀ s` for a column `s` of 4 (the adjoint of [`crate::inference::winograd::filters`]' `G g`).
 #[inline(always)]
 fn gt(s: [f32; 4]) -> [f32; 3] {
     [
@@ -188,8 +189,8 @@ fn weight_grad_blocks(
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::{max_rel, pool, values};
     use super::*;
+    use crate::inference::winograd::tests::{max_rel, pool, values};
 
     /// The weight gradient equals `dW[o, i, a, b] = Σ dy[o, y, x] · x[i, y + a − 1, x + b − 1]`
     /// in f64, for blocks of one, several and all tile rows.
