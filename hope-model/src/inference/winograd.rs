@@ -23,8 +23,11 @@ pub(crate) use blocks::{block_rows, conv3x3, conv3x3_then, InputTransform, TileB
 pub(crate) const XI: usize = 16;
 
 /// Tiles per thread below which the engine's layers split by output channels
-/// ([`Winograd::by_channels`]) rather than by tile rows.
-const MIN_TILES_PER_THREAD: usize = 128;
+/// ([`Winograd::by_channels`]) rather than by tile rows. Per layer at batch 1 on this 2-core
+/// machine (best of 60, ms; by tile rows / by channels / im2col): 64 channels at 56² 0.98–1.07 /
+/// 1.40–1.51 / 1.67–1.93; 128 at 28² 0.77 / 0.90 / 1.39; 256 at 14² (49 tiles) 0.82–0.90 /
+/// 0.90 / 1.44–1.46; 512 at 7² (16 tiles) 1.54–1.68 / 0.88–0.96 / 1.59.
+const MIN_TILES_PER_THREAD: usize = 16;
 
 /// `Aᵀ m` for a column `m` of 4 (a transformed tile's rows, then its columns).
 #[inline(always)]
@@ -237,7 +240,7 @@ impl Winograd {
         Image { c: oc, h, w, data }
     }
 
-    /// The convolution of a small image (ResNet's 14² and 7² layers at 224²) split by output
+    /// The convolution of a small image (ResNet's 7² layer at 224²) split by output
     /// channels: `V` for the whole image on this thread, then each thread the 16 GEMMs and the
     /// output transform of its channels. Split by tile rows, every thread would read all of `U`
     /// (16 MB for 512 channels) for a few dozen tiles.
