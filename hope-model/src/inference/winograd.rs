@@ -6,8 +6,11 @@
 //! With `d` a 4×4 input tile, `g` a 3×3 filter and `⊙` the element-wise product, the 2×2 output
 //! is `Aᵀ [(G g Gᵀ) ⊙ (Bᵀ d B)] A`. Summed over input channels, the element-wise products become
 //! 16 matrix products, one per position `ξ` of the 4×4 transformed tile:
-//! `M[ξ] (out × tiles) = U[ξ] (out × in) · V[ξ] (in × tiles)`, `U = G g Gᵀ` (transformed once,
-//! when the engine is built) and `V = Bᵀ d B` (per call).
+//! `M[ξ] (out × tiles) = U[ξ] (out × in) · V[ξ] (in × tiles)`, `U = G g Gᵀ` ([`filters_into`]:
+//! once when the engine is built, on every call in training) and `V = Bᵀ d B` (per call).
+//!
+//! The transforms, the filters and the blocked convolution ([`conv3x3_then`]) are shared with
+//! the training step ([`crate::conv_train`]); [`Winograd`] is the engine's layer.
 
 use rayon::prelude::*;
 

@@ -346,6 +346,32 @@ pub(crate) mod tests {
         }
     }
 
+    /// Every tile row in exactly one block, blocks of at most `block_rows`, and the threads'
+    /// runs within one row of each other.
+    #[test]
+    fn tile_blocks_cover_every_row_once() {
+        for threads in [1, 2, 3] {
+            for (rows, block_rows) in [(7, 10), (7, 2), (1, 4), (224, 4), (13, 1), (5, 5)] {
+                let blocks = pool(threads).install(|| TileBlocks::new(rows, block_rows));
+                let mut next = 0;
+                let mut lengths = vec![];
+                for part in 0..blocks.parts {
+                    let mut length = 0;
+                    for (first, count) in blocks.of(part) {
+                        assert_eq!(first, next, "{rows} rows, {block_rows} a block");
+                        assert!((1..=block_rows).contains(&count));
+                        next += count;
+                        length += count;
+                    }
+                    lengths.push(length);
+                }
+                assert_eq!(next, rows, "{rows} rows covered");
+                let (lo, hi) = (lengths.iter().min(), lengths.iter().max());
+                assert!(hi.unwrap() - lo.unwrap() <= 1, "balanced: {lengths:?}");
+            }
+        }
+    }
+
     /// The adjoint filters give the input gradient: `⟨conv(x), y⟩ = ⟨x, conv_adjoint(y)⟩`.
     #[test]
     fn adjoint_filters_give_the_transpose() {
