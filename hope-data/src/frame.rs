@@ -77,7 +77,8 @@ mod tests {
 
     #[test]
     fn keeps_224_images_exact_and_resizes_others() {
-        let dir = std::env::temp_dir().join(format!("hope-frame-{}", std::process::id()));
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("hope-frame");
         std::fs::create_dir_all(&dir).unwrap();
         let exact = dir.join("exact.png");
         image::RgbImage::from_fn(224, 224, |x, y| image::Rgb([x as u8, y as u8, 255]))

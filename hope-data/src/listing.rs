@@ -42,8 +42,8 @@ mod tests {
 
     #[test]
     fn listings_are_sorted_and_filtered() {
-        let dir = std::env::temp_dir().join(format!("hope-listing-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("hope-listing");
         for d in ["b", "a", "c.pkl"] {
             std::fs::create_dir_all(dir.join(d)).unwrap();
         }

@@ -179,7 +179,8 @@ mod tests {
 
     #[test]
     fn headers_are_aligned_and_round_trip() {
-        let dir = std::env::temp_dir().join(format!("hope-data-npy-{}", std::process::id()));
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("hope-data-npy");
         let imgs = vec!["a/é.jpeg".to_string(), "bb".to_string()];
         let p2: Vec<f64> = (0..2 * 29 * 2).map(f64::from).collect();
         let p3: Vec<f64> = (0..2 * 29 * 3).map(|v| v as f64 * 0.5).collect();

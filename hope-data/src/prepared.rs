@@ -228,7 +228,8 @@ mod tests {
 
     #[test]
     fn write_puts_the_summary_beside_the_arrays() {
-        let dir = std::env::temp_dir().join(format!("hope-prepared-{}", std::process::id()));
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("hope-prepared");
         let f = Fake {
             kept: [1, 1, 1],
             skipped: Vec::new(),

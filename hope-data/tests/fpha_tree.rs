@@ -8,16 +8,23 @@ use hope_data::Export;
 use hope_data::HopeSplit;
 use hope_geom::ObbMethod;
 
-fn tree(name: &str) -> (PathBuf, hope_data::fpha::synth::SynthReport) {
-    let root = std::env::temp_dir().join(format!("hope-data-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
+/// A tiny tree in a temporary folder, removed with the guard.
+fn tree(
+    name: &str,
+) -> (
+    tempfile::TempDir,
+    PathBuf,
+    hope_data::fpha::synth::SynthReport,
+) {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path().join(name);
     let report = write_tree(&root, &SynthConfig::tiny()).unwrap();
-    (root, report)
+    (tmp, root, report)
 }
 
 #[test]
 fn index_is_sorted_and_complete() {
-    let (root, report) = tree("index");
+    let (_tmp, root, report) = tree("index");
     let index = Index::build(&root).unwrap();
     assert_eq!(index.frames.len(), report.frames);
     // 2 subjects × 3 actions × 3 sequences.
@@ -36,7 +43,7 @@ fn index_is_sorted_and_complete() {
 
 #[test]
 fn prepare_skips_and_reports_missing_annotations() {
-    let (root, report) = tree("prepare");
+    let (_tmp, root, report) = tree("prepare");
     let index = Index::build(&root).unwrap();
     let prepared = prepare(&index, &PrepareOptions::default(), |_| {}).unwrap();
     assert_eq!(
@@ -87,7 +94,7 @@ fn prepare_skips_and_reports_missing_annotations() {
 fn corners_keep_their_meaning_in_every_frame() {
     // The distance between corners 0 and 7 (a body diagonal) is the same in every frame of an
     // object, for every box method.
-    let (root, _) = tree("corners");
+    let (_tmp, root, _) = tree("corners");
     let index = Index::build(&root).unwrap();
     for obb in ObbMethod::ALL {
         let prepared = prepare(
@@ -124,7 +131,7 @@ fn corners_keep_their_meaning_in_every_frame() {
 
 #[test]
 fn splits() {
-    let (root, report) = tree("splits");
+    let (_tmp, root, report) = tree("splits");
     let index = Index::build(&root).unwrap();
     for split in [SplitKind::Action, SplitKind::CrossSubject] {
         let p = prepare(
@@ -147,7 +154,7 @@ fn splits() {
 
 #[test]
 fn check_reports_quirks_and_fails_on_malformed_files() {
-    let (root, _) = tree("check");
+    let (_tmp, root, _) = tree("check");
     let report = check(&root).unwrap();
     assert!(!report.has_errors(), "{:?}", report.errors);
     assert_eq!(report.empty_files.len(), 1);
@@ -180,7 +187,7 @@ fn check_reports_quirks_and_fails_on_malformed_files() {
 
 #[test]
 fn partial_trees_are_checked() {
-    let (root, _) = tree("partial");
+    let (_tmp, root, _) = tree("partial");
     std::fs::remove_dir_all(root.join("Video_files")).unwrap();
     std::fs::remove_dir_all(root.join("Object_6D_pose_annotation_v1_1")).unwrap();
     let report = check(&root).unwrap();

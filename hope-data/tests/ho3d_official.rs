@@ -28,7 +28,8 @@ fn export_equals_the_official_script() {
         |_| {},
     )
     .unwrap();
-    let out = std::env::temp_dir().join(format!("hope-ho3d-official-{}", std::process::id()));
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("hope-ho3d-official");
     prepared.write_npy(&out).unwrap();
     let prefix = format!("{}/", root.display());
     let expected_dir = fixture.join("expected");

@@ -10,8 +10,8 @@ use hope_data::{pickle, HopeSplit};
 
 #[test]
 fn prepare_splits_flips_and_reports() {
-    let root = std::env::temp_dir().join(format!("hope-data-ho3d-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path().join("hope-data-ho3d");
     let synth = write_tree(&root, &SynthConfig::tiny()).unwrap();
     let index = Index::build(&root).unwrap();
     assert_eq!(

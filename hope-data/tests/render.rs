@@ -19,10 +19,11 @@ use hope_geom::camera::FPHA_COLOR_INTRINSICS;
 use hope_geom::nalgebra::{Point3, Vector3};
 use hope_geom::{PinholeIntrinsics, RigidTransform};
 
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hope-render-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+/// `name` in a temporary folder that is removed with the guard.
+fn temp(name: &str) -> (tempfile::TempDir, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join(name);
+    (tmp, dir)
 }
 
 /// hope-geom's projection of `p` into an image of `size` (the native pixel scaled about pixel
@@ -178,7 +179,7 @@ fn files(root: &Path) -> Vec<(PathBuf, Vec<u8>)> {
 
 #[test]
 fn a_seed_gives_the_same_tree_and_another_seed_another() {
-    let (a, b, c) = (temp("det-a"), temp("det-b"), temp("det-c"));
+    let ((_ta, a), (_tb, b), (_tc, c)) = (temp("det-a"), temp("det-b"), temp("det-c"));
     write_tree(&a, &tree_config(9)).unwrap();
     write_tree(&b, &tree_config(9)).unwrap();
     write_tree(&c, &tree_config(10)).unwrap();
@@ -193,14 +194,11 @@ fn a_seed_gives_the_same_tree_and_another_seed_another() {
             .clone()
     };
     assert_ne!(image(&fa), image(&fc));
-    for d in [a, b, c] {
-        let _ = std::fs::remove_dir_all(d);
-    }
 }
 
 #[test]
 fn a_rendered_tree_reads_checks_and_prepares_like_any_fpha_tree() {
-    let root = temp("tree");
+    let (_tmp, root) = temp("tree");
     let config = tree_config(3);
     let report = write_tree(&root, &config).unwrap();
     assert_eq!(report.frames, 2 * 2 * 3 * 4);
@@ -225,7 +223,7 @@ fn a_rendered_tree_reads_checks_and_prepares_like_any_fpha_tree() {
 fn a_rendered_ho3d_tree_shows_its_annotated_hand_where_prepare_projects_it() {
     use hope_data::ho3d::prepare::prepare as prepare_ho3d;
     use hope_data::ho3d::synth::{write_tree as write_ho3d, SynthConfig, HO3D_IMAGE_SIZE};
-    let root = temp("ho3d");
+    let (_tmp, root) = temp("ho3d");
     write_ho3d(
         &root,
         &SynthConfig {
@@ -263,7 +261,7 @@ fn a_rendered_ho3d_tree_shows_its_annotated_hand_where_prepare_projects_it() {
 
 #[test]
 fn a_rendered_obman_tree_has_a_frame_for_every_meta() {
-    let (root, shapenet) = (temp("obman"), temp("shapenet"));
+    let ((_tr, root), (_ts, shapenet)) = (temp("obman"), temp("shapenet"));
     let config = hope_data::obman::SynthConfig {
         frames: 3,
         render: true,

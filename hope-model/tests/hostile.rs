@@ -91,12 +91,12 @@ fn a_pickle_calling_os_system_is_refused_and_runs_nothing() {
     assert!(!marker.exists(), "the shell command ran");
 }
 
-/// A Burnpack GraphUNet checkpoint of this run, for patching.
-fn burnpack(name: &str) -> (PathBuf, Vec<u8>) {
+/// A Burnpack GraphUNet checkpoint of this run, for patching, in a temporary folder removed with
+/// the guard.
+fn burnpack(name: &str) -> (tempfile::TempDir, PathBuf, Vec<u8>) {
     let dev = Device::flex();
-    let dir = std::env::temp_dir().join(format!("hope-model-hostile-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join(name);
     let net = GraphUNetConfig::new().init(&dev);
     save_burnpack(
         &Model::Lifter(Lifter::GraphUNet(net)),
@@ -105,12 +105,12 @@ fn burnpack(name: &str) -> (PathBuf, Vec<u8>) {
     )
     .unwrap();
     let bytes = std::fs::read(&path).unwrap();
-    (path, bytes)
+    (dir, path, bytes)
 }
 
 #[test]
 fn a_burnpack_header_declaring_more_metadata_than_the_file_is_refused() {
-    let (path, mut bytes) = burnpack("lying_header.bpk");
+    let (_tmp, path, mut bytes) = burnpack("lying_header.bpk");
     // magic (4) · version (2) · metadata size (4, little-endian)
     bytes[6..10].copy_from_slice(&u32::MAX.to_le_bytes());
     std::fs::write(&path, &bytes).unwrap();
@@ -123,7 +123,7 @@ fn a_burnpack_header_declaring_more_metadata_than_the_file_is_refused() {
 
 #[test]
 fn a_burnpack_tensor_whose_shape_disagrees_with_its_bytes_is_refused() {
-    let (path, mut bytes) = burnpack("lying_shape.bpk");
+    let (_tmp, path, mut bytes) = burnpack("lying_shape.bpk");
     // a_0's shape [29, 29] in the CBOR metadata: array(2), uint8 29, uint8 29.
     let shape = [0x82, 0x18, 29, 0x18, 29];
     let at = bytes

@@ -198,7 +198,8 @@ fn burnpack_round_trip_keeps_weights_and_config() {
     let dev = Device::flex();
     let mut net = GraphUNetConfig::new().init(&dev);
     load_pytorch(&mut net, fixture("graphunet.pt"), "graphunet").unwrap();
-    let dir = std::env::temp_dir().join(format!("hope-model-bpk-{}", std::process::id()));
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("hope-model-bpk");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("graphunet.bpk");
     let config = ModelConfig::graph_unet();

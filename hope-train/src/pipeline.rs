@@ -200,7 +200,8 @@ mod tests {
 
     #[test]
     fn cached_prefetched_frames_equal_direct_decoding() {
-        let dir = std::env::temp_dir().join(format!("hope-pipeline-{}", std::process::id()));
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("hope-pipeline");
         let paths = frames(&dir.join("img"), 5);
         let direct: Vec<f32> = paths
             .iter()

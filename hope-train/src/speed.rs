@@ -537,7 +537,8 @@ mod tests {
 
     #[test]
     fn a_python_that_fails_is_reported_with_its_stderr() {
-        let dir = std::env::temp_dir().join(format!("hope-speed-{}", std::process::id()));
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("hope-speed");
         let options = SpeedOptions {
             hope: Some(dir.clone()),
             python: PathBuf::from("sh"),

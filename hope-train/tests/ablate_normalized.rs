@@ -23,7 +23,7 @@ fn splits(dir: &std::path::Path) {
 
 #[test]
 fn a_lifter_trained_on_normalised_labels_predicts_in_label_units() {
-    let dir = common::temp_dir("normalized");
+    let (_tmp, dir) = common::temp_dir("normalized");
     splits(&dir);
     let mut config = Preset::Official
         .config(
@@ -73,7 +73,7 @@ fn a_lifter_trained_on_normalised_labels_predicts_in_label_units() {
 
 #[test]
 fn ablate_writes_every_table_with_the_papers_numbers() {
-    let dir = common::temp_dir("ablate");
+    let (_tmp, dir) = common::temp_dir("ablate");
     splits(&dir);
     let out = dir.join("ablation");
     let json = ablate(&AblateOptions {

@@ -30,7 +30,7 @@ fn lifter(epochs: usize) -> TrainingConfig {
 
 #[test]
 fn bad_runs_are_refused_with_what_is_wrong() {
-    let dir = common::temp_dir("errors");
+    let (_tmp, dir) = common::temp_dir("errors");
     let data = dir.join("npy");
     std::fs::create_dir_all(&data).unwrap();
     common::write_splits(&data, [4, 2], false);

@@ -50,7 +50,8 @@ fn options(dir: &Path, checkpoint: &str, model: ModelKind, noise: Vec<f64>) -> E
 
 #[test]
 fn graph_unet_eval_scores_its_own_pytorch_outputs_as_exact() {
-    let dir = std::env::temp_dir().join(format!("hope-train-eval-gu-{}", std::process::id()));
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("hope-train-eval-gu");
     let p2 = npy_f32("graphunet_in.npy");
     let p3 = npy_f32("graphunet_out.npy");
     let images: Vec<String> = (0..4).map(|i| format!("f{i}.png")).collect();
@@ -90,7 +91,8 @@ fn graph_unet_eval_scores_its_own_pytorch_outputs_as_exact() {
 
 #[test]
 fn hopenet_eval_reads_images_and_reports_2d_errors() {
-    let dir = std::env::temp_dir().join(format!("hope-train-eval-hn-{}", std::process::id()));
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("hope-train-eval-hn");
     std::fs::create_dir_all(&dir).unwrap();
     let images: Vec<String> = (0..2).map(|i| format!("f{i}.png")).collect();
     for (i, name) in images.iter().enumerate() {

@@ -11,7 +11,7 @@ use hope_train::{ModelKind, Normalization, Preset, Stage, StageSelection, TrainO
 
 #[test]
 fn a_short_hopenet_training_on_rendered_frames_lowers_the_2d_loss() {
-    let dir = common::temp_dir("rendered");
+    let (_tmp, dir) = common::temp_dir("rendered");
     let tree = dir.join("fpha");
     write_tree(
         &tree,

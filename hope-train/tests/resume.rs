@@ -81,7 +81,7 @@ fn rows_without_seconds(out: &Path) -> Vec<String> {
 
 #[test]
 fn killed_and_resumed_lifter_runs_end_with_the_uninterrupted_weights() {
-    let dir = common::temp_dir("resume-lifter");
+    let (_tmp, dir) = common::temp_dir("resume-lifter");
     let data = dir.join("npy");
     std::fs::create_dir_all(&data).unwrap();
     common::write_splits(&data, [6, 3], false);
@@ -136,7 +136,7 @@ fn killed_and_resumed_lifter_runs_end_with_the_uninterrupted_weights() {
 
 #[test]
 fn killed_and_resumed_hopenet_runs_end_with_the_uninterrupted_weights() {
-    let dir = common::temp_dir("resume-hopenet");
+    let (_tmp, dir) = common::temp_dir("resume-hopenet");
     let data = dir.join("npy");
     std::fs::create_dir_all(&data).unwrap();
     common::write_splits(&data, [4, 2], true);

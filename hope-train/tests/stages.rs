@@ -16,7 +16,7 @@ fn first_and_last_loss(metrics: &[hope_train::metrics::MetricsRow], stage: Stage
 
 #[test]
 fn every_hopenet_stage_lowers_its_loss_and_the_run_writes_its_files() {
-    let dir = common::temp_dir("stages");
+    let (_tmp, dir) = common::temp_dir("stages");
     let data = dir.join("npy");
     std::fs::create_dir_all(&data).unwrap();
     common::write_splits(&data, [8, 2], true);
@@ -95,7 +95,7 @@ fn every_hopenet_stage_lowers_its_loss_and_the_run_writes_its_files() {
 
 #[test]
 fn the_graph_unet_stage_lowers_its_loss_for_every_lifter() {
-    let dir = common::temp_dir("lifters");
+    let (_tmp, dir) = common::temp_dir("lifters");
     let data = dir.join("npy");
     std::fs::create_dir_all(&data).unwrap();
     common::write_splits(&data, [16, 4], false);

@@ -212,8 +212,8 @@ mod tests {
 
     #[test]
     fn a_frame_without_an_object_box_overlays_its_hand() {
-        let dir = std::env::temp_dir().join(format!("hope-xtask-overlay-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("hope-xtask-overlay");
         let root = dir.join("fpha");
         write_tree(
             &root,

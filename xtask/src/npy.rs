@@ -30,8 +30,15 @@ mod tests {
     use super::*;
     use hope_data::npy::f64_npy;
 
-    fn write(name: &str, shape: &[usize], data: &[f64], fortran: bool) -> std::path::PathBuf {
-        let path = std::env::temp_dir().join(format!("xtask-npy-{}-{name}", std::process::id()));
+    /// The array as `name` in a temporary folder, removed with the guard.
+    fn write(
+        name: &str,
+        shape: &[usize],
+        data: &[f64],
+        fortran: bool,
+    ) -> (tempfile::TempDir, std::path::PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(name);
         let mut bytes = f64_npy(shape, data);
         if fortran {
             // The same header with `True ` for `False`: one length, Fortran order declared.
@@ -42,13 +49,13 @@ mod tests {
             bytes[at..at + 5].copy_from_slice(b"True ");
         }
         std::fs::write(&path, bytes).unwrap();
-        path
+        (dir, path)
     }
 
     #[test]
     fn reads_c_and_fortran_order() {
         let data: Vec<f64> = (0..12).map(f64::from).collect();
-        let c = read_keypoints(&write("c.npy", &[2, 2, 3], &data, false)).unwrap();
+        let c = read_keypoints(&write("c.npy", &[2, 2, 3], &data, false).1).unwrap();
         assert_eq!(c.point(1, 0), &[6.0, 7.0, 8.0]);
         // The same logical array written in Fortran order.
         let mut f = vec![0.0; 12];
@@ -59,15 +66,15 @@ mod tests {
                 }
             }
         }
-        let fo = read_keypoints(&write("f.npy", &[2, 2, 3], &f, true)).unwrap();
+        let fo = read_keypoints(&write("f.npy", &[2, 2, 3], &f, true).1).unwrap();
         assert_eq!(fo, c);
     }
 
     #[test]
     fn bad_shapes_and_lying_headers() {
-        let err = read_keypoints(&write("s.npy", &[4, 3], &[0.0; 12], false)).unwrap_err();
+        let err = read_keypoints(&write("s.npy", &[4, 3], &[0.0; 12], false).1).unwrap_err();
         assert!(err.to_string().contains("N×K×3"), "{err}");
-        let path = write("big.npy", &[2, 2, 3], &[0.0; 12], false);
+        let (_tmp, path) = write("big.npy", &[2, 2, 3], &[0.0; 12], false);
         let mut bytes = std::fs::read(&path).unwrap();
         // Same header length, 9 frames declared where the data holds 2.
         let at = bytes

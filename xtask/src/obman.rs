@@ -114,8 +114,8 @@ mod tests {
 
     #[test]
     fn prepare_fails_when_every_frame_is_refused_and_prints_the_reasons() {
-        let dir = std::env::temp_dir().join(format!("hope-xtask-obman-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("hope-xtask-obman");
         let (root, shapenet) = (dir.join("obman"), dir.join("ShapeNetCore.v2"));
         write_tree(&root, &SynthConfig::tiny(&shapenet)).unwrap();
         let args = PrepareArgs {

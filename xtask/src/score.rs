@@ -149,7 +149,8 @@ mod tests {
 
     #[test]
     fn scores_npy_files_and_writes_a_report() {
-        let dir = std::env::temp_dir().join(format!("xtask-score-{}", std::process::id()));
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("xtask-score");
         std::fs::create_dir_all(&dir).unwrap();
         // 3 frames × 29 keypoints in metres; the prediction is off by 3-4-0 mm everywhere.
         let gt: Vec<f32> = (0..3 * 29 * 3).map(|v| (v % 23) as f32 * 0.01).collect();

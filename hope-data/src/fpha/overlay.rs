@@ -127,8 +127,8 @@ mod tests {
 
     #[test]
     fn boxed_hand_only_and_missing_frames() {
-        let root = std::env::temp_dir().join(format!("hope-fpha-overlay-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&root);
+        let tmp = tempfile::tempdir().unwrap();
+        let root = tmp.path().join("hope-fpha-overlay");
         write_tree(&root, &SynthConfig::tiny()).unwrap();
         let boxed = frame_points(&root, "Subject_1/open_juice_bottle/2/0", ObbMethod::Pca).unwrap();
         assert_eq!((boxed.points2d.len(), boxed.no_box), (29, None));

@@ -184,8 +184,8 @@ mod tests {
 
     #[test]
     fn a_synthetic_tree_checks_and_a_broken_meta_is_named() {
-        let root = std::env::temp_dir().join(format!("hope-ho3d-check-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&root);
+        let tmp = tempfile::tempdir().unwrap();
+        let root = tmp.path().join("hope-ho3d-check");
         let synth = write_tree(&root, &SynthConfig::tiny()).unwrap();
         let report = check(&root, Some(&root.join("models"))).unwrap();
         assert!(!report.has_errors(), "{report}");

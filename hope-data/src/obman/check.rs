@@ -108,8 +108,8 @@ mod tests {
 
     #[test]
     fn a_synthetic_tree_checks_and_a_missing_model_and_a_broken_meta_are_named() {
-        let dir = std::env::temp_dir().join(format!("hope-obman-check-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("hope-obman-check");
         let (root, shapenet) = (dir.join("obman"), dir.join("ShapeNetCore.v2"));
         let config = SynthConfig {
             quirks: true,

@@ -210,8 +210,8 @@ mod tests {
 
     #[test]
     fn synthetic_tree_end_to_end() {
-        let dir = std::env::temp_dir().join(format!("hope-obman-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("hope-obman");
         let (root, shapenet) = (dir.join("obman"), dir.join("ShapeNetCore.v2"));
         let config = SynthConfig {
             frames: 4,

@@ -117,12 +117,6 @@ pub(crate) fn text<E: std::fmt::Display>(e: E) -> String {
 mod tests {
     use super::*;
 
-    fn out_dir() -> PathBuf {
-        let d = std::env::temp_dir().join(format!("hope-eval-plots-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        d
-    }
-
     fn check(files: &[PathBuf], size: (u32, u32)) {
         let png = image::open(&files[0]).unwrap();
         assert_eq!((png.width(), png.height()), size);
@@ -147,7 +141,8 @@ mod tests {
 
     #[test]
     fn every_plot_renders() {
-        let dir = out_dir();
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().to_path_buf();
         let x: Vec<f64> = (0..50).map(f64::from).collect();
         let curves = CurvePlot {
             title: "3D PCK".into(),

@@ -136,7 +136,8 @@ mod tests {
 
     #[test]
     fn empty_single_point_and_log_panels_render() {
-        let dir = std::env::temp_dir().join(format!("hope-series-{}", std::process::id()));
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("hope-series");
         let panel = |log_y: bool, points: Vec<(f64, f64)>| SeriesPanel {
             title: "t".into(),
             y_label: "y".into(),

@@ -262,7 +262,8 @@ mod tests {
         let pred =
             Keypoints::new((0..29 * 3).map(|v| v as f64 / 10.0).collect(), [1, 29, 3]).unwrap();
         let m = evaluate(&pred, &gt, None, &PckRange::default_3d_mm()).unwrap();
-        let dir = std::env::temp_dir().join(format!("hope-eval-report-{}", std::process::id()));
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("hope-eval-report");
         let info = ReportInfo {
             fields: vec![("alignment".into(), "none".into())],
         };

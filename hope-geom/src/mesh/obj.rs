@@ -120,12 +120,12 @@ pub fn parse_obj(text: &str, objects: ObjObjects, scale: f64) -> std::result::Re
 mod tests {
     use super::*;
 
-    fn write(name: &str, text: &str) -> std::path::PathBuf {
-        let dir = std::env::temp_dir().join(format!("hope-geom-obj-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join(name);
+    /// `text` as `name` in a temporary folder, removed with the guard.
+    fn write(name: &str, text: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(name);
         std::fs::write(&path, text).unwrap();
-        path
+        (dir, path)
     }
 
     const TWO_OBJECTS: &str = "mtllib missing.mtl\no first\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n\
@@ -133,7 +133,7 @@ mod tests {
 
     #[test]
     fn first_or_merged_objects() {
-        let path = write("two.obj", TWO_OBJECTS);
+        let (_tmp, path) = write("two.obj", TWO_OBJECTS);
         let first = load_obj(&path, ObjObjects::First, 2.0).unwrap();
         assert_eq!(first.faces.len(), 3);
         assert!(first.vertices.iter().all(|v| v.x <= 2.0));
@@ -150,7 +150,7 @@ mod tests {
     fn missing_and_broken_files_are_errors() {
         let err = load_obj("/nonexistent/x.obj", ObjObjects::First, 1.0).unwrap_err();
         assert!(err.to_string().contains("/nonexistent/x.obj"), "{err}");
-        let path = write("broken.obj", "v 0 0 0\nf 1 2 3\n");
+        let (_tmp, path) = write("broken.obj", "v 0 0 0\nf 1 2 3\n");
         assert!(load_obj(&path, ObjObjects::Merged, 1.0).is_err());
     }
 

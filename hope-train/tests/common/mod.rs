@@ -6,12 +6,12 @@ use std::path::{Path, PathBuf};
 
 use hope_model::burn::store::burn_pack::Reader;
 
-/// A fresh folder under the system temp dir.
-pub fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hope-train-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+/// A fresh folder `name` in a temporary folder, removed with the guard.
+pub fn temp_dir(name: &str) -> (tempfile::TempDir, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join(name);
     std::fs::create_dir_all(&dir).unwrap();
-    dir
+    (tmp, dir)
 }
 
 /// Deterministic pseudo-random values in [-1, 1).
