@@ -27,10 +27,18 @@ pub(crate) const XI: usize = 16;
 
 /// Tiles per thread below which the engine's layers split by output channels
 /// ([`Winograd::by_channels`]) rather than by tile rows. Per layer at batch 1 on this 2-core
-/// machine (best of 60, ms; by tile rows / by channels / im2col): 64 channels at 56² 0.98–1.07 /
-/// 1.40–1.51 / 1.67–1.93; 128 at 28² 0.77 / 0.90 / 1.39; 256 at 14² (49 tiles) 0.82–0.90 /
-/// 0.90 / 1.44–1.46; 512 at 7² (16 tiles) 1.54–1.68 / 0.88–0.96 / 1.59.
-const MIN_TILES_PER_THREAD: usize = 16;
+/// machine (best of 60, ms, one run per thread; by tile rows / by channels / im2col): 64
+/// channels at 56² 0.98–1.07 / 1.40–1.51 / 1.67–1.93; 128 at 28² 0.77 / 0.90 / 1.39; 256 at 14²
+/// (49 tiles) 0.82–0.90 / 0.90 / 1.44–1.46; 512 at 7² (16 tiles) 1.54–1.68 / 0.88–0.96 / 1.59.
+/// Runs handed out as threads come free cut the 14² layer's 7 tile rows into runs of one or two
+/// (7–14 tiles a GEMM), so it splits by channels too.
+const MIN_TILES_PER_THREAD: usize = 64;
+
+/// Output channels per group in [`Winograd::by_channels`], at least.
+const MIN_GROUP_CHANNELS: usize = 16;
+
+/// Groups of output channels per rayon thread, at most, in [`Winograd::by_channels`].
+const GROUPS_PER_THREAD: usize = 4;
 
 /// `Aᵀ m` for a column `m` of 4 (a transformed tile's rows, then its columns).
 #[inline(always)]
@@ -243,10 +251,10 @@ impl Winograd {
         Image { c: oc, h, w, data }
     }
 
-    /// The convolution of a small image (ResNet's 7² layer at 224²) split by output
-    /// channels: `V` for the whole image on this thread, then each thread the 16 GEMMs and the
-    /// output transform of its channels. Split by tile rows, every thread would read all of `U`
-    /// (16 MB for 512 channels) for a few dozen tiles.
+    /// The convolution of a small image (ResNet's 14² and 7² layers at 224²) split by output
+    /// channels: `V` for the whole image on this thread, then, group of output channels by
+    /// group in parallel, the 16 GEMMs and the output transform. Split by tile rows, every
+    /// thread would read all of `U` (16 MB for 512 channels) for a few dozen tiles.
     fn by_channels(
         &self,
         x: &Image,
@@ -258,10 +266,16 @@ impl Winograd {
         let tiles = th * tw;
         let mut v = take_scratch(XI * c * tiles);
         InputTransform::new(tw).run(&x.data, [1, c, h, w], 0, th, &mut v);
-        let group = self
+        // Groups that rayon hands out as threads come free (a thread the host preempts does not
+        // hold up the layer), each at least MIN_GROUP_CHANNELS wide.
+        let threads = rayon::current_num_threads();
+        let groups = self
             .out_c
-            .div_ceil(rayon::current_num_threads().clamp(1, self.out_c));
+            .div_ceil(MIN_GROUP_CHANNELS)
+            .clamp(threads.min(self.out_c), GROUPS_PER_THREAD * threads);
+        let group = self.out_c.div_ceil(groups.max(1));
         data.par_chunks_mut(group * h * w)
+            .with_max_len(1)
             .enumerate()
             .for_each(|(g, out)| {
                 let (first, count) = (g * group, out.len() / (h * w));

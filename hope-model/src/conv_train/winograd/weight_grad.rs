@@ -132,7 +132,7 @@ fn weight_grad_blocks(
     assert_eq!(x.len(), n * c * h * w, "input [n, c, h, w]");
     assert_eq!(dy.len(), n * co * h * w, "output gradient [n, co, h, w]");
     let (th, tw) = (h.div_ceil(2), w.div_ceil(2));
-    let tile_blocks = TileBlocks::new(n * th, block_rows);
+    let tile_blocks = TileBlocks::per_thread(n * th, block_rows);
     let partials: Vec<Vec<f32>> = (0..tile_blocks.parts)
         .into_par_iter()
         .map(|part| {

@@ -18,6 +18,9 @@ const BLOCK_VALUES: usize = 1 << 18;
 /// Fewest tiles per block: narrower GEMMs spend more on packing `U[ξ]` than on multiplying.
 const MIN_BLOCK_TILES: usize = 64;
 
+/// Runs of tile rows per rayon thread, at most, in the forward ([`TileBlocks::scheduled`]).
+const RUNS_PER_THREAD: usize = 4;
+
 /// The output `[n, co, h, w]`, written by several threads at rows no two of them share.
 struct Rows {
     ptr: *mut f32,
@@ -163,8 +166,8 @@ pub(crate) fn block_rows(channels: usize, w: usize) -> usize {
 }
 
 /// The tile rows of all images (`image · th + ty`) in `parts` contiguous runs of nearly equal
-/// length, one per thread, each cut into blocks of at most `block_rows` (a batch-1 layer at 14²
-/// has 7 tile rows: runs of 4 and 3; whole blocks per thread gave one thread all 7).
+/// length, each cut into blocks of at most `block_rows` (a batch-1 layer at 14² has 7 tile rows:
+/// on two runs 4 and 3; whole blocks per run gave one run all 7).
 pub(crate) struct TileBlocks {
     rows: usize,
     block_rows: usize,
@@ -172,11 +175,31 @@ pub(crate) struct TileBlocks {
 }
 
 impl TileBlocks {
-    pub(crate) fn new(rows: usize, block_rows: usize) -> Self {
+    /// One run per rayon thread: for work that keeps one partial result per run (the weight
+    /// gradient), so the sum does not depend on the scheduling.
+    pub(crate) fn per_thread(rows: usize, block_rows: usize) -> Self {
+        Self::new(rows, block_rows, rayon::current_num_threads())
+    }
+
+    /// Runs that rayon hands out as threads come free: [`RUNS_PER_THREAD`] per thread, fewer
+    /// where there are fewer blocks (but at least one per thread while there are rows). With one
+    /// run per thread, a thread the host preempted (this machine shows up to 60 % steal time)
+    /// kept the other waiting at the end of every layer.
+    pub(crate) fn scheduled(rows: usize, block_rows: usize) -> Self {
+        let threads = rayon::current_num_threads();
+        let blocks = rows.div_ceil(block_rows.max(1));
+        Self::new(
+            rows,
+            block_rows,
+            blocks.clamp(threads, RUNS_PER_THREAD * threads),
+        )
+    }
+
+    fn new(rows: usize, block_rows: usize, parts: usize) -> Self {
         Self {
             rows,
             block_rows: block_rows.max(1),
-            parts: rayon::current_num_threads().clamp(1, rows.max(1)),
+            parts: parts.clamp(1, rows.max(1)),
         }
     }
 
@@ -206,55 +229,75 @@ fn conv3x3_blocks(
     assert_eq!(u.len(), co * XI * c, "transformed filters [co, 16, c]");
     assert_eq!(out.len(), n * co * h * w, "output [n, co, h, w]");
     let (th, tw) = (h.div_ceil(2), w.div_ceil(2));
-    let tile_blocks = TileBlocks::new(n * th, block_rows);
+    let tile_blocks = TileBlocks::scheduled(n * th, block_rows);
     let dst = Rows {
         ptr: out.as_mut_ptr(),
         len: out.len(),
     };
-    (0..tile_blocks.parts).into_par_iter().for_each(|part| {
-        let tiles = block_rows * tw;
-        let mut v = take_scratch(XI * c * tiles);
-        let mut m = take_scratch(XI * co * tiles);
-        let mut input = InputTransform::new(tw);
-        let mut z = vec![0f32; 8 * tw];
-        for (first, count) in tile_blocks.of(part) {
-            let bt_tiles = count * tw;
-            input.run(x, [n, c, h, w], first, count, &mut v[..XI * c * bt_tiles]);
-            // M[ξ] = U[ξ] · V[ξ].
-            for xi in 0..XI {
-                gemm_into(
-                    &mut m[xi * co * bt_tiles..(xi + 1) * co * bt_tiles],
-                    [co, bt_tiles, c],
-                    Operand::row_major(&u[xi * c..], XI * c),
-                    Operand::row_major(&v[xi * c * bt_tiles..(xi + 1) * c * bt_tiles], bt_tiles),
-                    false,
-                );
-            }
-            // Y = Aᵀ M A, a row of tiles at a time into two output rows.
-            for o in 0..co {
-                for r in 0..count {
-                    let (image, ty) = ((first + r) / th, (first + r) % th);
-                    let mrow: [&[f32]; XI] =
-                        std::array::from_fn(|xi| &m[(xi * co + o) * bt_tiles + r * tw..][..tw]);
-                    let row = |oy: usize| {
-                        // SAFETY: output row (image, o, oy) belongs to tile row
-                        // (image, ty = oy / 2), which is in this block only.
-                        unsafe { dst.row(((image * co + o) * h + oy) * w, w) }
-                    };
-                    let (top, mut bottom) =
-                        (row(2 * ty), (2 * ty + 1 < h).then(|| row(2 * ty + 1)));
-                    output_rows(mrow, &mut z, top, bottom.as_deref_mut());
-                    let plane = image * co + o;
-                    epilogue(plane, 2 * ty, top);
-                    if let Some(bottom) = bottom {
-                        epilogue(plane, 2 * ty + 1, bottom);
+    let tiles = block_rows * tw;
+    // Buffers per rayon job (each takes one or more runs), returned when it ends.
+    struct Buffers {
+        v: Vec<f32>,
+        m: Vec<f32>,
+        input: InputTransform,
+        z: Vec<f32>,
+    }
+    impl Drop for Buffers {
+        fn drop(&mut self) {
+            give_scratch(std::mem::take(&mut self.v));
+            give_scratch(std::mem::take(&mut self.m));
+        }
+    }
+    let buffers = || Buffers {
+        v: take_scratch(XI * c * tiles),
+        m: take_scratch(XI * co * tiles),
+        input: InputTransform::new(tw),
+        z: vec![0f32; 8 * tw],
+    };
+    (0..tile_blocks.parts)
+        .into_par_iter()
+        .with_max_len(1)
+        .for_each_init(buffers, |b, part| {
+            let Buffers { v, m, input, z } = b;
+            for (first, count) in tile_blocks.of(part) {
+                let bt_tiles = count * tw;
+                input.run(x, [n, c, h, w], first, count, &mut v[..XI * c * bt_tiles]);
+                // M[ξ] = U[ξ] · V[ξ].
+                for xi in 0..XI {
+                    gemm_into(
+                        &mut m[xi * co * bt_tiles..(xi + 1) * co * bt_tiles],
+                        [co, bt_tiles, c],
+                        Operand::row_major(&u[xi * c..], XI * c),
+                        Operand::row_major(
+                            &v[xi * c * bt_tiles..(xi + 1) * c * bt_tiles],
+                            bt_tiles,
+                        ),
+                        false,
+                    );
+                }
+                // Y = Aᵀ M A, a row of tiles at a time into two output rows.
+                for o in 0..co {
+                    for r in 0..count {
+                        let (image, ty) = ((first + r) / th, (first + r) % th);
+                        let mrow: [&[f32]; XI] =
+                            std::array::from_fn(|xi| &m[(xi * co + o) * bt_tiles + r * tw..][..tw]);
+                        let row = |oy: usize| {
+                            // SAFETY: output row (image, o, oy) belongs to tile row
+                            // (image, ty = oy / 2), which is in this block only.
+                            unsafe { dst.row(((image * co + o) * h + oy) * w, w) }
+                        };
+                        let (top, mut bottom) =
+                            (row(2 * ty), (2 * ty + 1 < h).then(|| row(2 * ty + 1)));
+                        output_rows(mrow, z, top, bottom.as_deref_mut());
+                        let plane = image * co + o;
+                        epilogue(plane, 2 * ty, top);
+                        if let Some(bottom) = bottom {
+                            epilogue(plane, 2 * ty + 1, bottom);
+                        }
                     }
                 }
             }
-        }
-        give_scratch(v);
-        give_scratch(m);
-    });
+        });
 }
 
 #[cfg(test)]
@@ -352,22 +395,29 @@ pub(crate) mod tests {
     fn tile_blocks_cover_every_row_once() {
         for threads in [1, 2, 3] {
             for (rows, block_rows) in [(7, 10), (7, 2), (1, 4), (224, 4), (13, 1), (5, 5)] {
-                let blocks = pool(threads).install(|| TileBlocks::new(rows, block_rows));
-                let mut next = 0;
-                let mut lengths = vec![];
-                for part in 0..blocks.parts {
-                    let mut length = 0;
-                    for (first, count) in blocks.of(part) {
-                        assert_eq!(first, next, "{rows} rows, {block_rows} a block");
-                        assert!((1..=block_rows).contains(&count));
-                        next += count;
-                        length += count;
+                let blocks = pool(threads).install(|| {
+                    [
+                        TileBlocks::per_thread(rows, block_rows),
+                        TileBlocks::scheduled(rows, block_rows),
+                    ]
+                });
+                for blocks in blocks {
+                    let mut next = 0;
+                    let mut lengths = vec![];
+                    for part in 0..blocks.parts {
+                        let mut length = 0;
+                        for (first, count) in blocks.of(part) {
+                            assert_eq!(first, next, "{rows} rows, {block_rows} a block");
+                            assert!((1..=block_rows).contains(&count));
+                            next += count;
+                            length += count;
+                        }
+                        lengths.push(length);
                     }
-                    lengths.push(length);
+                    assert_eq!(next, rows, "{rows} rows covered");
+                    let (lo, hi) = (lengths.iter().min(), lengths.iter().max());
+                    assert!(hi.unwrap() - lo.unwrap() <= 1, "balanced: {lengths:?}");
                 }
-                assert_eq!(next, rows, "{rows} rows covered");
-                let (lo, hi) = (lengths.iter().min(), lengths.iter().max());
-                assert!(hi.unwrap() - lo.unwrap() <= 1, "balanced: {lengths:?}");
             }
         }
     }
