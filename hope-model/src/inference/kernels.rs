@@ -60,8 +60,9 @@ impl Workspace {
 }
 
 /// Scratch buffers (the training step's im2col matrices and weight-gradient partial sums, the
-/// Winograd blocks' `V` and `M`) kept from call to call, one per thread at a time: fresh ones, megabytes per layer at 224², fault in every 4 KiB page on
-/// every call (page faults and page clearing were ~7 % of a training step's profile).
+/// Winograd blocks' `V` and `M`) kept from call to call, one per thread at a time: fresh ones,
+/// megabytes per layer at 224², fault in every 4 KiB page on every call (page faults and page
+/// clearing were ~7 % of a training step's profile).
 static SCRATCH: Mutex<Workspace> = Mutex::new(Workspace::new());
 
 /// A scratch buffer of `len` values, holding whatever it held before.
@@ -225,8 +226,9 @@ pub(crate) fn gemm_into(
 /// apart: the one gemm call that [`matmul`], [`gemm_into`] and [`ColumnBlock::matmul`] share.
 ///
 /// # Safety
-/// `c + i·ldc + j` must be valid for writes for i < m, j < n, not alias `lhs` or `rhs`, and not
-/// be accessed by anything else meanwhile.
+/// `c + i·ldc + j` must be valid for writes (and, with `accumulate`, for reads of initialised
+/// values) for i < m, j < n, not alias `lhs` or `rhs`, and not be accessed by anything else
+/// meanwhile.
 unsafe fn gemm_at(
     c: *mut f32,
     ldc: usize,

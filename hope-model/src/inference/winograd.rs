@@ -30,8 +30,9 @@ pub(crate) const XI: usize = 16;
 /// machine (best of 60, ms, one run per thread; by tile rows / by channels / im2col): 64
 /// channels at 56² 0.98–1.07 / 1.40–1.51 / 1.67–1.93; 128 at 28² 0.77 / 0.90 / 1.39; 256 at 14²
 /// (49 tiles) 0.82–0.90 / 0.90 / 1.44–1.46; 512 at 7² (16 tiles) 1.54–1.68 / 0.88–0.96 / 1.59.
-/// Runs handed out as threads come free cut the 14² layer's 7 tile rows into runs of one or two
-/// (7–14 tiles a GEMM), so it splits by channels too.
+/// The 14² layer splits by channels: by tile rows it was a tie, and its 7 tile rows (one block)
+/// make only one run per thread, which a preempted thread holds up, where its channel groups
+/// are handed out as threads come free.
 const MIN_TILES_PER_THREAD: usize = 64;
 
 /// Output channels per group in [`Winograd::by_channels`], at least.
@@ -218,9 +219,9 @@ impl Winograd {
     }
 
     /// `relu?(conv(x) + bias + residual?)` for a 3×3 convolution with stride 1 and padding 1:
-    /// [`conv3x3_then`] on one image (each thread a run of tile rows), or on small images
-    /// [`by_channels`](Self::by_channels); the bias, residual and ReLU are applied to each
-    /// output row as it is written.
+    /// [`conv3x3_then`] on one image (runs of tile rows handed out to the threads), or on small
+    /// images [`by_channels`](Self::by_channels); the bias, residual and ReLU are applied to
+    /// each output row as it is written.
     ///
     /// # Shapes
     /// - `x`: `[in, H, W]` → `[out, H, W]`; `residual`, if any: `[out, H, W]`; `bias`: `[out]`

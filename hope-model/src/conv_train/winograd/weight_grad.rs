@@ -102,7 +102,8 @@ impl GradTransform {
     }
 }
 
-/// The weight gradient of [`super::conv3x3`]: `dW` (`[co, c, 3, 3]`) of `y = conv3x3(x, W)` from `dy`.
+/// The weight gradient of [`super::conv3x3`]: `dW` (`[co, c, 3, 3]`) of `y = conv3x3(x, W)`
+/// from `dy`.
 ///
 /// `y`'s tile is `Aᵀ [(G g Gᵀ) ⊙ V] A`, so `⟨dY, y⟩` summed over tiles is `⟨Gᵀ S G, g⟩` with
 /// `S = Σ_tiles (A dY Aᵀ) ⊙ V`: per tile position 16 GEMMs `S[ξ] (co × c) += (A dY Aᵀ)[ξ]
@@ -120,8 +121,9 @@ pub(in crate::conv_train) fn weight_grad(
     weight_grad_blocks(x, dy, [n, c, h, w], co, block_rows(c + co, w))
 }
 
-/// [`weight_grad`] in blocks of `block_rows` tile rows; each thread sums its own blocks, and the
-/// threads' sums are added in order (the same result on every run with the same thread count).
+/// [`weight_grad`] in blocks of `block_rows` tile rows; each part (one per thread) sums its own
+/// blocks, and the parts' sums are added in order (the same result on every run with the same
+/// thread count).
 fn weight_grad_blocks(
     x: &[f32],
     dy: &[f32],

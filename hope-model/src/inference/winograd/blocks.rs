@@ -2,9 +2,9 @@
 //! whole tile rows: the tiles of all images are cut into blocks (a block may span images) small
 //! enough that one block's `V` and `M` stay in the cache between the input transform, the 16
 //! GEMMs and the output transform (whole-layer buffers, tens of megabytes at 56² × batch 8, made
-//! it memory-bound), and each thread takes a run of blocks, so a layer is one parallel region
-//! with no barrier inside. The training step ([`crate::conv_train`]) and the inference engine
-//! ([`super::Winograd`]) both run it.
+//! it memory-bound); runs of blocks are handed out to the threads, so a layer is one parallel
+//! region with no barrier inside. The training step ([`crate::conv_train`]) and the inference
+//! engine ([`super::Winograd`]) both run it.
 
 use rayon::prelude::*;
 
@@ -167,7 +167,7 @@ pub(crate) fn block_rows(channels: usize, w: usize) -> usize {
 
 /// The tile rows of all images (`image · th + ty`) in `parts` contiguous runs of nearly equal
 /// length, each cut into blocks of at most `block_rows` (a batch-1 layer at 14² has 7 tile rows:
-/// on two runs 4 and 3; whole blocks per run gave one run all 7).
+/// on two runs 3 and 4; whole blocks per run gave one run all 7).
 pub(crate) struct TileBlocks {
     rows: usize,
     block_rows: usize,
