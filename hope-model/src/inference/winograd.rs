@@ -86,12 +86,14 @@ pub(crate) fn b_columns(e: &[f32], o: &[f32], out: [&mut [f32]; 4]) {
 
 /// The output transform `Aᵀ M A` of one row of tiles: `m[ξ]` the 16 rows of `M` (one value per
 /// tile), `z` scratch of `8 · tiles`; writes the two output rows `top` and, unless the image
-/// ends, `bottom` (each at most `2 · tiles` long).
+/// ends, `bottom` (each at most `2 · tiles` long), and runs `then(k, row)` on each as soon as it
+/// is written (`k` 0 for `top`, 1 for `bottom`: the convolution's epilogue).
 pub(crate) fn output_rows(
     m: [&[f32]; 16],
     z: &mut [f32],
     top: &mut [f32],
     bottom: Option<&mut [f32]>,
+    then: impl Fn(usize, &mut [f32]),
 ) {
     let tiles = m[0].len();
     // Z = Aᵀ M: 2 × 4 rows over the tiles.
@@ -107,7 +109,7 @@ pub(crate) fn output_rows(
         }
     }
     // Y = Z A: each row's even and odd columns.
-    for (zi, row) in [(&*z0, Some(top)), (&*z1, bottom)] {
+    for (k, (zi, row)) in [(&*z0, Some(top)), (&*z1, bottom)].into_iter().enumerate() {
         let Some(row) = row else { continue };
         let zr = |j: usize| &zi[j * tiles..(j + 1) * tiles];
         let (q0, q1, q2, q3) = (zr(0), zr(1), zr(2), zr(3));
@@ -121,6 +123,7 @@ pub(crate) fn output_rows(
             let t = w / 2;
             *last = at([q0[t], q1[t], q2[t], q3[t]])[0];
         }
+        then(k, row);
     }
 }
 
@@ -297,12 +300,10 @@ impl Winograd {
                             &m[(xi * count + o) * tiles + ty * tw..][..tw]
                         });
                         let (top, rest) = plane[2 * ty * w..].split_at_mut(w);
-                        let mut bottom = (2 * ty + 1 < h).then(|| &mut rest[..w]);
-                        output_rows(mrow, &mut z, top, bottom.as_deref_mut());
-                        epilogue(first + o, 2 * ty, top);
-                        if let Some(bottom) = bottom {
-                            epilogue(first + o, 2 * ty + 1, bottom);
-                        }
+                        let bottom = (2 * ty + 1 < h).then(|| &mut rest[..w]);
+                        output_rows(mrow, &mut z, top, bottom, |k, row| {
+                            epilogue(first + o, 2 * ty + k, row)
+                        });
                     }
                 }
                 give_scratch(m);

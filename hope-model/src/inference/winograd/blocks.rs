@@ -286,14 +286,10 @@ fn conv3x3_blocks(
                             // (image, ty = oy / 2), which is in this block only.
                             unsafe { dst.row(((image * co + o) * h + oy) * w, w) }
                         };
-                        let (top, mut bottom) =
-                            (row(2 * ty), (2 * ty + 1 < h).then(|| row(2 * ty + 1)));
-                        output_rows(mrow, z, top, bottom.as_deref_mut());
-                        let plane = image * co + o;
-                        epilogue(plane, 2 * ty, top);
-                        if let Some(bottom) = bottom {
-                            epilogue(plane, 2 * ty + 1, bottom);
-                        }
+                        let bottom = (2 * ty + 1 < h).then(|| row(2 * ty + 1));
+                        output_rows(mrow, z, row(2 * ty), bottom, |k, written| {
+                            epilogue(image * co + o, 2 * ty + k, written)
+                        });
                     }
                 }
             }
