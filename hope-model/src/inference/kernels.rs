@@ -98,22 +98,28 @@ impl ColumnPhases {
         c * s * h * w.div_ceil(s)
     }
 
-    /// Splits `image` into `buffer` (any old contents; every value is written).
+    /// Splits `image` into `buffer` (any old contents; every value is written), its planes in
+    /// parallel when the image has at least [`PARALLEL_PHASE_VALUES`] values (a batch-1 forward
+    /// splits its stem's and strided layers' inputs on the calling thread otherwise).
     pub fn new(image: &[f32], [c, h, w]: [usize; 3], s: usize, mut buffer: Vec<f32>) -> Self {
+        assert!(s > 0, "a column stride of 0");
         let wq = w.div_ceil(s);
         assert_eq!(image.len(), c * h * w, "a [{c}, {h}, {w}] image");
         buffer.resize(Self::buffer_len([c, h, w], s), 0.0);
-        for (plane, phases) in image.chunks(h * w).zip(buffer.chunks_mut(s * h * wq)) {
-            for (q, phase) in phases.chunks_mut(h * wq).enumerate() {
-                for (src, dst) in plane.chunks(w).zip(phase.chunks_mut(wq)) {
-                    let taken = src.iter().skip(q).step_by(s);
-                    let n = taken.len();
-                    for (d, &v) in dst.iter_mut().zip(taken) {
-                        *d = v;
-                    }
-                    dst[n..].fill(0.0);
-                }
-            }
+        let plane_len = (h * w).max(1);
+        let phases_len = (s * h * wq).max(1);
+        let split = |(plane, phases): (&[f32], &mut [f32])| split_plane(plane, phases, [h, w], s);
+        if image.len() >= PARALLEL_PHASE_VALUES {
+            use rayon::prelude::*;
+            image
+                .par_chunks(plane_len)
+                .zip(buffer.par_chunks_mut(phases_len))
+                .for_each(split);
+        } else {
+            image
+                .chunks(plane_len)
+                .zip(buffer.chunks_mut(phases_len))
+                .for_each(split);
         }
         Self {
             data: buffer,
@@ -132,6 +138,38 @@ impl ColumnPhases {
     /// The buffer, for reuse.
     pub fn into_buffer(self) -> Vec<f32> {
         self.data
+    }
+}
+
+/// Images with at least this many values are split by [`ColumnPhases::new`] on all threads.
+const PARALLEL_PHASE_VALUES: usize = 1 << 16;
+
+/// One `[h, w]` plane's rows split by column phase into `phases` (`[s][h][⌈w / s⌉]`). Stride 2
+/// (every strided layer of ResNet) takes pairs of values at a time, which the compiler turns
+/// into vector shuffles; the gather by `step_by` it replaced was ~3 % of a batch-1 forward and
+/// of a training step.
+fn split_plane(plane: &[f32], phases: &mut [f32], [h, w]: [usize; 2], s: usize) {
+    let wq = w.div_ceil(s);
+    for (iy, src) in plane.chunks_exact(w.max(1)).enumerate() {
+        if s == 2 {
+            let (even, odd) = phases.split_at_mut(h * wq);
+            let (even, odd) = (&mut even[iy * wq..][..wq], &mut odd[iy * wq..][..wq]);
+            let pairs = src.chunks_exact(2);
+            if let [last] = pairs.remainder() {
+                (even[wq - 1], odd[wq - 1]) = (*last, 0.0);
+            }
+            for ((e, o), pair) in even.iter_mut().zip(odd.iter_mut()).zip(pairs) {
+                (*e, *o) = (pair[0], pair[1]);
+            }
+        } else {
+            for q in 0..s {
+                let dst = &mut phases[(q * h + iy) * wq..][..wq];
+                let taken = src.iter().skip(q).step_by(s);
+                let n = taken.len();
+                dst.iter_mut().zip(taken).for_each(|(d, &v)| *d = v);
+                dst[n..].fill(0.0);
+            }
+        }
     }
 }
 
@@ -428,6 +466,41 @@ mod tests {
             let _again = blocks.take(1);
         })
         .is_err());
+    }
+
+    #[test]
+    fn column_phases_hold_every_column_of_every_phase() {
+        // Strides 1–3, widths even and odd, a 1-column plane, and images on both sides of
+        // the parallel threshold; the old buffer's contents must not show through.
+        for (c, h, w, s) in [
+            (2, 3, 5, 2),
+            (1, 4, 6, 2),
+            (3, 2, 7, 3),
+            (2, 2, 4, 1),
+            (1, 3, 1, 2),
+            (4, 130, 129, 2),
+        ] {
+            let image: Vec<f32> = (0..c * h * w).map(|i| i as f32 + 1.0).collect();
+            let stale = vec![f32::NAN; ColumnPhases::buffer_len([c, h, w], s) + 3];
+            let phases = ColumnPhases::new(&image, [c, h, w], s, stale);
+            let wq = w.div_ceil(s);
+            for ci in 0..c {
+                for iy in 0..h {
+                    for first in 0..s {
+                        let got = phases.segment(ci, iy, first, wq);
+                        for (j, &v) in got.iter().enumerate() {
+                            let x = first + j * s;
+                            let want = if x < w {
+                                image[(ci * h + iy) * w + x]
+                            } else {
+                                0.0
+                            };
+                            assert_eq!(v, want, "{c}×{h}×{w}, s {s}: {ci},{iy},{x}");
+                        }
+                    }
+                }
+            }
+        }
     }
 
     #[test]
