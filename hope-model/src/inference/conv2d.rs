@@ -8,7 +8,7 @@ use burn::nn::PaddingConfig2d;
 use rayon::prelude::*;
 
 use super::dense::values;
-use super::kernels::{bias_residual_relu, matmul, ColumnBlocks, ColumnPhases};
+use super::kernels::{bias_residual_relu, matmul, split_plane, ColumnBlocks, ColumnPhases};
 use super::kernels::{Image, Workspace};
 use super::winograd::Winograd;
 use crate::ModelError;
@@ -285,23 +285,38 @@ impl MaxPool {
         let window = &self.window;
         let [oh, ow] = window.output([x.h, x.w]);
         let mut data = ws.take(x.c * oh * ow);
-        // Separable: the maximum over the window's rows (whole rows at once), then over each
-        // window's columns of that.
+        let ([k, s, p], w) = ([window.kernel[1], window.stride[1], window.pad[1]], x.w);
+        let wq = w.div_ceil(s);
+        // Separable: the maximum over the window's rows (whole rows at once), then over its
+        // columns of that, one tap at a time over all the output columns it lies inside. The
+        // row maximum is split by column phase, so that each tap reads a contiguous run (window
+        // by window, the stem's pool took ~0.9 ms of a 12–16 ms batch-1 forward).
         data.par_chunks_mut(oh * ow)
             .enumerate()
             .for_each(|(c, out)| {
                 let plane = x.plane(c);
-                let mut rows = vec![f32::NEG_INFINITY; x.w];
+                let mut rows = vec![f32::NEG_INFINITY; w];
+                let mut phases = vec![0.0; s * wq];
                 for (oy, out) in out.chunks_mut(ow).enumerate() {
                     rows.fill(f32::NEG_INFINITY);
                     for iy in window.span(oy, 0, x.h) {
-                        let src = &plane[iy * x.w..(iy + 1) * x.w];
+                        let src = &plane[iy * w..(iy + 1) * w];
                         rows.iter_mut().zip(src).for_each(|(r, &v)| *r = r.max(v));
                     }
-                    for (ox, o) in out.iter_mut().enumerate() {
-                        *o = rows[window.span(ox, 1, x.w)]
-                            .iter()
-                            .fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+                    split_plane(&rows, &mut phases, [1, w], s);
+                    out.fill(f32::NEG_INFINITY);
+                    for kx in 0..k {
+                        // Input column ox·s + kx − p is inside the row for ox in lo..hi.
+                        let lo = p.saturating_sub(kx).div_ceil(s).min(ow);
+                        let hi = (w + p).saturating_sub(kx).div_ceil(s).clamp(lo, ow);
+                        if lo == hi {
+                            continue;
+                        }
+                        let first = lo * s + kx - p;
+                        let taps = &phases[(first % s) * wq + first / s..][..hi - lo];
+                        for (o, &v) in out[lo..hi].iter_mut().zip(taps) {
+                            *o = o.max(v);
+                        }
                     }
                 }
             });
@@ -428,15 +443,29 @@ mod tests {
     #[test]
     fn max_pool_equals_burn() {
         let dev = Device::flex();
-        let pool = MaxPool2dConfig::new([3, 3])
-            .with_strides([2, 2])
-            .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
-            .init();
-        let (x, xt) = image(3, 11, 8, &dev);
-        let want = values(pool.forward(xt));
-        let got = MaxPool::new(&pool)
-            .unwrap()
-            .forward(&x, &mut Workspace::default());
-        assert_eq!(max_err(&got.data, &want), 0.0);
+        dev.seed(4);
+        // (kernel, stride, padding, h, w): ResNet's stem pool on even and odd sizes, and
+        // windows whose taps fall in other column phases.
+        for (k, s, p, h, w) in [
+            (3, 2, 1, 11, 8),
+            (3, 2, 1, 8, 11),
+            (3, 2, 1, 112, 112),
+            (2, 2, 0, 7, 9),
+            (3, 1, 1, 5, 6),
+            (3, 3, 1, 10, 13),
+            (5, 2, 2, 9, 12),
+        ] {
+            let pool = MaxPool2dConfig::new([k, k])
+                .with_strides([s, s])
+                .with_padding(PaddingConfig2d::Explicit(p, p, p, p))
+                .init();
+            let (x, xt) = image(3, h, w, &dev);
+            let want = values(pool.forward(xt));
+            let got = MaxPool::new(&pool)
+                .unwrap()
+                .forward(&x, &mut Workspace::default());
+            assert_eq!(got.data.len(), want.len(), "{k} {s} {p} {h}×{w}");
+            assert_eq!(max_err(&got.data, &want), 0.0, "{k} {s} {p} {h}×{w}");
+        }
     }
 }

@@ -148,7 +148,7 @@ const PARALLEL_PHASE_VALUES: usize = 1 << 16;
 /// (every strided layer of ResNet) takes pairs of values at a time, which the compiler turns
 /// into vector shuffles; the gather by `step_by` it replaced was ~3 % of a batch-1 forward and
 /// of a training step.
-fn split_plane(plane: &[f32], phases: &mut [f32], [h, w]: [usize; 2], s: usize) {
+pub(crate) fn split_plane(plane: &[f32], phases: &mut [f32], [h, w]: [usize; 2], s: usize) {
     let wq = w.div_ceil(s);
     for (iy, src) in plane.chunks_exact(w.max(1)).enumerate() {
         if s == 2 {
