@@ -390,6 +390,14 @@ mod tests {
     /// Both schedules ([`Winograd::forward`] splits large images by tile rows, small ones by
     /// output channels) on 1 and 2 threads, at every size parity.
     #[test]
+    fn winograd_without_output_channels_gives_an_empty_image() {
+        let (x, _) = image(3, 5, 4, &Device::flex());
+        let layer = Winograd::new(&[], 0, 3);
+        let got = layer.forward(&x, &[], None, true, &mut Workspace::default());
+        assert_eq!((got.c, got.h, got.w, got.data.len()), (0, 5, 4, 0));
+    }
+
+    #[test]
     fn winograd_equals_burn_on_every_size_parity() {
         let dev = Device::flex();
         dev.seed(5);

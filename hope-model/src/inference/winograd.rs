@@ -278,7 +278,8 @@ impl Winograd {
             .div_ceil(MIN_GROUP_CHANNELS)
             .clamp(threads.min(self.out_c), GROUPS_PER_THREAD * threads);
         let group = self.out_c.div_ceil(groups.max(1));
-        data.par_chunks_mut(group * h * w)
+        // At least 1: a layer without output channels has no chunk to hand out.
+        data.par_chunks_mut((group * h * w).max(1))
             .with_max_len(1)
             .enumerate()
             .for_each(|(g, out)| {
