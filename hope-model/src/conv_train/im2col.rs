@@ -205,6 +205,7 @@ impl Im2col {
                 shape,
                 s,
                 take_scratch(ColumnPhases::buffer_len(shape, s)),
+                false,
             )
         });
         for ci in 0..self.c {

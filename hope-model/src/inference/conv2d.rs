@@ -141,7 +141,7 @@ impl ConvLayer {
             let phased = (self.stride[1] > 1).then(|| {
                 let (shape, s) = ([x.c, x.h, x.w], self.stride[1]);
                 let buffer = ws.take(ColumnPhases::buffer_len(shape, s));
-                ColumnPhases::new(&x.data, shape, s, buffer)
+                ColumnPhases::new(&x.data, shape, s, buffer, true)
             });
             let blocks = ColumnBlocks::new(&mut data, m, n, &starts);
             (0..starts.len())
@@ -266,7 +266,8 @@ impl PoolWindow {
     }
 }
 
-/// Max pooling over one image.
+/// Max pooling over one image. A NaN input is passed over (`f32::max`), where Burn's pool and
+/// the training one ([`crate::max_pool_train`]) let NaN win its windows.
 #[derive(Debug, Clone)]
 pub(crate) struct MaxPool {
     window: PoolWindow,
@@ -282,49 +283,56 @@ impl MaxPool {
     /// # Shapes
     /// - `x`: `[C, H, W]` → `[C, H', W']`
     pub fn forward(&self, x: &Image, ws: &mut Workspace) -> Image {
-        let window = &self.window;
-        let [oh, ow] = window.output([x.h, x.w]);
+        let [oh, ow] = self.window.output([x.h, x.w]);
         let mut data = ws.take(x.c * oh * ow);
-        let ([k, s, p], w) = ([window.kernel[1], window.stride[1], window.pad[1]], x.w);
-        let wq = w.div_ceil(s);
-        // Separable: the maximum over the window's rows (whole rows at once), then over its
-        // columns of that, one tap at a time over all the output columns it lies inside. The
-        // row maximum is split by column phase, so that each tap reads a contiguous run (window
-        // by window, the stem's pool took ~0.9 ms of a 12–16 ms batch-1 forward).
-        data.par_chunks_mut(oh * ow)
+        let (s, w) = (self.window.stride[1], x.w);
+        data.par_chunks_mut((oh * ow).max(1))
             .enumerate()
-            .for_each(|(c, out)| {
-                let plane = x.plane(c);
-                let mut rows = vec![f32::NEG_INFINITY; w];
-                let mut phases = vec![0.0; s * wq];
-                for (oy, out) in out.chunks_mut(ow).enumerate() {
-                    rows.fill(f32::NEG_INFINITY);
-                    for iy in window.span(oy, 0, x.h) {
-                        let src = &plane[iy * w..(iy + 1) * w];
-                        rows.iter_mut().zip(src).for_each(|(r, &v)| *r = r.max(v));
-                    }
-                    split_plane(&rows, &mut phases, [1, w], s);
-                    out.fill(f32::NEG_INFINITY);
-                    for kx in 0..k {
-                        // Input column ox·s + kx − p is inside the row for ox in lo..hi.
-                        let lo = p.saturating_sub(kx).div_ceil(s).min(ow);
-                        let hi = (w + p).saturating_sub(kx).div_ceil(s).clamp(lo, ow);
-                        if lo == hi {
-                            continue;
-                        }
-                        let first = lo * s + kx - p;
-                        let taps = &phases[(first % s) * wq + first / s..][..hi - lo];
-                        for (o, &v) in out[lo..hi].iter_mut().zip(taps) {
-                            *o = o.max(v);
-                        }
-                    }
-                }
-            });
+            .for_each_init(
+                || (vec![f32::NEG_INFINITY; w], vec![0.0; s * w.div_ceil(s)]),
+                |(rows, phases), (c, out)| self.plane(x, c, out, rows, phases),
+            );
         Image {
             c: x.c,
             h: oh,
             w: ow,
             data,
+        }
+    }
+
+    /// Plane `c` of the output (`out`, `[H', W']`), with buffers for one row maximum (`rows`,
+    /// `w` long) and its column phases (`phases`).
+    ///
+    /// Separable: the maximum over the window's rows (whole rows at once), then over its
+    /// columns of that, one tap at a time over all the output columns it lies inside. The row
+    /// maximum is split by column phase, so that each tap reads a contiguous run (window by
+    /// window, the stem's pool took ~0.9 ms of a 12–16 ms batch-1 forward).
+    fn plane(&self, x: &Image, c: usize, out: &mut [f32], rows: &mut [f32], phases: &mut [f32]) {
+        let window = &self.window;
+        let ([k, s, p], w) = ([window.kernel[1], window.stride[1], window.pad[1]], x.w);
+        let (wq, ow) = (w.div_ceil(s), window.output([x.h, x.w])[1]);
+        let plane = x.plane(c);
+        for (oy, out) in out.chunks_mut(ow.max(1)).enumerate() {
+            rows.fill(f32::NEG_INFINITY);
+            for iy in window.span(oy, 0, x.h) {
+                let src = &plane[iy * w..(iy + 1) * w];
+                rows.iter_mut().zip(src).for_each(|(r, &v)| *r = r.max(v));
+            }
+            split_plane(rows, phases, [1, w], s);
+            out.fill(f32::NEG_INFINITY);
+            for kx in 0..k {
+                // Input column ox·s + kx − p is inside the row for ox in lo..hi.
+                let lo = p.saturating_sub(kx).div_ceil(s).min(ow);
+                let hi = (w + p).saturating_sub(kx).div_ceil(s).clamp(lo, ow);
+                if lo == hi {
+                    continue;
+                }
+                let first = lo * s + kx - p;
+                let taps = &phases[(first % s) * wq + first / s..][..hi - lo];
+                for (o, &v) in out[lo..hi].iter_mut().zip(taps) {
+                    *o = o.max(v);
+                }
+            }
         }
     }
 }
@@ -387,8 +395,6 @@ mod tests {
         }
     }
 
-    /// Both schedules ([`Winograd::forward`] splits large images by tile rows, small ones by
-    /// output channels) on 1 and 2 threads, at every size parity.
     #[test]
     fn winograd_without_output_channels_gives_an_empty_image() {
         let (x, _) = image(3, 5, 4, &Device::flex());
@@ -397,6 +403,8 @@ mod tests {
         assert_eq!((got.c, got.h, got.w, got.data.len()), (0, 5, 4, 0));
     }
 
+    /// Both schedules ([`Winograd::forward`] splits large images by tile rows, small ones by
+    /// output channels) on 1 and 2 threads, at every size parity.
     #[test]
     fn winograd_equals_burn_on_every_size_parity() {
         let dev = Device::flex();
@@ -462,6 +470,9 @@ mod tests {
             (3, 1, 1, 5, 6),
             (3, 3, 1, 10, 13),
             (5, 2, 2, 9, 12),
+            (3, 2, 1, 4, 1),
+            (3, 3, 1, 5, 2),
+            (5, 1, 2, 3, 3),
         ] {
             let pool = MaxPool2dConfig::new([k, k])
                 .with_strides([s, s])

@@ -98,10 +98,18 @@ impl ColumnPhases {
         c * s * h * w.div_ceil(s)
     }
 
-    /// Splits `image` into `buffer` (any old contents; every value is written), its planes in
-    /// parallel when the image has at least [`PARALLEL_PHASE_VALUES`] values (a batch-1 forward
-    /// splits its stem's and strided layers' inputs on the calling thread otherwise).
-    pub fn new(image: &[f32], [c, h, w]: [usize; 3], s: usize, mut buffer: Vec<f32>) -> Self {
+    /// Splits `image` into `buffer` (any old contents; every value is written). With
+    /// `parallel`, its planes on all threads when the image has at least
+    /// [`PARALLEL_PHASE_VALUES`] values (the engine's batch-1 forward, which split its stem's
+    /// and strided layers' inputs on the calling thread alone); without, on this thread (the
+    /// training step's im2col, already one group of images per thread).
+    pub fn new(
+        image: &[f32],
+        [c, h, w]: [usize; 3],
+        s: usize,
+        mut buffer: Vec<f32>,
+        parallel: bool,
+    ) -> Self {
         assert!(s > 0, "a column stride of 0");
         let wq = w.div_ceil(s);
         assert_eq!(image.len(), c * h * w, "a [{c}, {h}, {w}] image");
@@ -109,7 +117,7 @@ impl ColumnPhases {
         let plane_len = (h * w).max(1);
         let phases_len = (s * h * wq).max(1);
         let split = |(plane, phases): (&[f32], &mut [f32])| split_plane(plane, phases, [h, w], s);
-        if image.len() >= PARALLEL_PHASE_VALUES {
+        if parallel && image.len() >= PARALLEL_PHASE_VALUES {
             use rayon::prelude::*;
             image
                 .par_chunks(plane_len)
@@ -478,11 +486,14 @@ mod tests {
             (3, 2, 7, 3),
             (2, 2, 4, 1),
             (1, 3, 1, 2),
+            (2, 2, 2, 3),
+            (1, 3, 9, 4),
             (4, 130, 129, 2),
+            (3, 130, 129, 2),
         ] {
             let image: Vec<f32> = (0..c * h * w).map(|i| i as f32 + 1.0).collect();
             let stale = vec![f32::NAN; ColumnPhases::buffer_len([c, h, w], s) + 3];
-            let phases = ColumnPhases::new(&image, [c, h, w], s, stale);
+            let phases = ColumnPhases::new(&image, [c, h, w], s, stale, c > 2);
             let wq = w.div_ceil(s);
             for ci in 0..c {
                 for iy in 0..h {

@@ -145,7 +145,9 @@ pub(crate) fn filters_into(weight: &[f32], co: usize, ci: usize, adjoint: bool, 
         outs * XI * ins,
         "transformed filters [out, 16, in]"
     );
-    u.par_chunks_mut(XI * ins).enumerate().for_each_init(
+    // At least 1: filters without inputs have no block to hand out.
+    let chunk = (XI * ins).max(1);
+    u.par_chunks_mut(chunk).enumerate().for_each_init(
         || (vec![0f32; 9 * ins], vec![0f32; 12 * ins]),
         |(taps, columns), (o, block)| {
             // taps[(3a + b) · in + i]: tap (a, b) of filter (o, i), which is W[o, i], or W[i, o]
