@@ -1,6 +1,7 @@
 //! What the convolutions share (`conv2d`'s direct and im2col paths, `winograd`): the
-//! channels-first [`Image`], the [`Workspace`] of reused buffers, the row-major GEMM and the
-//! bias/residual/ReLU epilogue. Both import from here, so neither imports the other.
+//! channels-first [`Image`], the [`Workspace`] of reused buffers, the splits of rows by column
+//! parity and phase, the row-major GEMM and the bias/residual/ReLU epilogue. Both import from
+//! here, so neither imports the other.
 
 use std::sync::Mutex;
 
@@ -153,22 +154,15 @@ impl ColumnPhases {
 const PARALLEL_PHASE_VALUES: usize = 1 << 16;
 
 /// One `[h, w]` plane's rows split by column phase into `phases` (`[s][h][⌈w / s⌉]`). Stride 2
-/// (every strided layer of ResNet) takes pairs of values at a time, which the compiler turns
-/// into vector shuffles; the gather by `step_by` it replaced was ~3 % of a batch-1 forward and
+/// (every strided layer of ResNet) is [`deinterleave`], pairs of values at a time, which the
+/// compiler turns into vector shuffles; the gather by `step_by` it replaced was ~3 % of a batch-1 forward and
 /// of a training step.
 pub(crate) fn split_plane(plane: &[f32], phases: &mut [f32], [h, w]: [usize; 2], s: usize) {
     let wq = w.div_ceil(s);
     for (iy, src) in plane.chunks_exact(w.max(1)).enumerate() {
         if s == 2 {
             let (even, odd) = phases.split_at_mut(h * wq);
-            let (even, odd) = (&mut even[iy * wq..][..wq], &mut odd[iy * wq..][..wq]);
-            let pairs = src.chunks_exact(2);
-            if let [last] = pairs.remainder() {
-                (even[wq - 1], odd[wq - 1]) = (*last, 0.0);
-            }
-            for ((e, o), pair) in even.iter_mut().zip(odd.iter_mut()).zip(pairs) {
-                (*e, *o) = (pair[0], pair[1]);
-            }
+            deinterleave(src, &mut even[iy * wq..][..wq], &mut odd[iy * wq..][..wq]);
         } else {
             for q in 0..s {
                 let dst = &mut phases[(q * h + iy) * wq..][..wq];
@@ -179,6 +173,21 @@ pub(crate) fn split_plane(plane: &[f32], phases: &mut [f32], [h, w]: [usize; 2],
             }
         }
     }
+}
+
+/// A row's columns `2t` into `at_even[t]` and `2t + 1` into `at_odd[t]`, each zero past the
+/// row's end.
+pub(crate) fn deinterleave(src: &[f32], at_even: &mut [f32], at_odd: &mut [f32]) {
+    let w = src.len();
+    let pairs = src.chunks_exact(2);
+    if let [last] = pairs.remainder() {
+        at_even[w / 2] = *last;
+    }
+    for ((e, o), pair) in at_even.iter_mut().zip(at_odd.iter_mut()).zip(pairs) {
+        (*e, *o) = (pair[0], pair[1]);
+    }
+    at_even[w.div_ceil(2)..].fill(0.0);
+    at_odd[w / 2..].fill(0.0);
 }
 
 /// `c = a · b` for row-major `a` (`m×k`), `b` (`k×n`) and `c` (`m×n`).

@@ -14,6 +14,7 @@
 
 use rayon::prelude::*;
 
+pub(crate) use super::kernels::deinterleave;
 use super::kernels::{bias_residual_relu, gemm_into, give_scratch, take_scratch};
 use super::kernels::{Image, Operand, Workspace};
 
@@ -53,21 +54,6 @@ pub(crate) fn combine(dst: &mut [f32], p: &[f32], q: &[f32], sign: f32) {
     for ((d, &p), &q) in dst.iter_mut().zip(p).zip(q) {
         *d = p + sign * q;
     }
-}
-
-/// A row's columns `2t` into `at_even[t]` and `2t + 1` into `at_odd[t]`, each zero past the
-/// row's end.
-pub(crate) fn deinterleave(src: &[f32], at_even: &mut [f32], at_odd: &mut [f32]) {
-    let w = src.len();
-    let pairs = src.chunks_exact(2);
-    if let [last] = pairs.remainder() {
-        at_even[w / 2] = *last;
-    }
-    for ((e, o), pair) in at_even.iter_mut().zip(at_odd.iter_mut()).zip(pairs) {
-        (*e, *o) = (pair[0], pair[1]);
-    }
-    at_even[w.div_ceil(2)..].fill(0.0);
-    at_odd[w / 2..].fill(0.0);
 }
 
 /// `· B` on a row of tiles: `s` is one row of `Bᵀ d` over padded columns, split into its even
