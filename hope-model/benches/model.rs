@@ -9,10 +9,11 @@
 use std::time::Duration;
 
 use burn::nn::loss::{MseLoss, Reduction};
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::optim::GradientsParams;
 use burn::prelude::*;
 use burn::tensor::Distribution;
 use criterion::{criterion_group, criterion_main, Criterion};
+use hope_model::fused_adam::FusedAdam;
 use hope_model::graph_unet::GraphUNetConfig;
 use hope_model::hopenet::HopeNetConfig;
 use hope_model::inference::{GraphUNetInference, HopeNetInference};
@@ -45,7 +46,8 @@ fn graph_unet(c: &mut Criterion) {
     let ad = Device::flex().autodiff();
     ad.seed(1);
     let mut net = GraphUNetConfig::new().init(&ad);
-    let mut opt = AdamConfig::new().with_epsilon(1e-8).init();
+    // hope-train's optimizer: Burn's Adam, fused.
+    let mut opt = FusedAdam::new(0.9, 0.999, 1e-8, 0.0).init();
     let x = Tensor::<3>::random([64, 29, 2], Distribution::Default, &ad);
     let y = Tensor::<3>::random([64, 29, 3], Distribution::Default, &ad);
     c.bench_function("graphunet_forward_backward_b64", |b| {
@@ -120,7 +122,6 @@ fn train_step(
     let ad = Device::flex().autodiff();
     ad.seed(3);
     let mut net = HopeNetConfig::with_depth(ResNetDepth::ResNet10).init(&ad);
-    let mut opt = AdamConfig::new().with_epsilon(1e-8).init();
     let images = Tensor::<4>::random([batch, 3, side, side], Distribution::Default, &ad);
     let y2 = Tensor::<3>::random([batch, 29, 2], Distribution::Default, &ad);
     let y3 = Tensor::<3>::random([batch, 29, 3], Distribution::Default, &ad);
@@ -129,6 +130,8 @@ fn train_step(
         (format!("{name}_burn_conv"), false),
     ] {
         hope_model::conv_train::set_own_path(own);
+        // hope-train's optimizer (Burn's Adam, fused) in both.
+        let mut opt = FusedAdam::new(0.9, 0.999, 1e-8, 0.0).init();
         g.bench_function(&id, |b| {
             b.iter(|| {
                 let out = net.forward(images.clone());

@@ -9,7 +9,7 @@
 //! - [`graph_unet`], [`graph_net`], [`mlp`], [`lifter`]: the 2D → 3D networks of Tables 1–3.
 //! - [`resnet`], [`hopenet`]: the image encoders and the full cascade.
 //! - [`conv_train`], [`batch_norm_train`], [`max_pool_train`]: the encoder's training operations
-//!   with their own backward on flex.
+//!   with their own backward on flex; [`fused_adam`]: Burn's Adam in one pass per parameter.
 //! - [`checkpoint`]: official PyTorch state_dicts in, Burnpack (+ config) out and in.
 //! - [`memory`]: keep the allocator's freed memory for the next training step.
 //!
@@ -21,6 +21,7 @@ pub mod batch_norm_train;
 pub mod checkpoint;
 pub mod conv_train;
 pub mod error;
+pub mod fused_adam;
 pub mod gpool;
 pub mod graph_conv;
 pub mod graph_net;

@@ -7,9 +7,10 @@
 use std::path::Path;
 
 use hope_model::burn::optim::decay::WeightDecayConfig;
-use hope_model::burn::optim::AdamConfig;
+use hope_model::burn::optim::{AdamConfig, ModuleOptimizer};
 use hope_model::burn::prelude::*;
 use hope_model::checkpoint::ModelConfig;
+use hope_model::fused_adam::FusedAdam;
 use hope_model::graph_unet::GraphUNetConfig;
 use hope_model::hopenet::HopeNetConfig;
 use hope_model::lifter::LifterConfig;
@@ -48,6 +49,12 @@ pub struct AdamSettings {
 }
 
 impl AdamSettings {
+    /// The optimizer hope-train runs: Burn's Adam with these settings, fused
+    /// ([`FusedAdam`]: the same values bit for bit, one pass per parameter on all threads).
+    pub fn init(&self) -> ModuleOptimizer {
+        FusedAdam::new(self.beta_1, self.beta_2, self.epsilon, self.weight_decay).init()
+    }
+
     /// Burn's Adam with these settings.
     pub fn adam(&self) -> AdamConfig {
         let config = AdamConfig::new()

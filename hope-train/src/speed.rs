@@ -15,14 +15,14 @@ use std::process::Command;
 use std::time::Instant;
 
 use hope_model::adjacency::NUM_NODES;
-use hope_model::burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use hope_model::burn::optim::{GradientsParams, ModuleOptimizer};
 use hope_model::burn::prelude::*;
 use hope_model::burn::tensor::Distribution;
 use hope_model::hopenet::{HopeNet, HopeNetConfig};
 use hope_model::inference::HopeNetInference;
 use hope_model::resnet::ResNetDepth;
 
-use crate::config::LossWeights;
+use crate::config::{AdamSettings, LossWeights};
 use crate::loss::Terms;
 use crate::pipeline::ImageSource;
 use crate::{Result, TrainError};
@@ -325,7 +325,7 @@ impl TrainStep {
         let points = NUM_NODES;
         Self {
             net: Some(HopeNetConfig::with_depth(ResNetDepth::ResNet10).init(&device)),
-            optimizer: AdamConfig::new().with_epsilon(1e-8).init(),
+            optimizer: AdamSettings::new(1e-3).init(),
             images: images(batch, &device),
             y2: Tensor::random([batch, points, 2], Distribution::Default, &device),
             y3: Tensor::random([batch, points, 3], Distribution::Default, &device),

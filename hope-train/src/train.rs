@@ -220,7 +220,7 @@ impl<'a> Run<'a> {
     fn run(mut self) -> Result<TrainSummary> {
         while self.progress.stage < self.config.stages.len() {
             let stage = &self.config.stages[self.progress.stage];
-            let mut opt = stage.optimizer.adam().init();
+            let mut opt = stage.optimizer.init();
             if let Some(record) = self.optimizer.take() {
                 opt = opt.load_record(record);
             }

@@ -79,7 +79,7 @@ fn adam_steps_equal_pytorch() {
         )
     };
     let schedule = StepLr::new(2, 0.5);
-    let mut opt = AdamSettings::new(0.1).adam().init();
+    let mut opt = AdamSettings::new(0.1).init();
     let (losses, weights, biases) = (
         f["losses"].as_array().unwrap(),
         f["weights"].as_array().unwrap(),

@@ -22,7 +22,7 @@ const LEARNING_RATE: f64 = 1e-3;
 /// Loss before the first and after the last of `STEPS` Adam steps.
 fn train<M: Module>(mut model: M, forward: impl Fn(&M) -> Tensor<1>) -> (f32, f32, M) {
     // The presets' Adam: PyTorch's defaults (ε 1e-8).
-    let mut opt = AdamSettings::new(LEARNING_RATE).adam().init();
+    let mut opt = AdamSettings::new(LEARNING_RATE).init();
     let first = forward(&model).into_scalar::<f32>();
     for _ in 0..STEPS {
         let loss = forward(&model);
