@@ -45,7 +45,7 @@ fn graph_unet(c: &mut Criterion) {
 
     let ad = Device::flex().autodiff();
     ad.seed(1);
-    let mut net = GraphUNetConfig::new().init(&ad);
+    let net = GraphUNetConfig::new().init(&ad);
     // hope-train's optimizer: Burn's Adam, fused.
     let mut opt = FusedAdam::new(0.9, 0.999, 1e-8, 0.0).init();
     let x = Tensor::<3>::random([64, 29, 2], Distribution::Default, &ad);
@@ -57,12 +57,17 @@ fn graph_unet(c: &mut Criterion) {
             std::hint::black_box(grads);
         })
     });
+    // The network is moved into the step, as hope-train does (a clone would share the weights,
+    // which the optimizer would then copy).
+    let mut net = Some(net);
     c.bench_function("graphunet_train_step_adam_b64", |b| {
         b.iter(|| {
-            let loss = MseLoss::new().forward(net.forward(x.clone()), y.clone(), Reduction::Mean);
-            let grads = GradientsParams::from_grads(loss.backward(), &net);
-            net = opt.step(1e-3, net.clone(), grads);
-            sync(net.a_0.val());
+            let n = net.take().expect("held between steps");
+            let loss = MseLoss::new().forward(n.forward(x.clone()), y.clone(), Reduction::Mean);
+            let grads = GradientsParams::from_grads(loss.backward(), &n);
+            let n = opt.step(1e-3, n, grads);
+            sync(n.a_0.val());
+            net = Some(n);
         })
     });
 }
@@ -121,7 +126,7 @@ fn train_step(
 ) {
     let ad = Device::flex().autodiff();
     ad.seed(3);
-    let mut net = HopeNetConfig::with_depth(ResNetDepth::ResNet10).init(&ad);
+    let mut net = Some(HopeNetConfig::with_depth(ResNetDepth::ResNet10).init(&ad));
     let images = Tensor::<4>::random([batch, 3, side, side], Distribution::Default, &ad);
     let y2 = Tensor::<3>::random([batch, 29, 2], Distribution::Default, &ad);
     let y3 = Tensor::<3>::random([batch, 29, 3], Distribution::Default, &ad);
@@ -134,14 +139,17 @@ fn train_step(
         let mut opt = FusedAdam::new(0.9, 0.999, 1e-8, 0.0).init();
         g.bench_function(&id, |b| {
             b.iter(|| {
-                let out = net.forward(images.clone());
+                // Moved into the step, as hope-train does (see `graph_unet`).
+                let n = net.take().expect("held between steps");
+                let out = n.forward(images.clone());
                 let mse = MseLoss::new();
                 let loss = mse.forward(out.points2d_init, y2.clone(), Reduction::Mean)
                     + mse.forward(out.points2d, y2.clone(), Reduction::Mean)
                     + mse.forward(out.points3d, y3.clone(), Reduction::Mean);
-                let grads = GradientsParams::from_grads(loss.backward(), &net);
-                net = opt.step(1e-3, net.clone(), grads);
-                sync(net.graphunet.a_0.val());
+                let grads = GradientsParams::from_grads(loss.backward(), &n);
+                let n = opt.step(1e-3, n, grads);
+                sync(n.graphunet.a_0.val());
+                net = Some(n);
             })
         });
     }

@@ -1,4 +1,4 @@
-//! [`FusedAdam`]: Burn's Adam, computed in one pass over each parameter on all threads.
+//! [`FusedAdam`]: Burn's Adam, computed in one pass over each parameter, split over the threads.
 //!
 //! Burn's Adam updates a parameter with about a dozen whole-tensor operations (each moment's
 //! scaling and sum, the square, the bias correction, the square root, the quotient, the step),
@@ -7,11 +7,17 @@
 //! (batch 32, 64² px); this takes 4.2–5.0 ms (alternating runs of a timing loop around the
 //! step, 2 threads, after [`crate::memory::reuse_freed_memory`]). Each element's update is the
 //! same sequence of `f32` operations in the same order as Burn's, so the weights and moments
-//! are **bit for bit** Burn's; only the loop is fused and split over threads. The state is
-//! Burn's [`AdamState`], so checkpoints written with either optimizer resume with the other.
+//! are **bit for bit** Burn's (NaN payloads aside: Burn may add a NaN's operands the other way
+//! round); only the loop is fused, and parameters of at least `2 · CHUNK` values are split
+//! over the threads (smaller ones, biases and BatchNorm, run on the calling thread). The state
+//! is Burn's [`AdamState`], so checkpoints written with either optimizer resume with the other.
 //!
-//! Tensors that are not `f32` on the `flex` CPU backend (a GPU device, another float type) take
-//! Burn's own path.
+//! Burn's own path takes what the fused one does not handle: tensors that are not `f32` on the
+//! `flex` CPU backend (a GPU device, another float type), autodiff tensors, a gradient or a
+//! state of another shape, and AMSGrad states.
+//!
+//! The parameter is updated in place when its storage is not shared; pass the module by value
+//! (as hope-train does), since a clone kept elsewhere makes every step copy the weights first.
 
 use burn::backend::flex::{Flex, FlexTensor};
 use burn::optim::{
@@ -176,7 +182,7 @@ impl Values {
 
 /// One chunk's update, each element in Burn's order of operations (`adam.rs`:
 /// `WeightDecay::transform`, `AdaptiveMomentum::transform`, `Adam::step`). `FIRST`: the step
-/// without a state; `DECAY`: an L2 penalty. Constant parameters, so that each combination is a
+/// without a state (Burn's moments start from the gradient, not from zeros); `DECAY`: an L2 penalty. Constant parameters, so that each combination is a
 /// loop of its own without branches, which the compiler vectorises.
 fn update<const FIRST: bool, const DECAY: bool>(
     c: &StepConstants,
@@ -243,7 +249,7 @@ impl Optimizer for FusedAdam {
             (Operand::Fused(p), Operand::Fused(g)) if p.shape() == g.shape() => (p, g),
             (p, g) => return self.burn.step(lr, p.into_tensor(), g.into_tensor(), state),
         };
-        let n = g.slice().len();
+        let first = state.is_none();
         let (time, mut m, mut v) = match state {
             None => {
                 let zeros = || Operand::of(Tensor::<D>::zeros(p.shape(), &device));
@@ -260,12 +266,13 @@ impl Optimizer for FusedAdam {
                     Operand::of(momentum.moment_2),
                 ) {
                     (Operand::Fused(m), Operand::Fused(v))
-                        if !amsgrad && m.slice().len() == n && v.slice().len() == n =>
+                        if !amsgrad && m.shape() == p.shape() && v.shape() == p.shape() =>
                     {
                         (time, m, v)
                     }
                     (m, v) => {
-                        // A state from elsewhere (another device, AMSGrad): Burn's path.
+                        // A state from elsewhere (another device, AMSGrad, another shape):
+                        // Burn's path.
                         let state = AdamState::new(AdaptiveMomentumState {
                             time: momentum.time,
                             moment_1: m.into_tensor(),
@@ -280,9 +287,11 @@ impl Optimizer for FusedAdam {
             }
         };
         let c = self.constants(time, lr);
+        #[cfg(test)]
+        tests::FUSED_STEPS.with(|n| n.set(n.get() + 1));
         update_all(
             &c,
-            time == 1,
+            first,
             p.slice_mut(),
             g.slice(),
             m.slice_mut(),
@@ -307,6 +316,12 @@ mod tests {
     use burn::module::{Module, Param};
     use burn::nn::{Linear, LinearConfig};
     use burn::optim::GradientsParams;
+    use std::cell::Cell;
+
+    thread_local! {
+        /// Parameters this thread's `FusedAdam::step` updated on the fused path.
+        pub(super) static FUSED_STEPS: Cell<usize> = const { Cell::new(0) };
+    }
 
     /// Deterministic values in [-1, 1) (the device's RNG is shared by tests running at once).
     fn pseudo_random<const D: usize>(shape: [usize; D], seed: u64, device: &Device) -> Tensor<D> {
@@ -343,9 +358,10 @@ mod tests {
     fn loss(net: &Net, step: usize, device: &Device) -> Tensor<1> {
         let x = pseudo_random([4, 5], 10 + step as u64, device).mul_scalar(1.0 + step as f32);
         let y = net.small.forward(x).sum();
-        // Gradients of varied sign and size, some tiny (the moments' small values).
+        // Gradients 1e3·(3b² − 1)/n: of both signs and of all sizes down to 0.
         let b = net.big.val();
-        (y + (b.clone() * b.clone() * b).mean().mul_scalar(1e3)).reshape([1])
+        let cubic = b.clone() * b.clone() * b.clone() - b.mul_scalar(1.0);
+        (y + cubic.mean().mul_scalar(1e3)).reshape([1])
     }
 
     fn values(net: &Net) -> Vec<Vec<f32>> {
@@ -396,23 +412,33 @@ mod tests {
         c.init()
     }
 
+    /// The number of values of `a` and `b` whose bits differ, per parameter.
+    fn differing(a: &[Vec<f32>], b: &[Vec<f32>]) -> Vec<usize> {
+        a.iter()
+            .zip(b)
+            .map(|(a, b)| {
+                assert_eq!(a.len(), b.len());
+                a.iter()
+                    .zip(b)
+                    .filter(|(a, b)| a.to_bits() != b.to_bits())
+                    .count()
+            })
+            .collect()
+    }
+
     #[test]
     fn fused_adam_equals_burns_adam_bit_for_bit() {
         for weight_decay in [0.0, 0.05] {
             let (burn, _) = run(burn_adam(weight_decay), 6);
+            let before = FUSED_STEPS.with(Cell::get);
             let (fused, _) = run(FusedAdam::new(0.9, 0.999, 1e-8, weight_decay).init(), 6);
-            for (i, (b, f)) in burn.iter().zip(&fused).enumerate() {
-                assert_eq!(b.len(), f.len());
-                let differ = b
-                    .iter()
-                    .zip(f)
-                    .filter(|(b, f)| b.to_bits() != f.to_bits())
-                    .count();
-                assert_eq!(
-                    differ, 0,
-                    "weight decay {weight_decay}, parameter {i}: {differ} values differ"
-                );
-            }
+            // Three parameters (one above the parallel size) on the fused path, six steps.
+            assert_eq!(FUSED_STEPS.with(Cell::get) - before, 3 * 6);
+            assert_eq!(
+                differing(&burn, &fused),
+                [0, 0, 0],
+                "weight decay {weight_decay}: values that differ, per parameter"
+            );
             // The weights moved: the comparison is not of two untouched models.
             let device = Device::flex().autodiff();
             assert_ne!(values(&net(&device))[0], fused[0]);
@@ -447,7 +473,11 @@ mod tests {
                 let lr = if step < 3 { 1e-2 } else { 3e-3 };
                 net = opt.step(lr, net, grads);
             }
-            assert_eq!(values(&net), six, "fused first: {fused_first}");
+            assert_eq!(
+                differing(&values(&net), &six),
+                [0, 0, 0],
+                "fused first: {fused_first}"
+            );
         }
     }
 }

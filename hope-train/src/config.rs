@@ -50,7 +50,8 @@ pub struct AdamSettings {
 
 impl AdamSettings {
     /// The optimizer hope-train runs: Burn's Adam with these settings, fused
-    /// ([`FusedAdam`]: the same values bit for bit, one pass per parameter on all threads).
+    /// ([`FusedAdam`]: the same values bit for bit, one pass per parameter, large ones split
+    /// over the threads).
     pub fn init(&self) -> ModuleOptimizer {
         FusedAdam::new(self.beta_1, self.beta_2, self.epsilon, self.weight_decay).init()
     }
