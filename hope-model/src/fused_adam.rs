@@ -182,8 +182,9 @@ impl Values {
 
 /// One chunk's update, each element in Burn's order of operations (`adam.rs`:
 /// `WeightDecay::transform`, `AdaptiveMomentum::transform`, `Adam::step`). `FIRST`: the step
-/// without a state (Burn's moments start from the gradient, not from zeros); `DECAY`: an L2 penalty. Constant parameters, so that each combination is a
-/// loop of its own without branches, which the compiler vectorises.
+/// without a state (Burn's moments start from the gradient, not from zeros); `DECAY`: an L2
+/// penalty. Constant parameters, so that each combination is a loop of its own without
+/// branches, which the compiler vectorises.
 fn update<const FIRST: bool, const DECAY: bool>(
     c: &StepConstants,
     p: &mut [f32],

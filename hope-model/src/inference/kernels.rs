@@ -155,8 +155,8 @@ const PARALLEL_PHASE_VALUES: usize = 1 << 16;
 
 /// One `[h, w]` plane's rows split by column phase into `phases` (`[s][h][⌈w / s⌉]`). Stride 2
 /// (every strided layer of ResNet) is [`deinterleave`], pairs of values at a time, which the
-/// compiler turns into vector shuffles; the gather by `step_by` it replaced was ~3 % of a batch-1 forward and
-/// of a training step.
+/// compiler turns into vector shuffles; the gather by `step_by` it replaced was ~3 % of a
+/// batch-1 forward and of a training step.
 pub(crate) fn split_plane(plane: &[f32], phases: &mut [f32], [h, w]: [usize; 2], s: usize) {
     let wq = w.div_ceil(s);
     for (iy, src) in plane.chunks_exact(w.max(1)).enumerate() {
