@@ -24,6 +24,7 @@ use burn::tensor::DType;
 use rayon::prelude::*;
 
 use crate::conv_train::own_path;
+use crate::memory::par_chunks_zeroed;
 
 /// The batch-norm layer's training forward with Burn's running-statistics update
 /// (`running = (1 − momentum)·running + momentum·batch`, biased variance, as Burn's `BatchNorm`),
@@ -195,15 +196,13 @@ impl<const N: usize> Backward<Flex, N> for FusedBatchNormRelu<N> {
         let outs: &[f32] = out.as_slice().expect("contiguous f32 output");
         // The gradient through the ReLU: dy where the output is positive (or NaN, as Burn's
         // `relu_backward` lets it through).
-        let mut masked = vec![0f32; dys.len()];
-        masked
-            .par_chunks_mut(1 << 14)
-            .zip(dys.par_chunks(1 << 14).zip(outs.par_chunks(1 << 14)))
-            .for_each(|(m, (d, o))| {
-                for ((m, &d), &o) in m.iter_mut().zip(d).zip(o) {
-                    *m = if o > 0.0 || o.is_nan() { d } else { 0.0 };
-                }
-            });
+        const PIECE: usize = 1 << 14;
+        let masked = par_chunks_zeroed(dys.len(), PIECE, |i, m| {
+            let at = i * PIECE;
+            for ((m, &d), &o) in m.iter_mut().zip(&dys[at..]).zip(&outs[at..]) {
+                *m = if o > 0.0 || o.is_nan() { d } else { 0.0 };
+            }
+        });
         let norm = NormBackward::new(&x, &gamma, &mean, &inv_std, &masked, ids[0].is_some());
         norm.register([ids[0], ids[1], ids[2]], grads);
         if let Some(node) = ids.get(3).copied().flatten() {
@@ -258,8 +257,7 @@ impl NormBackward {
             .collect();
         let dx = want_dx.then(|| {
             let count = (n * hw) as f64;
-            let mut dx = vec![0f32; n * c * hw];
-            dx.par_chunks_mut(hw).enumerate().for_each(|(i, out)| {
+            par_chunks_zeroed(n * c * hw, hw, |i, out| {
                 let ch = i % c;
                 let (s, sx) = sums[ch];
                 let k = gs[ch] * inv_std[ch];
@@ -270,8 +268,7 @@ impl NormBackward {
                     let xhat = (xv - mean[ch]) * inv_std[ch];
                     *o = k * (g - mean_dy - xhat * mean_dy_xhat);
                 }
-            });
-            dx
+            })
         });
         Self { dims, sums, dx }
     }
@@ -415,8 +412,7 @@ fn forward(
     // As Burn's ReLU, a NaN stays NaN (a diverged batch must show).
     let relu = epilogue.relu;
     let act = move |z: f32| if relu && z <= 0.0 { 0.0 } else { z };
-    let mut out = vec![0f32; n * c * hw];
-    out.par_chunks_mut(hw).enumerate().for_each(|(i, o)| {
+    let out = par_chunks_zeroed(n * c * hw, hw, |i, o| {
         let ch = i % c;
         let scale = gs[ch] * inv_std[ch];
         let shift = bs[ch] - mean[ch] * scale;

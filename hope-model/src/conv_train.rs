@@ -26,12 +26,13 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::inference::kernels::{gemm_into, give_scratch, take_scratch, Operand};
+use crate::memory::par_chunks_zeroed;
 
 mod im2col;
 mod products;
 mod winograd;
 use im2col::Im2col;
-use products::transpose;
+use products::sum_transposed;
 
 /// Whether [`conv2d`] takes its own path on flex (the default), or is Burn's `conv2d` everywhere
 /// (for comparisons: `benches/model.rs` times both in one run).
@@ -108,22 +109,32 @@ fn scatter_images(src: &[f32], [images, rows, p]: [usize; 3], dst: &mut [f32]) {
     }
 }
 
-/// The sum of the threads' partial weight gradients (scratch buffers of at least `len` values,
-/// returned to the pool), added in order: the same result on every run with the same thread
-/// count.
-fn sum_in_order(partials: Vec<Vec<f32>>, len: usize) -> Vec<f32> {
-    let mut partials = partials.into_iter();
-    let mut sum = vec![0f32; len];
-    if let Some(first) = partials.next() {
-        sum.copy_from_slice(&first[..len]);
-        give_scratch(first);
-    }
-    for part in partials {
-        sum.iter_mut().zip(&part).for_each(|(a, b)| *a += b);
-        give_scratch(part);
-    }
+/// The sum of the threads' partial weight gradients, each a `rows × cols` row-major matrix in a
+/// scratch buffer (returned to the pool), added in order: the same result on every run with the
+/// same thread count. Transposed to `cols × rows` when `transposed` (the gradient was computed
+/// as dWᵀ). Both in parallel pieces of the result; summing and zeroing on the calling thread was
+/// ~1 % of a training step at 64² px (`perf`).
+fn sum_in_order(partials: Vec<Vec<f32>>, [rows, cols]: [usize; 2], transposed: bool) -> Vec<f32> {
+    let sum = if transposed {
+        sum_transposed(&partials, rows, cols)
+    } else {
+        par_chunks_zeroed(rows * cols, SUM_PIECE, |piece, out| {
+            let at = piece * SUM_PIECE;
+            let mut parts = partials.iter();
+            if let Some(first) = parts.next() {
+                out.copy_from_slice(&first[at..at + out.len()]);
+            }
+            for part in parts {
+                out.iter_mut().zip(&part[at..]).for_each(|(a, b)| *a += b);
+            }
+        })
+    };
+    partials.into_iter().for_each(give_scratch);
     sum
 }
+
+/// Values per parallel piece of [`sum_in_order`]'s untransposed sum.
+const SUM_PIECE: usize = 1 << 14;
 
 /// Whether the own flex paths are on (see [`set_own_path`]).
 pub(crate) fn own_path() -> bool {
@@ -227,8 +238,8 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
     let [co, _, k, _] = weight.layout().shape().dims::<4>();
     let geometry = Im2col::new([c, h, w], k, options);
     let (kk, p, chw) = (c * k * k, geometry.ho * geometry.wo, c * h * w);
-    let mut out = vec![0f32; n * co * p];
     if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
+        let mut out = vec![0f32; n * co * p];
         let u = winograd::filters(ws, co, c, false);
         winograd::conv3x3(xs, [n, c, h, w], &u, co, &mut out);
         give_scratch(u);
@@ -236,36 +247,34 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
     }
     let per = per_group(n);
     let chunk = images_per_gemm(p, per);
-    out.par_chunks_mut(per * co * p)
-        .enumerate()
-        .for_each(|(group, ys)| {
-            let mut cols = take_scratch(kk * chunk * p);
-            let mut wide = wide_scratch(chunk, co * chunk * p);
-            for (i, y) in ys.chunks_mut(chunk * co * p).enumerate() {
-                let first = group * per + i * chunk;
-                let images = y.len() / (co * p);
-                let ld = images * p;
-                geometry.fill_images(&xs[first * chw..(first + images) * chw], &mut cols);
-                // y (co × images·p) = W (co × kk) · cols (kk × images·p)
-                let dst = if images > 1 {
-                    &mut wide[..co * ld]
-                } else {
-                    &mut *y
-                };
-                gemm_into(
-                    dst,
-                    [co, ld, kk],
-                    Operand::row_major(ws, kk),
-                    Operand::row_major(&cols, ld),
-                    false,
-                );
-                if images > 1 {
-                    scatter_images(&wide, [images, co, p], y);
-                }
+    let out = par_chunks_zeroed(n * co * p, per * co * p, |group, ys| {
+        let mut cols = take_scratch(kk * chunk * p);
+        let mut wide = wide_scratch(chunk, co * chunk * p);
+        for (i, y) in ys.chunks_mut(chunk * co * p).enumerate() {
+            let first = group * per + i * chunk;
+            let images = y.len() / (co * p);
+            let ld = images * p;
+            geometry.fill_images(&xs[first * chw..(first + images) * chw], &mut cols);
+            // y (co × images·p) = W (co × kk) · cols (kk × images·p)
+            let dst = if images > 1 {
+                &mut wide[..co * ld]
+            } else {
+                &mut *y
+            };
+            gemm_into(
+                dst,
+                [co, ld, kk],
+                Operand::row_major(ws, kk),
+                Operand::row_major(&cols, ld),
+                false,
+            );
+            if images > 1 {
+                scatter_images(&wide, [images, co, p], y);
             }
-            give_scratch(cols);
-            give_scratch(wide);
-        });
+        }
+        give_scratch(cols);
+        give_scratch(wide);
+    });
     FlexTensor::from_data(TensorData::new(out, vec![n, co, geometry.ho, geometry.wo]))
 }
 
@@ -336,10 +345,8 @@ fn weight_grad(
             acc
         })
         .collect();
-    let mut sum = sum_in_order(partials, co * kk);
-    if transposed {
-        sum = transpose(&sum, kk, co);
-    }
+    let (rows, cols) = if transposed { (kk, co) } else { (co, kk) };
+    let sum = sum_in_order(partials, [rows, cols], transposed);
     FlexTensor::from_data(TensorData::new(sum, weight_dims.to_vec()))
 }
 
@@ -359,8 +366,8 @@ fn input_grad(
     let geometry = Im2col::new([c, h, w], k, options);
     let (kk, p) = (c * k * k, geometry.ho * geometry.wo);
     let chw = c * h * w;
-    let mut dx = vec![0f32; n * chw];
     if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
+        let mut dx = vec![0f32; n * chw];
         // The same convolution of dY with the filters flipped and transposed.
         let u = winograd::filters(ws, co, c, true);
         winograd::conv3x3(dys, [n, co, h, w], &u, c, &mut dx);
@@ -369,31 +376,29 @@ fn input_grad(
     }
     let per = per_group(n);
     let chunk = images_per_gemm(p, per);
-    dx.par_chunks_mut(per * chw)
-        .enumerate()
-        .for_each(|(group, dxs)| {
-            let mut cols = take_scratch(kk * chunk * p);
-            let mut wide = wide_scratch(chunk, co * chunk * p);
-            for (i, dx) in dxs.chunks_mut(chunk * chw).enumerate() {
-                let first = group * per + i * chunk;
-                let images = dx.len() / chw;
-                let ld = images * p;
-                let dy_imgs = &dys[first * co * p..(first + images) * co * p];
-                let g = side_by_side(dy_imgs, [images, co, p], &mut wide);
-                // cols (kk × images·p) = Wᵀ (kk × co) · g (co × images·p); Wᵀ's element (i, j)
-                // is W[j·kk + i].
-                gemm_into(
-                    &mut cols,
-                    [kk, ld, co],
-                    Operand::col_major(ws, kk),
-                    Operand::row_major(g, ld),
-                    false,
-                );
-                geometry.scatter_add_images(&cols, dx);
-            }
-            give_scratch(cols);
-            give_scratch(wide);
-        });
+    let dx = par_chunks_zeroed(n * chw, per * chw, |group, dxs| {
+        let mut cols = take_scratch(kk * chunk * p);
+        let mut wide = wide_scratch(chunk, co * chunk * p);
+        for (i, dx) in dxs.chunks_mut(chunk * chw).enumerate() {
+            let first = group * per + i * chunk;
+            let images = dx.len() / chw;
+            let ld = images * p;
+            let dy_imgs = &dys[first * co * p..(first + images) * co * p];
+            let g = side_by_side(dy_imgs, [images, co, p], &mut wide);
+            // cols (kk × images·p) = Wᵀ (kk × co) · g (co × images·p); Wᵀ's element (i, j)
+            // is W[j·kk + i].
+            gemm_into(
+                &mut cols,
+                [kk, ld, co],
+                Operand::col_major(ws, kk),
+                Operand::row_major(g, ld),
+                false,
+            );
+            geometry.scatter_add_images(&cols, dx);
+        }
+        give_scratch(cols);
+        give_scratch(wide);
+    });
     FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]))
 }
 

@@ -23,6 +23,7 @@ use rayon::prelude::*;
 
 use crate::conv_train::own_path;
 use crate::inference::conv2d::PoolWindow as Window;
+use crate::memory::par_chunks_zeroed;
 
 /// The window of `pool` over `[h, w]` planes, when the own path covers it: the inference
 /// engine's (no dilation, no ceil mode, symmetric padding), with padding of at most half the
@@ -85,16 +86,13 @@ impl Backward<Flex, 1> for MaxPoolBackward {
         let dys: &[f32] = dy.as_slice().expect("contiguous f32 gradient");
         let [_, _, h, w] = dims;
         let plane_out = dys.len() / (dims[0] * dims[1]).max(1);
-        let mut dx = vec![0f32; dims.iter().product()];
-        if plane_out > 0 {
-            dx.par_chunks_mut(h * w)
-                .zip(dys.par_chunks(plane_out).zip(argmax.par_chunks(plane_out)))
-                .for_each(|(dx, (dy, at))| {
-                    for (&g, &i) in dy.iter().zip(at) {
-                        dx[i as usize] += g;
-                    }
-                });
-        }
+        let dx = par_chunks_zeroed(dims.iter().product(), h * w, |plane, dx: &mut [f32]| {
+            let at = plane * plane_out;
+            let (dy, at) = (&dys[at..at + plane_out], &argmax[at..at + plane_out]);
+            for (&g, &i) in dy.iter().zip(at) {
+                dx[i as usize] += g;
+            }
+        });
         grads.register::<Flex>(node.id, FlexTensor::from_data(TensorData::new(dx, dims)));
     }
 }

@@ -8,6 +8,10 @@
 //! keeps freed memory in the heap for the next step, as PyTorch's CPU allocator does: the
 //! process's resident memory stays at its peak instead.
 
+use std::mem::MaybeUninit;
+
+use rayon::prelude::*;
+
 /// Largest allocation glibc's `malloc` serves from the heap after [`reuse_freed_memory`]
 /// (bytes); larger ones still get their own `mmap`.
 pub const MMAP_THRESHOLD: i32 = 1 << 30;
@@ -38,8 +42,53 @@ pub fn reuse_freed_memory() -> bool {
     }
 }
 
+/// A buffer of `len` values written over rayon's threads: `fill(index, piece)` for each
+/// consecutive `chunk`-value piece (the last may be shorter), which it receives zeroed.
+///
+/// What `vec![0; len]` followed by `par_chunks_mut(chunk).enumerate()` computes, but each piece
+/// is zeroed on the thread that fills it, just before it does. After [`reuse_freed_memory`],
+/// glibc's `calloc` hands out reused heap memory and clears it on the calling thread while the
+/// pool's threads wait. In `perf` of criterion `hopenet_resnet10/train_step_b32_64px` the main
+/// thread's `memset` was 448 of its 2,193 samples (~3 % of the step's wall time); with this in
+/// the training kernels the main thread's share of all samples fell from 10.7 % to 6.7 %.
+pub(crate) fn par_chunks_zeroed<T, F>(len: usize, chunk: usize, fill: F) -> Vec<T>
+where
+    T: Copy + Default + Send + Sync,
+    F: Fn(usize, &mut [T]) + Sync + Send,
+{
+    let mut buffer: Vec<T> = Vec::with_capacity(len);
+    buffer.spare_capacity_mut()[..len]
+        .par_chunks_mut(chunk.max(1))
+        .enumerate()
+        .for_each(|(index, piece)| {
+            piece.fill(MaybeUninit::new(T::default()));
+            // SAFETY: every element of `piece` was initialised on the line above, and
+            // `MaybeUninit<T>` has the layout of `T`.
+            let piece = unsafe { &mut *(piece as *mut [MaybeUninit<T>] as *mut [T]) };
+            fill(index, piece);
+        });
+    // SAFETY: the pieces cover `..len` and each was initialised. A panic in `fill` leaves
+    // `for_each` before this line, with the vector still empty.
+    unsafe { buffer.set_len(len) };
+    buffer
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn par_chunks_zeroed_writes_every_piece_once() {
+        for (len, chunk) in [(0, 4), (1, 1), (10, 3), (1000, 64), (70_001, 4096), (5, 0)] {
+            let v: Vec<u32> = super::par_chunks_zeroed(len, chunk, |i, piece| {
+                assert!(piece.iter().all(|&x| x == 0), "piece {i} arrives zeroed");
+                for (j, x) in piece.iter_mut().enumerate() {
+                    *x += (i * chunk.max(1) + j) as u32 + 1;
+                }
+            });
+            let expected: Vec<u32> = (1..=len as u32).collect();
+            assert_eq!(v, expected, "len {len}, chunk {chunk}");
+        }
+    }
+
     #[test]
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     fn glibc_takes_the_settings() {

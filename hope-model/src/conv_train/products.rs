@@ -1,31 +1,38 @@
-//! The tiled transpose of a weight gradient computed as dWᵀ (the strided GEMM operands and the
-//! single-threaded gemm call are [`crate::inference::kernels::gemm_into`]'s).
+//! The in-order sum and tiled transpose of a weight gradient computed as dWᵀ (the strided GEMM
+//! operands and the single-threaded gemm call are [`crate::inference::kernels::gemm_into`]'s).
 
-use rayon::prelude::*;
+use crate::memory::par_chunks_zeroed;
 
-/// The `cols × rows` transpose of the row-major `rows × cols` matrix `m`, in parallel bands of
-/// rows of the result and `TILE`-sided tiles (element by element, a layer-4 weight gradient's
-/// transpose took as long as the packing it saves).
-pub(super) fn transpose(m: &[f32], rows: usize, cols: usize) -> Vec<f32> {
+/// `Σ_k parts[k]` of row-major `rows × cols` matrices (each at least `rows · cols` long), added
+/// in order, as the `cols × rows` transpose: in parallel bands of rows of the result and
+/// `TILE`-sided tiles (element by element, a layer-4 weight gradient's transpose took as long
+/// as the packing it saves). Zeros when `parts` is empty.
+pub(super) fn sum_transposed(parts: &[Vec<f32>], rows: usize, cols: usize) -> Vec<f32> {
     /// Side of the square tiles the transpose reads and writes.
     const TILE: usize = 32;
-    assert_eq!(m.len(), rows * cols);
-    let mut t = vec![0f32; m.len()];
-    t.par_chunks_mut(TILE * rows)
-        .enumerate()
-        .for_each(|(band, out)| {
-            let j0 = band * TILE;
-            let jn = out.len() / rows;
-            for i0 in (0..rows).step_by(TILE) {
-                for i in i0..(i0 + TILE).min(rows) {
-                    let src = &m[i * cols + j0..][..jn];
-                    for (dj, &v) in src.iter().enumerate() {
-                        out[dj * rows + i] = v;
+    for part in parts {
+        assert!(part.len() >= rows * cols, "a {rows} × {cols} partial sum");
+    }
+    par_chunks_zeroed(rows * cols, TILE * rows, |band, out| {
+        let j0 = band * TILE;
+        let jn = out.len() / rows;
+        for i0 in (0..rows).step_by(TILE) {
+            for i in i0..(i0 + TILE).min(rows) {
+                for (k, part) in parts.iter().enumerate() {
+                    let src = &part[i * cols + j0..][..jn];
+                    if k == 0 {
+                        for (dj, &v) in src.iter().enumerate() {
+                            out[dj * rows + i] = v;
+                        }
+                    } else {
+                        for (dj, &v) in src.iter().enumerate() {
+                            out[dj * rows + i] += v;
+                        }
                     }
                 }
             }
-        });
-    t
+        }
+    })
 }
 
 #[cfg(test)]
@@ -33,17 +40,31 @@ mod tests {
     use super::*;
 
     #[test]
-    fn transpose_moves_every_element() {
+    fn sums_in_order_and_transposes_every_element() {
         for (rows, cols) in [(1, 1), (3, 70), (33, 65), (64, 576)] {
-            let m: Vec<f32> = (0..rows * cols).map(|v| v as f32).collect();
-            let t = transpose(&m, rows, cols);
-            for i in 0..rows {
-                for j in 0..cols {
-                    assert_eq!(
-                        t[j * rows + i],
-                        m[i * cols + j],
-                        "{rows}×{cols} at ({i}, {j})"
-                    );
+            for parts in 0..4 {
+                // Values whose float sums depend on the order, and parts longer than needed
+                // (scratch buffers are).
+                let part = |k: usize| -> Vec<f32> {
+                    (0..rows * cols + 7)
+                        .map(|v| ((v * 31 + k * 17) % 97) as f32 * 1e-3 + 1e4 * k as f32)
+                        .collect()
+                };
+                let m: Vec<Vec<f32>> = (0..parts).map(part).collect();
+                let t = sum_transposed(&m, rows, cols);
+                assert_eq!(t.len(), rows * cols);
+                for i in 0..rows {
+                    for j in 0..cols {
+                        let mut expected = m.first().map_or(0.0, |p| p[i * cols + j]);
+                        for p in m.iter().skip(1) {
+                            expected += p[i * cols + j];
+                        }
+                        assert_eq!(
+                            t[j * rows + i].to_bits(),
+                            expected.to_bits(),
+                            "{parts} parts, {rows}×{cols} at ({i}, {j})"
+                        );
+                    }
                 }
             }
         }

@@ -8,6 +8,7 @@ use crate::inference::kernels::{gemm_into, give_scratch, take_scratch, Operand};
 use crate::inference::winograd::{
     block_rows, combine, deinterleave, InputTransform, TileBlocks, XI,
 };
+use crate::memory::par_chunks_zeroed;
 
 /// `Gᵀ s` for a column `s` of 4 (the adjoint of [`crate::inference::winograd::filters`]' `G g`).
 #[inline(always)]
@@ -172,10 +173,9 @@ fn weight_grad_blocks(
             acc
         })
         .collect();
-    let sum = sum_in_order(partials, XI * co * c);
+    let sum = sum_in_order(partials, [XI * co, c], false);
     // dW[o, i] = Gᵀ S[o, i] G: `gt` on S's columns, then on each row of the result.
-    let mut dw = vec![0f32; co * c * 9];
-    dw.par_chunks_mut(c * 9).enumerate().for_each(|(oc, out)| {
+    par_chunks_zeroed(co * c * 9, c * 9, |oc, out| {
         for (i, f) in out.chunks_exact_mut(9).enumerate() {
             let at = |p: usize, q: usize| sum[(4 * p + q) * co * c + oc * c + i];
             let columns: [[f32; 3]; 4] =
@@ -185,8 +185,7 @@ fn weight_grad_blocks(
                 f[3 * a..3 * a + 3].copy_from_slice(&row);
             }
         }
-    });
-    dw
+    })
 }
 
 #[cfg(test)]
