@@ -336,6 +336,9 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         ]
     } else {
         vec![
+            // One encoder epoch on this tree (frame cache filled): batch 32 at the paper's rate
+            // 1e-3 reached validation 2D 127.8 px; batch 16 133.3 px (197 s against 175 s); rate
+            // 3e-3 139.2 px.
             stage(Stage::Encoder, 2, 32, 0.0),
             stage(Stage::GraphUNet, 40, 64, GRAPH_UNET_NOISE_PX),
             // Its second epoch made validation 3D worse (58.7 → 66.1 mm): the graph part fits
