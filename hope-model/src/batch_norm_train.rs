@@ -24,7 +24,7 @@ use burn::tensor::DType;
 use rayon::prelude::*;
 
 use crate::conv_train::own_path;
-use crate::memory::par_chunks_zeroed;
+use crate::memory::par_chunks_from;
 
 /// The batch-norm layer's training forward with Burn's running-statistics update
 /// (`running = (1 − momentum)·running + momentum·batch`, biased variance, as Burn's `BatchNorm`),
@@ -197,11 +197,11 @@ impl<const N: usize> Backward<Flex, N> for FusedBatchNormRelu<N> {
         // The gradient through the ReLU: dy where the output is positive (or NaN, as Burn's
         // `relu_backward` lets it through).
         const PIECE: usize = 1 << 14;
-        let masked = par_chunks_zeroed(dys.len(), PIECE, |i, m| {
+        let masked = par_chunks_from(dys.len(), PIECE, |i| {
             let at = i * PIECE;
-            for ((m, &d), &o) in m.iter_mut().zip(&dys[at..]).zip(&outs[at..]) {
-                *m = if o > 0.0 || o.is_nan() { d } else { 0.0 };
-            }
+            let end = (at + PIECE).min(dys.len());
+            let pairs = dys[at..end].iter().zip(&outs[at..end]);
+            pairs.map(|(&d, &o)| if o > 0.0 || o.is_nan() { d } else { 0.0 })
         });
         let norm = NormBackward::new(&x, &gamma, &mean, &inv_std, &masked, ids[0].is_some());
         norm.register([ids[0], ids[1], ids[2]], grads);
@@ -257,17 +257,18 @@ impl NormBackward {
             .collect();
         let dx = want_dx.then(|| {
             let count = (n * hw) as f64;
-            par_chunks_zeroed(n * c * hw, hw, |i, out| {
+            par_chunks_from(n * c * hw, hw, |i| {
                 let ch = i % c;
                 let (s, sx) = sums[ch];
                 let k = gs[ch] * inv_std[ch];
                 let mean_dy = (s / count) as f32;
                 let mean_dy_xhat = (sx / count) as f32;
                 let at = i * hw;
-                for ((o, &xv), &g) in out.iter_mut().zip(&xs[at..at + hw]).zip(&dys[at..at + hw]) {
+                let pairs = xs[at..at + hw].iter().zip(&dys[at..at + hw]);
+                pairs.map(move |(&xv, &g)| {
                     let xhat = (xv - mean[ch]) * inv_std[ch];
-                    *o = k * (g - mean_dy - xhat * mean_dy_xhat);
-                }
+                    k * (g - mean_dy - xhat * mean_dy_xhat)
+                })
             })
         });
         Self { dims, sums, dx }
@@ -412,24 +413,27 @@ fn forward(
     // As Burn's ReLU, a NaN stays NaN (a diverged batch must show).
     let relu = epilogue.relu;
     let act = move |z: f32| if relu && z <= 0.0 { 0.0 } else { z };
-    let out = par_chunks_zeroed(n * c * hw, hw, |i, o| {
+    // Scale and shift of plane `i` (image · c + channel).
+    let coefficients = |i: usize| {
         let ch = i % c;
         let scale = gs[ch] * inv_std[ch];
-        let shift = bs[ch] - mean[ch] * scale;
-        let xr = &xs[i * hw..(i + 1) * hw];
-        match rs {
-            Some(rs) => {
-                for ((o, &v), &r) in o.iter_mut().zip(xr).zip(&rs[i * hw..(i + 1) * hw]) {
-                    *o = act(v * scale + shift + r);
-                }
-            }
-            None => {
-                for (o, &v) in o.iter_mut().zip(xr) {
-                    *o = act(v * scale + shift);
-                }
-            }
-        }
-    });
+        (scale, bs[ch] - mean[ch] * scale)
+    };
+    let out = match rs {
+        Some(rs) => par_chunks_from(n * c * hw, hw, |i| {
+            let (scale, shift) = coefficients(i);
+            let pairs = xs[i * hw..(i + 1) * hw]
+                .iter()
+                .zip(&rs[i * hw..(i + 1) * hw]);
+            pairs.map(move |(&v, &r)| act(v * scale + shift + r))
+        }),
+        None => par_chunks_from(n * c * hw, hw, |i| {
+            let (scale, shift) = coefficients(i);
+            xs[i * hw..(i + 1) * hw]
+                .iter()
+                .map(move |&v| act(v * scale + shift))
+        }),
+    };
     let out = FlexTensor::from_data(TensorData::new(out, [n, c, h, w]));
     (out, mean, variance, inv_std)
 }

@@ -73,8 +73,54 @@ where
     buffer
 }
 
+/// A buffer of `len` values computed over rayon's threads, piece by piece: piece `index` (the
+/// `chunk` values from `index · chunk`, the last piece possibly shorter) is the values that
+/// `values(index)` yields, which must be exactly as many as the piece has (else this panics).
+///
+/// [`par_chunks_zeroed`] for outputs whose every value is computed: nothing is zeroed first.
+/// `perf` of criterion `hopenet_resnet10/train_step_b8` put ~1.8 % of all samples in zeroing
+/// BatchNorm buffers that were then overwritten.
+pub(crate) fn par_chunks_from<T, F, I>(len: usize, chunk: usize, values: F) -> Vec<T>
+where
+    T: Send + Sync,
+    F: Fn(usize) -> I + Sync + Send,
+    I: Iterator<Item = T>,
+{
+    let mut buffer: Vec<T> = Vec::with_capacity(len);
+    buffer.spare_capacity_mut()[..len]
+        .par_chunks_mut(chunk.max(1))
+        .enumerate()
+        .for_each(|(index, piece)| {
+            let mut written = 0;
+            for (slot, v) in piece.iter_mut().zip(values(index)) {
+                slot.write(v);
+                written += 1;
+            }
+            assert_eq!(written, piece.len(), "values for piece {index}");
+        });
+    // SAFETY: the pieces cover `..len`, and each was written in full (the assert above panics
+    // otherwise, leaving `for_each` before this line with the vector still empty). The values
+    // need no drop if the vector is dropped empty: `T` is only leaked then.
+    unsafe { buffer.set_len(len) };
+    buffer
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn par_chunks_from_writes_every_piece() {
+        for (len, chunk) in [(0, 4), (1, 1), (10, 3), (70_001, 4096)] {
+            let v: Vec<usize> =
+                super::par_chunks_from(len, chunk, |i| (i * chunk..len).take(chunk));
+            assert_eq!(v, (0..len).collect::<Vec<_>>(), "len {len}, chunk {chunk}");
+        }
+        // Too few values for a piece is an error, not uninitialised memory.
+        let short = std::panic::catch_unwind(|| {
+            super::par_chunks_from(10, 4, |i| (0..if i == 1 { 3 } else { 4 }).map(|v| v as f32))
+        });
+        assert!(short.is_err());
+    }
+
     #[test]
     fn par_chunks_zeroed_writes_every_piece_once() {
         for (len, chunk) in [(0, 4), (1, 1), (10, 3), (1000, 64), (70_001, 4096), (5, 0)] {
