@@ -43,7 +43,8 @@ pub fn reuse_freed_memory() -> bool {
 }
 
 /// A buffer of `len` values written over rayon's threads: `fill(index, piece)` for each
-/// consecutive `chunk`-value piece (the last may be shorter), which it receives zeroed.
+/// consecutive `chunk`-value piece (the last may be shorter; `chunk` 0 counts as 1), which it
+/// receives zeroed (every value `T::default()`).
 ///
 /// What `vec![0; len]` followed by `par_chunks_mut(chunk).enumerate()` computes, but each piece
 /// is zeroed on the thread that fills it, just before it does. After [`reuse_freed_memory`],
@@ -74,8 +75,9 @@ where
 }
 
 /// A buffer of `len` values computed over rayon's threads, piece by piece: piece `index` (the
-/// `chunk` values from `index · chunk`, the last piece possibly shorter) is the values that
-/// `values(index)` yields, which must be exactly as many as the piece has (else this panics).
+/// `chunk` values from `index · chunk`, the last piece possibly shorter) is the first values
+/// that `values(index)` yields. Too few values for a piece panic; values past its end are not
+/// read.
 ///
 /// [`par_chunks_zeroed`] for outputs whose every value is computed: nothing is zeroed first.
 /// `perf` of criterion `hopenet_resnet10/train_step_b8` put ~1.8 % of all samples in zeroing
@@ -124,6 +126,9 @@ mod tests {
     #[test]
     fn par_chunks_zeroed_writes_every_piece_once() {
         for (len, chunk) in [(0, 4), (1, 1), (10, 3), (1000, 64), (70_001, 4096), (5, 0)] {
+            // Freed memory of the same size, left non-zero: the allocator is likely to hand it
+            // out again, so a piece that skipped its zeroing would show.
+            drop(std::hint::black_box(vec![u32::MAX; len]));
             let v: Vec<u32> = super::par_chunks_zeroed(len, chunk, |i, piece| {
                 assert!(piece.iter().all(|&x| x == 0), "piece {i} arrives zeroed");
                 for (j, x) in piece.iter_mut().enumerate() {
