@@ -53,8 +53,14 @@ pub struct SpeedOptions {
     pub hope: Option<PathBuf>,
     /// The Python that runs the PyTorch column (needs torch and torchvision).
     pub python: PathBuf,
-    /// Working folder (the generated JPEGs, the script).
+    /// Working folder (the pipeline rows' JPEGs, the script).
     pub work: PathBuf,
+    /// JPEGs for the pipeline rows: the first [`PIPELINE_FRAMES`] `.jpg`/`.jpeg` files under
+    /// this folder (searched recursively, in path order; an FPHA tree's `Video_files` will do),
+    /// copied into `WORK/frames` so that both sides read the same files. `None`: textured
+    /// 1920×1080 frames generated anew ([`textured_jpegs`]), whose noise-like content makes
+    /// them ~2.2 MB each, a worst case for Huffman decoding.
+    pub frames: Option<PathBuf>,
     /// Fewer repetitions (3 instead of 10), for a smoke run.
     pub quick: bool,
     /// Rounds of (our rows, then PyTorch's); each number in the table is the median over the
@@ -171,14 +177,25 @@ pub fn side_by_side(options: &SpeedOptions, mut progress: impl FnMut(&str)) -> R
     let reps = if options.quick { 3 } else { 10 };
     std::fs::create_dir_all(&options.work).map_err(TrainError::io(&options.work))?;
     let frames = options.work.join("frames");
-    let paths = textured_jpegs(&frames, PIPELINE_FRAMES)?;
+    let (paths, label) = match &options.frames {
+        Some(dir) => {
+            let paths = copied_jpegs(dir, &frames, PIPELINE_FRAMES)?;
+            let label = format!("{} JPEGs from {}", paths.len(), dir.display());
+            (paths, label)
+        }
+        None => (
+            textured_jpegs(&frames, PIPELINE_FRAMES)?,
+            format!("{PIPELINE_FRAMES} textured q90 JPEGs"),
+        ),
+    };
+    let frames_what = describe_jpegs(&paths, &label)?;
     let threads = rayon::current_num_threads();
     let mut rounds: Vec<Vec<SpeedRow>> = Vec::new();
     let mut pytorch_versions = None;
     for round in 1..=options.rounds {
         let mut say = |row: &str| progress(&format!("round {round}/{}: {row}", options.rounds));
         let mut rows = model_rows(reps, &mut say);
-        rows.extend(pipeline_rows(&paths, reps, &mut say)?);
+        rows.extend(pipeline_rows(&paths, &frames_what, reps, &mut say)?);
         if let Some(hope) = &options.hope {
             say("PyTorch eager (the official modules)");
             let json = run_pytorch(options, hope, &frames, threads)?;
@@ -347,6 +364,7 @@ impl TrainStep {
 /// The input pipeline on all threads and on one.
 fn pipeline_rows(
     paths: &[PathBuf],
+    frames_what: &str,
     reps: usize,
     progress: &mut impl FnMut(&str),
 ) -> Result<Vec<SpeedRow>> {
@@ -380,8 +398,7 @@ fn pipeline_rows(
             pytorch_id: id.clone(),
             id,
             what: format!(
-                "{}×{} JPEG → {IMAGE_SIDE}² input, {threads}; PyTorch: PIL + Resize + ToTensor, {processes}",
-                FRAME_SIZE.0, FRAME_SIZE.1
+                "{frames_what} → {IMAGE_SIDE}² input, {threads}; PyTorch: PIL + Resize + ToTensor, {processes}"
             ),
             unit: Unit::FramesPerSecond,
             ours,
@@ -393,9 +410,17 @@ fn pipeline_rows(
     Ok(vec![row(threads, many), row(1, one)])
 }
 
+/// `dir` emptied of earlier frames (the PyTorch script reads every `.jpg` in it).
+fn fresh_dir(dir: &Path) -> Result<()> {
+    if dir.exists() {
+        std::fs::remove_dir_all(dir).map_err(TrainError::io(dir))?;
+    }
+    std::fs::create_dir_all(dir).map_err(TrainError::io(dir))
+}
+
 /// `n` textured 1920×1080 JPEGs (quality 90) in `dir`, written anew: the pipeline rows' input.
 pub fn textured_jpegs(dir: &Path, n: usize) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).map_err(TrainError::io(dir))?;
+    fresh_dir(dir)?;
     (0..n)
         .map(|i| {
             let path = dir.join(format!("{i:03}.jpg"));
@@ -414,6 +439,75 @@ pub fn textured_jpegs(dir: &Path, n: usize) -> Result<Vec<PathBuf>> {
             Ok(path)
         })
         .collect()
+}
+
+/// The first `n` `.jpg`/`.jpeg` files under `from` (recursively, in path order), copied into
+/// `dir` (emptied first) as `000.jpg`, `001.jpg`, …; an error when there are none.
+pub fn copied_jpegs(from: &Path, dir: &Path, n: usize) -> Result<Vec<PathBuf>> {
+    fn walk(dir: &Path, found: &mut Vec<PathBuf>) -> Result<()> {
+        let entries = std::fs::read_dir(dir).map_err(TrainError::io(dir))?;
+        for entry in entries {
+            let path = entry.map_err(TrainError::io(dir))?.path();
+            if path.is_dir() {
+                walk(&path, found)?;
+            } else if path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg"))
+            {
+                found.push(path);
+            }
+        }
+        Ok(())
+    }
+    let mut found = Vec::new();
+    walk(from, &mut found)?;
+    if found.is_empty() {
+        return Err(TrainError::Io {
+            path: from.to_path_buf(),
+            message: "no .jpg or .jpeg files under this folder for the pipeline rows".into(),
+        });
+    }
+    found.sort();
+    fresh_dir(dir)?;
+    found
+        .iter()
+        .take(n)
+        .enumerate()
+        .map(|(i, src)| {
+            let to = dir.join(format!("{i:03}.jpg"));
+            std::fs::copy(src, &to).map_err(TrainError::io(src))?;
+            Ok(to)
+        })
+        .collect()
+}
+
+/// `label` and the frames' size, e.g. `"16 textured q90 JPEGs (1920×1080, 2235 KB on
+/// average)"`: what the pipeline rows decode. Every frame must have the first one's size (the
+/// rows compare rates per frame).
+fn describe_jpegs(paths: &[PathBuf], label: &str) -> Result<String> {
+    let mut size = None;
+    let mut bytes = 0u64;
+    for path in paths {
+        let dims = image::image_dimensions(path).map_err(|e| TrainError::Io {
+            path: path.clone(),
+            message: format!("reading the JPEG's header: {e}"),
+        })?;
+        if size.is_some_and(|s| s != dims) {
+            let (w, h) = size.unwrap_or(dims);
+            return Err(TrainError::Io {
+                path: path.clone(),
+                message: format!(
+                    "{}×{} px, where the pipeline rows' first frame is {w}×{h}",
+                    dims.0, dims.1
+                ),
+            });
+        }
+        size = Some(dims);
+        bytes += std::fs::metadata(path).map_err(TrainError::io(path))?.len();
+    }
+    let (w, h) = size.unwrap_or((0, 0));
+    let kb = bytes as f64 / paths.len().max(1) as f64 / 1024.0;
+    Ok(format!("{label} ({w}×{h}, {kb:.0} KB on average)"))
 }
 
 /// Runs the PyTorch script and parses its JSON.
@@ -494,6 +588,58 @@ mod tests {
         assert!(median_rows(Vec::new()).is_empty());
     }
 
+    fn write_jpeg(path: &Path, (w, h): (u32, u32)) {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        image::RgbImage::from_fn(w, h, |x, y| image::Rgb([x as u8, y as u8, 7]))
+            .save_with_format(path, image::ImageFormat::Jpeg)
+            .unwrap();
+    }
+
+    #[test]
+    fn given_frames_are_found_recursively_and_copied_in_path_order() {
+        let tmp = tempfile::tempdir().unwrap();
+        let tree = tmp.path().join("Video_files");
+        write_jpeg(&tree.join("Subject_2/a/1/color/color_0000.jpeg"), (32, 16));
+        write_jpeg(&tree.join("Subject_1/a/1/color/color_0001.JPG"), (32, 16));
+        write_jpeg(&tree.join("Subject_1/a/1/color/color_0000.jpeg"), (32, 16));
+        std::fs::write(tree.join("Subject_1/a/1/color/notes.txt"), "not a frame").unwrap();
+        let work = tmp.path().join("frames");
+        // A frame left by an earlier run is removed: the PyTorch script reads the whole folder.
+        write_jpeg(&work.join("099.jpg"), (8, 8));
+        let paths = copied_jpegs(&tree, &work, 2).unwrap();
+        assert_eq!(paths, vec![work.join("000.jpg"), work.join("001.jpg")]);
+        assert_eq!(std::fs::read_dir(&work).unwrap().count(), 2);
+        let first = std::fs::read(tree.join("Subject_1/a/1/color/color_0000.jpeg")).unwrap();
+        assert_eq!(std::fs::read(&paths[0]).unwrap(), first);
+        let what = describe_jpegs(&paths, "2 JPEGs").unwrap();
+        assert!(
+            what.starts_with("2 JPEGs (32×16, ") && what.ends_with(" KB on average)"),
+            "{what}"
+        );
+    }
+
+    #[test]
+    fn a_folder_without_frames_or_with_mixed_sizes_is_refused() {
+        let tmp = tempfile::tempdir().unwrap();
+        let empty = tmp.path().join("empty");
+        std::fs::create_dir_all(&empty).unwrap();
+        let err = copied_jpegs(&empty, &tmp.path().join("w"), 4)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("empty") && err.contains("no .jpg or .jpeg"),
+            "{err}"
+        );
+        let (a, b) = (tmp.path().join("a.jpg"), tmp.path().join("b.jpg"));
+        write_jpeg(&a, (32, 16));
+        write_jpeg(&b, (16, 16));
+        let err = describe_jpegs(&[a, b], "x").unwrap_err().to_string();
+        assert!(
+            err.contains("b.jpg") && err.contains("16×16") && err.contains("32×16"),
+            "{err}"
+        );
+    }
+
     #[test]
     fn no_rounds_is_refused() {
         let options = SpeedOptions {
@@ -502,6 +648,7 @@ mod tests {
             work: std::env::temp_dir(),
             quick: true,
             rounds: 0,
+            frames: None,
         };
         let err = side_by_side(&options, |_| {}).unwrap_err().to_string();
         assert!(err.contains("rounds must be at least 1"), "{err}");
@@ -545,6 +692,7 @@ mod tests {
             work: dir.clone(),
             quick: true,
             rounds: 1,
+            frames: None,
         };
         std::fs::create_dir_all(&dir).unwrap();
         // `sh` runs the Python script as a shell script, which fails on its first line.

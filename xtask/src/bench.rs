@@ -200,6 +200,10 @@ pub struct ModelBenchArgs {
     /// Working folder; the table is also written there (`speed.md`, `speed.json`).
     #[arg(long, default_value = "target/hope-bench-model")]
     pub out: PathBuf,
+    /// JPEGs for the pipeline rows: the first 16 under this folder (recursively, e.g. a
+    /// tree's `Video_files`) instead of generated textured 1920×1080 frames.
+    #[arg(long)]
+    pub frames: Option<PathBuf>,
 }
 
 /// Prints the side-by-side table (and writes it to `OUT/speed.md` and `OUT/speed.json`).
@@ -211,6 +215,7 @@ pub fn run_model(a: &ModelBenchArgs) -> anyhow::Result<()> {
             work: a.out.clone(),
             quick: a.quick,
             rounds: a.rounds,
+            frames: a.frames.clone(),
         },
         |row| eprintln!("timing {row} …"),
     )?;
