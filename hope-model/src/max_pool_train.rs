@@ -23,6 +23,7 @@ use rayon::prelude::*;
 
 use crate::conv_train::own_path;
 use crate::inference::conv2d::PoolWindow as Window;
+use crate::inference::kernels::deinterleave;
 use crate::memory::par_chunks_zeroed;
 
 /// The window of `pool` over `[h, w]` planes, when the own path covers it: the inference
@@ -195,9 +196,16 @@ fn pool_row(
     let mut first = true;
     for iy in rows {
         let row = &plane[iy * w..(iy + 1) * w];
-        for (q, cols) in row.chunks(s).enumerate() {
-            for (r, &v) in cols.iter().enumerate() {
-                phases[r * m + q] = v;
+        if s == 2 {
+            // The ResNet stem's pool: a split that vectorises (the general loop below does not,
+            // and took most of this function's time).
+            let (even, odd) = phases.split_at_mut(m);
+            deinterleave(row, even, odd);
+        } else {
+            for (q, cols) in row.chunks(s).enumerate() {
+                for (r, &v) in cols.iter().enumerate() {
+                    phases[r * m + q] = v;
+                }
             }
         }
         for kx in 0..k {
