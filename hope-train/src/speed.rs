@@ -59,7 +59,7 @@ pub struct SpeedOptions {
     /// this folder (searched recursively, in path order; an FPHA tree's `Video_files` will do),
     /// copied into `WORK/frames` so that both sides read the same files. `None`: textured
     /// 1920×1080 frames generated anew ([`textured_jpegs`]), whose noise-like content makes
-    /// them ~2.2 MB each, a worst case for Huffman decoding.
+    /// them ~2.3 MB each, a worst case for Huffman decoding.
     pub frames: Option<PathBuf>,
     /// Fewer repetitions (3 instead of 10), for a smoke run.
     pub quick: bool,
@@ -177,18 +177,14 @@ pub fn side_by_side(options: &SpeedOptions, mut progress: impl FnMut(&str)) -> R
     let reps = if options.quick { 3 } else { 10 };
     std::fs::create_dir_all(&options.work).map_err(TrainError::io(&options.work))?;
     let frames = options.work.join("frames");
-    let (paths, label) = match &options.frames {
-        Some(dir) => {
-            let paths = copied_jpegs(dir, &frames, PIPELINE_FRAMES)?;
-            let label = format!("{} JPEGs from {}", paths.len(), dir.display());
-            (paths, label)
+    let (paths, frames_what) = match &options.frames {
+        Some(dir) => given_jpegs(dir, &frames)?,
+        None => {
+            let paths = textured_jpegs(&frames, PIPELINE_FRAMES)?;
+            let what = describe_jpegs(&paths, &format!("{PIPELINE_FRAMES} textured q90 JPEGs"))?;
+            (paths, what)
         }
-        None => (
-            textured_jpegs(&frames, PIPELINE_FRAMES)?,
-            format!("{PIPELINE_FRAMES} textured q90 JPEGs"),
-        ),
     };
-    let frames_what = describe_jpegs(&paths, &label)?;
     let threads = rayon::current_num_threads();
     let mut rounds: Vec<Vec<SpeedRow>> = Vec::new();
     let mut pytorch_versions = None;
@@ -410,15 +406,23 @@ fn pipeline_rows(
     Ok(vec![row(threads, many), row(1, one)])
 }
 
-/// `dir` emptied of earlier frames (the PyTorch script reads every `.jpg` in it).
+/// `dir` created, and emptied of the `.jpg` files that an earlier run left (the PyTorch script
+/// reads every `.jpg` in it); nothing else in it is touched.
 fn fresh_dir(dir: &Path) -> Result<()> {
-    if dir.exists() {
-        std::fs::remove_dir_all(dir).map_err(TrainError::io(dir))?;
+    std::fs::create_dir_all(dir).map_err(TrainError::io(dir))?;
+    for entry in std::fs::read_dir(dir).map_err(TrainError::io(dir))? {
+        let entry = entry.map_err(TrainError::io(dir))?;
+        let path = entry.path();
+        let file = entry.file_type().map_err(TrainError::io(&path))?.is_file();
+        if file && path.extension().is_some_and(|e| e == "jpg") {
+            std::fs::remove_file(&path).map_err(TrainError::io(&path))?;
+        }
     }
-    std::fs::create_dir_all(dir).map_err(TrainError::io(dir))
+    Ok(())
 }
 
-/// `n` textured 1920×1080 JPEGs (quality 90) in `dir`, written anew: the pipeline rows' input.
+/// `n` textured 1920×1080 JPEGs (quality 90) in `dir` (its earlier `.jpg` files removed), written
+/// anew: the pipeline rows' input.
 pub fn textured_jpegs(dir: &Path, n: usize) -> Result<Vec<PathBuf>> {
     fresh_dir(dir)?;
     (0..n)
@@ -441,26 +445,35 @@ pub fn textured_jpegs(dir: &Path, n: usize) -> Result<Vec<PathBuf>> {
         .collect()
 }
 
-/// The first `n` `.jpg`/`.jpeg` files under `from` (recursively, in path order), copied into
-/// `dir` (emptied first) as `000.jpg`, `001.jpg`, …; an error when there are none.
-pub fn copied_jpegs(from: &Path, dir: &Path, n: usize) -> Result<Vec<PathBuf>> {
-    fn walk(dir: &Path, found: &mut Vec<PathBuf>) -> Result<()> {
-        let entries = std::fs::read_dir(dir).map_err(TrainError::io(dir))?;
+/// The first `n` `.jpg`/`.jpeg` files under `from` (recursively, in path order; symbolic links
+/// to folders are not followed, and `dir` itself is skipped), copied into `dir` (emptied of
+/// earlier `.jpg` files first) as `000.jpg`, `001.jpg`, …: pairs of (source, copy). An error
+/// when there are none.
+pub fn copied_jpegs(from: &Path, dir: &Path, n: usize) -> Result<Vec<(PathBuf, PathBuf)>> {
+    fn walk(folder: &Path, skip: &Path, found: &mut Vec<PathBuf>) -> Result<()> {
+        let entries = std::fs::read_dir(folder).map_err(TrainError::io(folder))?;
         for entry in entries {
-            let path = entry.map_err(TrainError::io(dir))?.path();
-            if path.is_dir() {
-                walk(&path, found)?;
-            } else if path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg"))
+            let entry = entry.map_err(TrainError::io(folder))?;
+            let path = entry.path();
+            let kind = entry.file_type().map_err(TrainError::io(&path))?;
+            if kind.is_dir() {
+                if std::fs::canonicalize(&path).ok().as_deref() != Some(skip) {
+                    walk(&path, skip, found)?;
+                }
+            } else if (kind.is_file() || path.is_file())
+                && path.extension().is_some_and(|e| {
+                    e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg")
+                })
             {
                 found.push(path);
             }
         }
         Ok(())
     }
+    fresh_dir(dir)?;
+    let skip = std::fs::canonicalize(dir).map_err(TrainError::io(dir))?;
     let mut found = Vec::new();
-    walk(from, &mut found)?;
+    walk(from, &skip, &mut found)?;
     if found.is_empty() {
         return Err(TrainError::Io {
             path: from.to_path_buf(),
@@ -468,20 +481,29 @@ pub fn copied_jpegs(from: &Path, dir: &Path, n: usize) -> Result<Vec<PathBuf>> {
         });
     }
     found.sort();
-    fresh_dir(dir)?;
     found
-        .iter()
+        .into_iter()
         .take(n)
         .enumerate()
         .map(|(i, src)| {
             let to = dir.join(format!("{i:03}.jpg"));
-            std::fs::copy(src, &to).map_err(TrainError::io(src))?;
-            Ok(to)
+            std::fs::copy(&src, &to).map_err(TrainError::io(&src))?;
+            Ok((src, to))
         })
         .collect()
 }
 
-/// `label` and the frames' size, e.g. `"16 textured q90 JPEGs (1920×1080, 2235 KB on
+/// [`copied_jpegs`] of the first [`PIPELINE_FRAMES`] under `from` into `dir`, and what they
+/// are ([`describe_jpegs`], checked on the sources so that an error names the user's file).
+fn given_jpegs(from: &Path, dir: &Path) -> Result<(Vec<PathBuf>, String)> {
+    let pairs = copied_jpegs(from, dir, PIPELINE_FRAMES)?;
+    let label = format!("{} JPEGs from {}", pairs.len(), from.display());
+    let sources: Vec<PathBuf> = pairs.iter().map(|(src, _)| src.clone()).collect();
+    let what = describe_jpegs(&sources, &label)?;
+    Ok((pairs.into_iter().map(|(_, copy)| copy).collect(), what))
+}
+
+/// `label` and the frames' size, e.g. `"16 textured q90 JPEGs (1920×1080, 2287 KiB on
 /// average)"`: what the pipeline rows decode. Every frame must have the first one's size (the
 /// rows compare rates per frame).
 fn describe_jpegs(paths: &[PathBuf], label: &str) -> Result<String> {
@@ -506,8 +528,8 @@ fn describe_jpegs(paths: &[PathBuf], label: &str) -> Result<String> {
         bytes += std::fs::metadata(path).map_err(TrainError::io(path))?.len();
     }
     let (w, h) = size.unwrap_or((0, 0));
-    let kb = bytes as f64 / paths.len().max(1) as f64 / 1024.0;
-    Ok(format!("{label} ({w}×{h}, {kb:.0} KB on average)"))
+    let kib = bytes as f64 / paths.len().max(1) as f64 / 1024.0;
+    Ok(format!("{label} ({w}×{h}, {kib:.0} KiB on average)"))
 }
 
 /// Runs the PyTorch script and parses its JSON.
@@ -603,17 +625,37 @@ mod tests {
         write_jpeg(&tree.join("Subject_1/a/1/color/color_0001.JPG"), (32, 16));
         write_jpeg(&tree.join("Subject_1/a/1/color/color_0000.jpeg"), (32, 16));
         std::fs::write(tree.join("Subject_1/a/1/color/notes.txt"), "not a frame").unwrap();
-        let work = tmp.path().join("frames");
-        // A frame left by an earlier run is removed: the PyTorch script reads the whole folder.
+        // A link back up the tree is not followed (it would walk the tree again and again).
+        #[cfg(unix)]
+        std::os::unix::fs::symlink(&tree, tree.join("Subject_1/loop")).unwrap();
+        // The bench's own folder, here inside the tree: a frame left there by an earlier run is
+        // removed (the PyTorch script reads every .jpg in it) and not taken as a source; other
+        // files in it stay.
+        let work = tree.join("Subject_0/bench/frames");
         write_jpeg(&work.join("099.jpg"), (8, 8));
-        let paths = copied_jpegs(&tree, &work, 2).unwrap();
-        assert_eq!(paths, vec![work.join("000.jpg"), work.join("001.jpg")]);
-        assert_eq!(std::fs::read_dir(&work).unwrap().count(), 2);
-        let first = std::fs::read(tree.join("Subject_1/a/1/color/color_0000.jpeg")).unwrap();
-        assert_eq!(std::fs::read(&paths[0]).unwrap(), first);
-        let what = describe_jpegs(&paths, "2 JPEGs").unwrap();
+        std::fs::write(work.join("keep.txt"), "mine").unwrap();
+        let (paths, what) = given_jpegs(&tree, &work).unwrap();
+        assert_eq!(paths.len(), 3);
+        let pairs = copied_jpegs(&tree, &work, 2).unwrap();
+        let color = tree.join("Subject_1/a/1/color");
+        assert_eq!(
+            pairs,
+            vec![
+                (color.join("color_0000.jpeg"), work.join("000.jpg")),
+                (color.join("color_0001.JPG"), work.join("001.jpg")),
+            ]
+        );
+        let mut left: Vec<_> = std::fs::read_dir(&work)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        left.sort();
+        assert_eq!(left, ["000.jpg", "001.jpg", "keep.txt"]);
+        let first = std::fs::read(color.join("color_0000.jpeg")).unwrap();
+        assert_eq!(std::fs::read(&pairs[0].1).unwrap(), first);
+        let prefix = format!("3 JPEGs from {} (32×16, ", tree.display());
         assert!(
-            what.starts_with("2 JPEGs (32×16, ") && what.ends_with(" KB on average)"),
+            what.starts_with(&prefix) && what.ends_with(" KiB on average)"),
             "{what}"
         );
     }
@@ -623,19 +665,23 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let empty = tmp.path().join("empty");
         std::fs::create_dir_all(&empty).unwrap();
-        let err = copied_jpegs(&empty, &tmp.path().join("w"), 4)
+        let err = given_jpegs(&empty, &tmp.path().join("w"))
             .unwrap_err()
             .to_string();
         assert!(
             err.contains("empty") && err.contains("no .jpg or .jpeg"),
             "{err}"
         );
-        let (a, b) = (tmp.path().join("a.jpg"), tmp.path().join("b.jpg"));
-        write_jpeg(&a, (32, 16));
-        write_jpeg(&b, (16, 16));
-        let err = describe_jpegs(&[a, b], "x").unwrap_err().to_string();
+        // The error names the user's file, not its copy.
+        let mixed = tmp.path().join("mixed");
+        write_jpeg(&mixed.join("a.jpg"), (32, 16));
+        write_jpeg(&mixed.join("b.jpg"), (16, 16));
+        let err = given_jpegs(&mixed, &tmp.path().join("w"))
+            .unwrap_err()
+            .to_string();
+        let b = mixed.join("b.jpg").display().to_string();
         assert!(
-            err.contains("b.jpg") && err.contains("16×16") && err.contains("32×16"),
+            err.contains(&b) && err.contains("16×16") && err.contains("32×16"),
             "{err}"
         );
     }

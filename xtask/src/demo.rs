@@ -343,10 +343,11 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
             stage(Stage::GraphUNet, 40, 64, GRAPH_UNET_NOISE_PX),
             // Its second epoch made validation 3D worse (58.7 → 66.1 mm): the graph part fits
             // the frozen encoder's training-set output, which is better than its test output.
-            // Its rate does not matter beyond the data order's noise: started from the same
+            // Its rate does not matter beyond the data order's noise. Started from the same
             // stage-2 weights, each run with its own order, validation / test 3D read 66.7 /
-            // 67.6 mm at 1e-3, 60.3 / 62.0 at 3e-4, 59.4 / 62.0 and 61.4 / 62.8 at 1e-4; the
-            // whole demo at 3e-4 read 62.5 / 63.4 against 62.9 / 63.7 at 1e-3.
+            // 67.6 mm at 1e-3, 60.3 / 62.0 at 3e-4, 59.4 / 62.0 and 61.4 / 62.8 at 1e-4 (two
+            // seeds); but 1e-3 read 62.9 / 63.7 in the demo's own order, and the whole demo at
+            // 3e-4 read 62.5 / 63.4.
             stage(Stage::GraphNet, 1, 32, 0.0),
         ]
     };
