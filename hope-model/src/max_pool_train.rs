@@ -23,7 +23,7 @@ use rayon::prelude::*;
 
 use crate::conv_train::own_path;
 use crate::inference::conv2d::PoolWindow as Window;
-use crate::inference::kernels::deinterleave;
+use crate::inference::kernels::split_plane;
 use crate::memory::par_chunks_zeroed;
 
 /// The window of `pool` over `[h, w]` planes, when the own path covers it: the inference
@@ -196,18 +196,9 @@ fn pool_row(
     let mut first = true;
     for iy in rows {
         let row = &plane[iy * w..(iy + 1) * w];
-        if s == 2 {
-            // The ResNet stem's pool: a split that vectorises (the general loop below does not,
-            // and took most of this function's time).
-            let (even, odd) = phases.split_at_mut(m);
-            deinterleave(row, even, odd);
-        } else {
-            for (q, cols) in row.chunks(s).enumerate() {
-                for (r, &v) in cols.iter().enumerate() {
-                    phases[r * m + q] = v;
-                }
-            }
-        }
+        // The engine's split (stride 2, the ResNet stem's pool, by vector shuffles): a one-row
+        // plane's phases are `[s][m]`.
+        split_plane(row, phases, [1, w], s);
         for kx in 0..k {
             // Tap kx of column `lo + j` is column `t + j·s` of the row.
             let t = lo * s + kx - p;
