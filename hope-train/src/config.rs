@@ -97,8 +97,9 @@ pub struct StageConfig {
     pub schedule: StepLr,
     /// Loss weights (terms the stage does not produce are ignored).
     pub loss: LossWeights,
-    /// σ of the Gaussian noise added to the ground-truth 2D input of the Graph U-Net stage, in
-    /// pixels (0 for none).
+    /// σ of the Gaussian noise added to the 2D the stage lifts, in pixels per coordinate (0 for
+    /// none): the ground-truth 2D in the Graph U-Net stage, the frozen encoder's 2D in the graph
+    /// part stage. The encoder and end-to-end stages take images only and refuse it.
     #[config(default = 0.0)]
     pub noise_px: f64,
 }
@@ -416,6 +417,20 @@ impl TrainingConfig {
                     s.schedule.step_size
                 ));
             }
+            if !(s.noise_px >= 0.0 && s.noise_px.is_finite()) {
+                return fail(format!(
+                    "stage {i} ({}): noise_px must be a finite σ ≥ 0, got {}",
+                    s.stage.name(),
+                    s.noise_px
+                ));
+            }
+            if s.noise_px != 0.0 && !matches!(s.stage, Stage::GraphUNet | Stage::GraphNet) {
+                return fail(format!(
+                    "stage {i} ({}): noise_px {} is noise on the 2D that a graphunet or graphnet stage lifts; this stage takes images only (set it to 0)",
+                    s.stage.name(),
+                    s.noise_px
+                ));
+            }
             if matches!(self.model, ModelConfig::Lifter(_)) && s.stage != Stage::GraphUNet {
                 return fail(format!(
                     "stage {i} ({}): a {} takes 2D keypoints; its only stage is graphunet (2D → 3D on ground-truth 2D)",
@@ -571,5 +586,38 @@ mod tests {
             ..Default::default()
         };
         assert!(lift.with_overrides(&zero).is_err());
+    }
+
+    #[test]
+    fn noise_is_refused_where_no_2d_is_lifted() {
+        let mut config = Preset::Paper
+            .config(
+                ModelKind::HopeNet.config(ResNetDepth::ResNet10),
+                StageSelection::All,
+            )
+            .unwrap();
+        let graphnet = config
+            .stages
+            .iter()
+            .position(|s| s.stage == Stage::GraphNet)
+            .unwrap();
+        config.stages[graphnet].noise_px = 30.0;
+        config.validate().unwrap();
+        for (stage, sigma) in [(Stage::Encoder, 5.0), (Stage::EndToEnd, 5.0)] {
+            let mut bad = config.clone();
+            let i = bad.stages.iter().position(|s| s.stage == stage).unwrap();
+            bad.stages[i].noise_px = sigma;
+            let err = bad.validate().unwrap_err().to_string();
+            assert!(
+                err.contains(stage.name()) && err.contains("noise_px 5"),
+                "{err}"
+            );
+        }
+        for sigma in [-1.0, f64::NAN] {
+            let mut bad = config.clone();
+            bad.stages[graphnet].noise_px = sigma;
+            let err = bad.validate().unwrap_err().to_string();
+            assert!(err.contains("finite σ ≥ 0"), "{err}");
+        }
     }
 }

@@ -311,22 +311,7 @@ impl<'a> Run<'a> {
         let images = || images.clone().expect("the stage's images");
         let noisy2d = || {
             let mut values = self.train.rows(rows, 2);
-            // The stage's noise is in pixels; the labels may be in normalised units.
-            let px = self
-                .config
-                .normalization
-                .as_ref()
-                .map_or(1.0, |n| n.scale2d);
-            if sc.noise_px > 0.0 {
-                let mut s = Stream::new(
-                    self.config.seed,
-                    Purpose::Noise,
-                    &[self.progress.global_step as u64],
-                );
-                for v in &mut values {
-                    *v += (sc.noise_px / px * s.normal()) as f32;
-                }
-            }
+            self.add_noise(sc, &mut values);
             points_tensor(values, 2, device)
         };
         let terms = match (self.model(), sc.stage) {
@@ -346,6 +331,17 @@ impl<'a> Run<'a> {
                 // The encoder is frozen: evaluated without autodiff, BatchNorm on its running
                 // statistics; its outputs enter the graph as constants.
                 let (init2d, features) = m.resnet.valid().forward(images().inner());
+                // The stage's noise on the encoder's 2D, as on ground-truth 2D in the Graph
+                // U-Net stage: the encoder is better on the frames it was trained on than on
+                // new ones (Session 20's demo: 105 px EPE on training frames, 122 px on test),
+                // so its training-set output understates the error the graph part will meet.
+                let init2d = if sc.noise_px > 0.0 {
+                    let mut noise = vec![0.0; init2d.shape().num_elements()];
+                    self.add_noise(sc, &mut noise);
+                    init2d + points_tensor(noise, 2, device).inner()
+                } else {
+                    init2d
+                };
                 let [b, f] = features.dims();
                 let features = features.reshape([b, 1, f]).repeat_dim(1, NUM_NODES);
                 let input = Tensor::cat(vec![init2d, features], 2).autodiff();
@@ -380,6 +376,28 @@ impl<'a> Run<'a> {
         let model = self.model.take().expect("held between steps");
         self.model = Some(opt.step(lr, model, grads));
         Ok(values)
+    }
+
+    /// Adds the stage's noise, σ = `noise_px` pixels per coordinate, to 2D `values` in the
+    /// labels' units (normalised ones if the config normalises); drawn from the step's own
+    /// stream, so a resumed run draws the same.
+    fn add_noise(&self, sc: &StageConfig, values: &mut [f32]) {
+        if sc.noise_px <= 0.0 {
+            return;
+        }
+        let px = self
+            .config
+            .normalization
+            .as_ref()
+            .map_or(1.0, |n| n.scale2d);
+        let mut s = Stream::new(
+            self.config.seed,
+            Purpose::Noise,
+            &[self.progress.global_step as u64],
+        );
+        for v in values {
+            *v += (sc.noise_px / px * s.normal()) as f32;
+        }
     }
 
     /// Validation, metrics, `best.bpk` and `last.bpk` after an epoch.

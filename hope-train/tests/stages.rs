@@ -129,3 +129,50 @@ fn the_graph_unet_stage_lowers_its_loss_for_every_lifter() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_graph_part_stage_lifts_the_encoders_2d_with_the_stages_noise() {
+    let (_tmp, dir) = common::temp_dir("graphnet-noise");
+    let data = dir.join("npy");
+    std::fs::create_dir_all(&data).unwrap();
+    common::write_splits(&data, [8, 2], true);
+    let run = |noise_px: f64, name: &str| {
+        let mut config = Preset::Paper
+            .config(
+                ModelKind::HopeNet.config(ResNetDepth::ResNet10),
+                StageSelection::One(Stage::GraphNet),
+            )
+            .unwrap()
+            .with_overrides(&Overrides {
+                epochs: Some(2),
+                batch: Some(4),
+                image_size: Some(32),
+                ..Default::default()
+            })
+            .unwrap();
+        config.stages[0].noise_px = noise_px;
+        let summary = train(
+            &config,
+            &TrainOptions {
+                data: data.clone(),
+                out: dir.join(name),
+                image_root: Some(data.clone()),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        summary
+            .metrics
+            .iter()
+            .map(|r| (r.loss, r.val_mpjpe_mm))
+            .collect::<Vec<_>>()
+    };
+    let clean = run(0.0, "clean");
+    let noisy = run(300.0, "noisy");
+    // Same seed, same initial weights and order: only the noise on the encoder's 2D differs …
+    assert_ne!(clean, noisy);
+    assert!(noisy.iter().all(|(loss, _)| loss.is_finite()));
+    // … and it is drawn from the run's seed, so a second run draws the same.
+    assert_eq!(noisy, run(300.0, "noisy-again"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
