@@ -17,9 +17,10 @@
 //!    evaluates its best checkpoint on the test split, also on noisy ground-truth 2D
 //!    (`OUT/eval`: `cargo xtask eval … --noise 20,50`).
 //! 8. Trains HOPE-Net-ResNet10 from the rendered images through the paper's stages (encoder,
-//!    Graph U-Net on ground-truth 2D, graph part) with normalised labels at a small image size
-//!    (`OUT/train-hopenet`), and evaluates it on the test split against the mean pose of the
-//!    training split (`OUT/eval-hopenet`: PCK curves, the overlay of a test frame).
+//!    Graph U-Net on ground-truth 2D, graph part, end to end) with normalised labels at a small
+//!    image size (`OUT/train-hopenet`), and evaluates it on the test split against the mean pose of the
+//!    training split (`OUT/eval-hopenet`: PCK curves, the overlay of a test frame), then on a
+//!    held-out tree rendered with another seed, ten times the test split (`OUT/eval-heldout`).
 
 use std::path::Path;
 
@@ -48,11 +49,19 @@ const QUICK_RENDER_SIZE: (u32, u32) = (128, 72);
 /// Rendered sequences per subject and action in the demo (6 frames each; sequences 1 and 3 are
 /// the HOPE split's validation and test).
 const SEQUENCES: u32 = 200;
+/// Sequences per subject and action of the held-out tree HOPE-Net is also measured on (its
+/// train split: 10 of each 12, 1,440 frames).
+const HELD_OUT_SEQUENCES: u32 = 12;
+/// Seed of the held-out tree (the demo's tree has 2020).
+const HELD_OUT_SEED: u64 = 2021;
 /// Side of HOPE-Net's input in the demo (the paper's 224 is ~12× the work; at 96² px, two encoder
 /// epochs on 100 sequences gave the same validation 2D as at 64², 119 px, for 1.6× the time).
 const HOPENET_IMAGE_SIZE: usize = 64;
 /// … and in the quick demo.
 const QUICK_HOPENET_IMAGE_SIZE: usize = 32;
+/// Initial learning rate of the demo's end-to-end stage (the encoder stage's 1e-3 after one
+/// ×0.3 step).
+const END_TO_END_LR: f64 = 3e-4;
 /// σ (px per coordinate) of the noise on ground-truth 2D in the Graph U-Net stage: about the
 /// error the demo's encoder reaches (~145 px EPE at 64² px), so that the Graph U-Net learns to
 /// lift 2D as noisy as what it will get. Measured on the demo's tree, 40 epochs each: trained
@@ -173,9 +182,9 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
     );
     other_datasets(quick, out)?;
     graph_unet(quick, out, &npy)?;
-    hopenet_from_images(quick, out, &npy)?;
+    hopenet_from_images(quick, out, &npy, &config)?;
     println!(
-        "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/, train-graphunet/ (config.json, metrics.csv, curves.png, last.bpk, best.bpk), eval/, train-hopenet/, eval-hopenet/ (overlay-test.png)",
+        "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/, train-graphunet/ (config.json, metrics.csv, curves.png, last.bpk, best.bpk), eval/, train-hopenet/, eval-hopenet/ (overlay-test.png), fpha-heldout/, heldout-npy/, eval-heldout/",
         out.display()
     );
     Ok(())
@@ -258,13 +267,19 @@ fn graph_unet(quick: bool, out: &Path, npy: &Path) -> anyhow::Result<()> {
             ..Default::default()
         },
     )?;
+    // The loss is in the labels' units, here normalised ones: back to mm² per coordinate.
+    let mm2 = config
+        .normalization
+        .as_ref()
+        .map_or(1.0, |n| n.scale3d * config.mm_per_unit)
+        .powi(2);
     let (first, last) = (summary.metrics.first(), summary.metrics.last());
     if let (Some(first), Some(last)) = (first, last) {
         println!(
-            "{} steps: train MSE {:.1} mm² (epoch 1) -> {:.1} mm² (epoch {}); best validation MPJPE {}",
+            "{} steps: train MSE {:.1} mm² per coordinate (epoch 1) -> {:.1} mm² (epoch {}); best validation MPJPE {}",
             summary.steps,
-            first.loss,
-            last.loss,
+            first.loss * mm2,
+            last.loss * mm2,
             last.epoch,
             summary
                 .best
@@ -306,8 +321,8 @@ fn graph_unet(quick: bool, out: &Path, npy: &Path) -> anyhow::Result<()> {
 }
 
 /// The demo's HOPE-Net recipe: the paper's stage order (encoder on 2D, Graph U-Net on
-/// ground-truth 2D with noise, then the graph part on the frozen encoder's output; the paper's
-/// last, end-to-end stage is left out for time) with labels normalised on the training split,
+/// ground-truth 2D with noise, the graph part on the frozen encoder's output, then the whole
+/// cascade end to end) with labels normalised on the training split,
 /// a few epochs each, at a small image size. Every loss term has weight 1 (the labels are
 /// normalised, so the terms are comparable; the paper's α = β = 0.1 weigh raw pixels against
 /// millimetres).
@@ -328,27 +343,48 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         s.noise_px = noise;
         s
     };
+    // The end-to-end stage continues the encoder's rate schedule: its one epoch is the
+    // encoder's second, at the rate the encoder stage's second epoch would have had.
+    let end_to_end = |epochs: usize, batch: usize| {
+        let mut s = stage(Stage::EndToEnd, epochs, batch, 0.0);
+        s.optimizer.lr = END_TO_END_LR;
+        s
+    };
     let stages = if quick {
         vec![
-            stage(Stage::Encoder, 6, 8, 0.0),
+            stage(Stage::Encoder, 3, 8, 0.0),
             stage(Stage::GraphUNet, 10, 8, GRAPH_UNET_NOISE_PX),
             stage(Stage::GraphNet, 3, 8, 0.0),
+            end_to_end(3, 8),
         ]
     } else {
+        // Measured on a held-out rendered tree (seed 77, 12 sequences: 1,440 frames, ten times
+        // the test split, whose 3D reads ±3–4 mm from the data order alone), 3D MPJPE against
+        // 105.2 mm from the demo's training mean pose:
+        // - encoder ×2 → Graph U-Net → graph part ×1 (Session 20's demo): 62.2 mm;
+        // - the same and one end-to-end epoch (+200 s): 59.1 mm;
+        // - encoder ×1 → Graph U-Net → graph part ×1 → end to end ×1 (this recipe, in the time
+        //   of the first): 58.7 mm (67.7 before its end-to-end epoch); that epoch at 1e-3
+        //   60.8 mm, with the 3D term weighted 3 58.7 mm;
+        // - Graph U-Net → end to end ×2 (no encoder stage): 61.5 mm.
+        // On the demo's own held-out tree (seed 2021) the first reads 67.4 mm and this recipe
+        // 62.5, against 109.2 from that tree's mean. The 3D error is mostly depth (the
+        // centroid's z: RMS 52.2 mm with the first recipe, 47.1 with this one, on seed 77),
+        // which the Graph U-Net can only read off the 2D pose's scale; the end-to-end stage
+        // trains the encoder through the lifting, on the 3D term too.
         vec![
             // One encoder epoch on this tree (frame cache filled): batch 32 at the paper's rate
             // 1e-3 reached validation 2D 127.8 px; batch 16 133.3 px (197 s against 175 s); rate
             // 3e-3 139.2 px.
-            stage(Stage::Encoder, 2, 32, 0.0),
+            stage(Stage::Encoder, 1, 32, 0.0),
             stage(Stage::GraphUNet, 40, 64, GRAPH_UNET_NOISE_PX),
-            // Its second epoch made validation 3D worse (58.7 → 66.1 mm): the graph part fits
-            // the frozen encoder's training-set output, which is better than its test output.
-            // Its rate does not matter beyond the data order's noise. Started from the same
-            // stage-2 weights, each run with its own order, validation / test 3D read 66.7 /
-            // 67.6 mm at 1e-3, 60.3 / 62.0 at 3e-4, 59.4 / 62.0 and 61.4 / 62.8 at 1e-4 (two
-            // seeds); but 1e-3 read 62.9 / 63.7 in the demo's own order, and the whole demo at
-            // 3e-4 read 62.5 / 63.4.
+            // Fits the refiner to the encoder before the end-to-end stage. Its rate did not
+            // matter beyond the data order's noise in Session 20 (validation / test 3D from
+            // the same weights, each run with its own order: 66.7 / 67.6 mm at 1e-3, 60.3 /
+            // 62.0 at 3e-4, 59.4 / 62.0 and 61.4 / 62.8 at 1e-4; the whole demo at 3e-4 62.5 /
+            // 63.4 against 62.9 / 63.7 at 1e-3).
             stage(Stage::GraphNet, 1, 32, 0.0),
+            end_to_end(1, 32),
         ]
     };
     let mut config = preset.config(
@@ -367,8 +403,14 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
     Ok(config)
 }
 
-/// Step 8: HOPE-Net from the rendered images, against the mean-pose baseline.
-fn hopenet_from_images(quick: bool, out: &Path, npy: &Path) -> anyhow::Result<()> {
+/// Step 8: HOPE-Net from the rendered images, against the mean-pose baseline, on the test split
+/// and on a held-out tree ([`held_out`]).
+fn hopenet_from_images(
+    quick: bool,
+    out: &Path,
+    npy: &Path,
+    synth: &SynthConfig,
+) -> anyhow::Result<()> {
     let config = hopenet_recipe(quick, npy)?;
     println!(
         "\n== 8. train HOPE-Net-ResNet10 from the rendered images ({}² px; stages {}), evaluate it on test against the mean pose",
@@ -406,7 +448,7 @@ fn hopenet_from_images(quick: bool, out: &Path, npy: &Path) -> anyhow::Result<()
         .find(|p| p.is_file())
         .context("the run wrote no checkpoint")?;
     let eval = evaluate_checkpoint(&EvalOptions {
-        checkpoint,
+        checkpoint: checkpoint.clone(),
         model: config.model.clone(),
         data: npy.to_path_buf(),
         split: "test".into(),
@@ -463,5 +505,75 @@ fn hopenet_from_images(quick: bool, out: &Path, npy: &Path) -> anyhow::Result<()
     if let Some(overlay) = eval["overlay"].as_str() {
         println!("  overlay of a test frame (prediction vs ground truth): {overlay}");
     }
+    held_out(quick, out, synth, &checkpoint, &config)
+}
+
+/// Step 8's second measure: the same checkpoint on a tree rendered with another seed (new
+/// backgrounds, poses, sleeve colours and hand thickness), whose training split is ten times the
+/// test split (the test split's 3D moves ±3–4 mm with the data order alone), against that
+/// tree's own mean pose (the best constant for it, so a stricter baseline than the demo's
+/// training split).
+fn held_out(
+    quick: bool,
+    out: &Path,
+    synth: &SynthConfig,
+    checkpoint: &Path,
+    config: &hope_train::TrainingConfig,
+) -> anyhow::Result<()> {
+    let tree = out.join("fpha-heldout");
+    let _ = std::fs::remove_dir_all(&tree);
+    let held = SynthConfig {
+        sequences: if quick { 4 } else { HELD_OUT_SEQUENCES },
+        quirks: false,
+        seed: HELD_OUT_SEED,
+        ..synth.clone()
+    };
+    println!(
+        "\n== 8b. the same checkpoint on a held-out tree (seed {HELD_OUT_SEED}, {} sequences; its train split)",
+        held.sequences
+    );
+    write_tree(&tree, &held)?;
+    let npy = out.join("heldout-npy");
+    run_prepare(&PrepareArgs {
+        root: tree,
+        out: npy.clone(),
+        obb: ObbMethod::MinVolume,
+        split: SplitKind::Hope,
+        strict: false,
+        exact: false,
+    })?;
+    let eval = evaluate_checkpoint(&EvalOptions {
+        checkpoint: checkpoint.to_path_buf(),
+        model: config.model.clone(),
+        data: npy,
+        split: "train".into(),
+        report: out.join("eval-heldout"),
+        noise: Vec::new(),
+        seed: 2020,
+        align: Alignment::None,
+        mm_per_unit: 1.0,
+        image_root: None,
+        image_size: None,
+        batch: 32,
+        device: hope_train::DeviceKind::Cpu,
+        baseline: Some("train".into()),
+        label_size: Some(hope_data::fpha::index::COLOR_SIZE),
+    })?;
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let methods = eval["methods"].as_array().cloned().unwrap_or_default();
+    let (net, base) = (&methods[0], &methods[methods.len() - 1]);
+    let (p2, b2) = (
+        f(&eval["points2d_px"]["all"]),
+        f(&eval["baseline"]["points2d_px"]["all"]),
+    );
+    let (m3, b3) = (f(&net["mpjpe_mm"]), f(&base["mpjpe_mm"]));
+    println!(
+        "  {} frames: refined 2D {p2:.1} px against its mean pose's {b2:.1} px ({:.2}×), 3D {m3:.1} mm (hand {:.1} / object {:.1}) against {b3:.1} mm ({:.2}×)",
+        eval["frames"],
+        b2 / p2,
+        f(&net["hand_mm"]),
+        f(&net["object_mm"]),
+        b3 / m3
+    );
     Ok(())
 }
