@@ -447,23 +447,7 @@ fn hopenet_from_images(
         .into_iter()
         .find(|p| p.is_file())
         .context("the run wrote no checkpoint")?;
-    let eval = evaluate_checkpoint(&EvalOptions {
-        checkpoint: checkpoint.clone(),
-        model: config.model.clone(),
-        data: npy.to_path_buf(),
-        split: "test".into(),
-        report: out.join("eval-hopenet"),
-        noise: Vec::new(),
-        seed: 2020,
-        align: Alignment::None,
-        mm_per_unit: 1.0,
-        image_root: None,
-        image_size: None,
-        batch: 32,
-        device: hope_train::DeviceKind::Cpu,
-        baseline: Some("train".into()),
-        label_size: Some(hope_data::fpha::index::COLOR_SIZE),
-    })?;
+    let eval = against_mean_pose(&checkpoint, &config, npy, "test", &out.join("eval-hopenet"))?;
     let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
     let methods = eval["methods"].as_array().cloned().unwrap_or_default();
     let (net, base) = (&methods[0], &methods[methods.len() - 1]);
@@ -542,23 +526,7 @@ fn held_out(
         strict: false,
         exact: false,
     })?;
-    let eval = evaluate_checkpoint(&EvalOptions {
-        checkpoint: checkpoint.to_path_buf(),
-        model: config.model.clone(),
-        data: npy,
-        split: "train".into(),
-        report: out.join("eval-heldout"),
-        noise: Vec::new(),
-        seed: 2020,
-        align: Alignment::None,
-        mm_per_unit: 1.0,
-        image_root: None,
-        image_size: None,
-        batch: 32,
-        device: hope_train::DeviceKind::Cpu,
-        baseline: Some("train".into()),
-        label_size: Some(hope_data::fpha::index::COLOR_SIZE),
-    })?;
+    let eval = against_mean_pose(checkpoint, config, &npy, "train", &out.join("eval-heldout"))?;
     let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
     let methods = eval["methods"].as_array().cloned().unwrap_or_default();
     let (net, base) = (&methods[0], &methods[methods.len() - 1]);
@@ -576,4 +544,32 @@ fn held_out(
         b3 / m3
     );
     Ok(())
+}
+
+/// HOPE-Net's `checkpoint` evaluated on `split` of the `.npy` folder `data` beside the mean pose
+/// of `data`'s train split (report folder `report`); labels in the FPHA colour camera's pixels.
+fn against_mean_pose(
+    checkpoint: &Path,
+    config: &hope_train::TrainingConfig,
+    data: &Path,
+    split: &str,
+    report: &Path,
+) -> anyhow::Result<serde_json::Value> {
+    Ok(evaluate_checkpoint(&EvalOptions {
+        checkpoint: checkpoint.to_path_buf(),
+        model: config.model.clone(),
+        data: data.to_path_buf(),
+        split: split.into(),
+        report: report.to_path_buf(),
+        noise: Vec::new(),
+        seed: 2020,
+        align: Alignment::None,
+        mm_per_unit: 1.0,
+        image_root: None,
+        image_size: None,
+        batch: 32,
+        device: hope_train::DeviceKind::Cpu,
+        baseline: Some("train".into()),
+        label_size: Some(hope_data::fpha::index::COLOR_SIZE),
+    })?)
 }
