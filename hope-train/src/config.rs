@@ -1,8 +1,5 @@
-//! [`TrainingConfig`]: everything a run depends on, with the `official` and `paper` presets.
-//!
-//! Sources cited in the presets: the paper (`shared/paper/hope-net.tex`, Section 4) and the
-//! official repository `bardiadoosti/HOPE` (`HOPE.py`, `Graph.py`, `run_train.sh`,
-//! `utils/options.py`); see `shared/docs/training.md`.
+//! [`TrainingConfig`]: everything a run depends on, with the `official` and `paper` presets
+//! ([`Preset`], in `config/preset.rs`).
 
 use std::path::Path;
 
@@ -19,8 +16,11 @@ use hope_model::resnet::ResNetDepth;
 
 use crate::normalization::Normalization;
 use crate::schedule::StepLr;
-use crate::stage::{Stage, StageSelection};
+use crate::stage::Stage;
 use crate::{Result, TrainError};
+
+mod preset;
+pub use preset::Preset;
 
 /// Name of the training split in a HOPE `.npy` folder.
 pub const TRAIN_SPLIT: &str = "train";
@@ -137,126 +137,6 @@ pub struct TrainingConfig {
     /// `None` (both presets): raw pixels and label units, as the official code.
     #[config(default = "None")]
     pub normalization: Option<Normalization>,
-}
-
-/// The presets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Preset {
-    /// What the released code runs.
-    Official,
-    /// Section 4 of the paper.
-    Paper,
-}
-
-impl std::str::FromStr for Preset {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "official" => Ok(Self::Official),
-            "paper" => Ok(Self::Paper),
-            _ => Err(format!("unknown preset '{s}': expected official or paper")),
-        }
-    }
-}
-
-impl Preset {
-    /// `official` or `paper`.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::Official => "official",
-            Self::Paper => "paper",
-        }
-    }
-
-    /// The encoder a HOPE-Net gets when none is named: the official `HopeNet` builds ResNet50
-    /// (`models/hopenet.py`; the author confirms it in repo issues #13 and #17), the paper reports
-    /// ResNet10.
-    pub fn default_encoder(&self) -> ResNetDepth {
-        match self {
-            Self::Official => ResNetDepth::ResNet50,
-            Self::Paper => ResNetDepth::ResNet10,
-        }
-    }
-
-    /// The preset's settings for one stage.
-    pub fn stage(&self, stage: Stage) -> StageConfig {
-        match self {
-            // `run_train.sh`: batch 64, lr 0.001, lr_step 100, gamma 0.9, 5000 epochs;
-            // `HOPE.py`: `optim.Adam(model.parameters(), lr=args.learning_rate)` (PyTorch's
-            // defaults otherwise), `StepLR` stepped once per epoch, loss
-            // `0.01·MSE(init 2D) + 0.01·MSE(2D) + 1·MSE(3D)`; `Graph.py` trains GraphUNet alone on
-            // clean ground-truth 2D with MSE. The code has no encoder-only or graph-only stage:
-            // those get the same optimizer and schedule and the code's weights for their terms.
-            Self::Official => {
-                let loss = match stage {
-                    Stage::Encoder => LossWeights::new(0.01, 0.0, 0.0),
-                    Stage::GraphUNet => LossWeights::new(0.0, 0.0, 1.0),
-                    Stage::GraphNet => LossWeights::new(0.0, 0.01, 1.0),
-                    Stage::EndToEnd => LossWeights::new(0.01, 0.01, 1.0),
-                };
-                StageConfig::new(
-                    stage,
-                    5000,
-                    64,
-                    AdamSettings::new(1e-3),
-                    StepLr::new(100, 0.9),
-                    loss,
-                )
-            }
-            // Section 4: α = β = 0.1; the ResNet with lr 0.001 ×0.9 every 100 epochs for 5000
-            // epochs; the graph network with lr 0.001 ×0.1 every 4000 epochs for 10,000 epochs,
-            // its Graph U-Net on ground-truth 2D + N(0, 10²) px; then 5000 epochs end to end (no
-            // rate given: the encoder's). No optimizer or batch size is named: Adam and 64 from the
-            // code.
-            Self::Paper => {
-                let encoder_schedule = StepLr::new(100, 0.9);
-                let graph_schedule = StepLr::new(4000, 0.1);
-                let (epochs, schedule, loss, noise) = match stage {
-                    Stage::Encoder => {
-                        (5000, encoder_schedule, LossWeights::new(0.1, 0.0, 0.0), 0.0)
-                    }
-                    Stage::GraphUNet => (
-                        10_000,
-                        graph_schedule,
-                        LossWeights::new(0.0, 0.0, 1.0),
-                        10.0,
-                    ),
-                    Stage::GraphNet => {
-                        (10_000, graph_schedule, LossWeights::new(0.0, 0.1, 1.0), 0.0)
-                    }
-                    Stage::EndToEnd => {
-                        (5000, encoder_schedule, LossWeights::new(0.1, 0.1, 1.0), 0.0)
-                    }
-                };
-                StageConfig::new(stage, epochs, 64, AdamSettings::new(1e-3), schedule, loss)
-                    .with_noise_px(noise)
-            }
-        }
-    }
-
-    /// The preset's stage sequence for `model` (`--stage all`).
-    pub fn stages(&self, model: &ModelConfig) -> Vec<Stage> {
-        match (self, model) {
-            (_, ModelConfig::Lifter(_)) => vec![Stage::GraphUNet],
-            (Self::Official, ModelConfig::HopeNet(_)) => vec![Stage::EndToEnd],
-            (Self::Paper, ModelConfig::HopeNet(_)) => Stage::ALL.to_vec(),
-        }
-    }
-
-    /// The preset's full config for `model` and the stages selected.
-    pub fn config(&self, model: ModelConfig, selection: StageSelection) -> Result<TrainingConfig> {
-        let stages = match selection {
-            StageSelection::All => self.stages(&model),
-            StageSelection::One(stage) => vec![stage],
-        };
-        let config = TrainingConfig::new(
-            self.name().into(),
-            model,
-            stages.into_iter().map(|s| self.stage(s)).collect(),
-        );
-        config.validate()?;
-        Ok(config)
-    }
 }
 
 /// `--model`: which network.
@@ -489,45 +369,7 @@ fn diff_json(path: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn presets_hold_the_cited_values() {
-        let official = Preset::Official
-            .config(
-                ModelKind::HopeNet.config(Preset::Official.default_encoder()),
-                StageSelection::All,
-            )
-            .unwrap();
-        assert_eq!(official.stages.len(), 1);
-        let s = &official.stages[0];
-        assert_eq!(s.stage, Stage::EndToEnd);
-        assert_eq!((s.epochs, s.batch), (5000, 64));
-        assert_eq!(s.optimizer, AdamSettings::new(1e-3));
-        assert_eq!(
-            (s.optimizer.beta_1, s.optimizer.beta_2, s.optimizer.epsilon),
-            (0.9, 0.999, 1e-8)
-        );
-        assert_eq!(s.schedule, StepLr::new(100, 0.9));
-        assert_eq!(s.loss, LossWeights::new(0.01, 0.01, 1.0));
-        assert_eq!(s.noise_px, 0.0);
-        assert_eq!(official.image_size, DEFAULT_IMAGE_SIZE);
-        assert_eq!(official.model.describe(), "hopenet (resnet50)");
-
-        let paper = Preset::Paper
-            .config(
-                ModelKind::HopeNet.config(Preset::Paper.default_encoder()),
-                StageSelection::All,
-            )
-            .unwrap();
-        let kinds: Vec<Stage> = paper.stages.iter().map(|s| s.stage).collect();
-        assert_eq!(kinds, Stage::ALL.to_vec());
-        assert_eq!(paper.stages[0].loss.init2d, 0.1);
-        assert_eq!(paper.stages[1].noise_px, 10.0);
-        assert_eq!(paper.stages[1].schedule, StepLr::new(4000, 0.1));
-        assert_eq!(paper.stages[1].epochs, 10_000);
-        assert_eq!(paper.stages[3].loss, LossWeights::new(0.1, 0.1, 1.0));
-        assert_eq!(paper.model.describe(), "hopenet (resnet10)");
-    }
+    use crate::stage::StageSelection;
 
     #[test]
     fn config_json_round_trips_and_differences_are_listed() {
