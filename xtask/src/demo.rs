@@ -18,9 +18,10 @@
 //!    (`OUT/eval`: `cargo xtask eval … --noise 20,50`).
 //! 8. Trains HOPE-Net-ResNet10 from the rendered images through the paper's stages (encoder,
 //!    Graph U-Net on ground-truth 2D, graph part, end to end) with normalised labels at a small
-//!    image size (`OUT/train-hopenet`), and evaluates it on the test split against the mean pose of the
-//!    training split (`OUT/eval-hopenet`: PCK curves, the overlay of a test frame), then on a
-//!    held-out tree rendered with another seed, ten times the test split (`OUT/eval-heldout`).
+//!    image size (`OUT/train-hopenet`), and evaluates it on the test split against the mean pose
+//!    of the training split (`OUT/eval-hopenet`: PCK curves, the overlay of a test frame), then
+//!    on a held-out tree rendered with another seed, ten times the test split
+//!    (`OUT/eval-heldout`).
 
 use std::path::Path;
 
@@ -322,10 +323,9 @@ fn graph_unet(quick: bool, out: &Path, npy: &Path) -> anyhow::Result<()> {
 
 /// The demo's HOPE-Net recipe: the paper's stage order (encoder on 2D, Graph U-Net on
 /// ground-truth 2D with noise, the graph part on the frozen encoder's output, then the whole
-/// cascade end to end) with labels normalised on the training split,
-/// a few epochs each, at a small image size. Every loss term has weight 1 (the labels are
-/// normalised, so the terms are comparable; the paper's α = β = 0.1 weigh raw pixels against
-/// millimetres).
+/// cascade end to end) with labels normalised on the training split, a few epochs each, at a
+/// small image size. Every loss term has weight 1 (the labels are normalised, so the terms are
+/// comparable; the paper's α = β = 0.1 weigh raw pixels against millimetres).
 pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::TrainingConfig> {
     let preset = Preset::Paper;
     let stage = |stage: Stage, epochs: usize, batch: usize, noise: f64| {
