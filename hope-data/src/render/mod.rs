@@ -5,7 +5,8 @@
 //! - [`hand`], [`mesh`]: the hand as capsules and a palm slab; mesh primitives.
 //! - [`raster`]: a z-buffered triangle rasteriser with flat Lambert shading.
 //! - [`background`], [`world`], [`scene`]: textured backgrounds, per-subject and per-sequence
-//!   looks, one frame's scene, JPEG encoding.
+//!   looks, one frame's scene, JPEG encoding; [`label`]: the printed label that makes an
+//!   object's roll visible.
 //! - [`camera`]: a dataset camera's intrinsics scaled to the rendered size.
 //!
 //! Units and frames: camera frame in OpenCV axes (x right, y down, z forward), mm; pixels with
@@ -16,6 +17,7 @@ pub mod camera;
 pub mod grasp;
 pub mod hand;
 pub mod hand_stats;
+pub mod label;
 pub mod mesh;
 pub mod raster;
 pub mod scene;

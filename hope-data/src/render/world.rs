@@ -6,6 +6,7 @@ use hope_geom::{Mesh, RigidTransform};
 use crate::render::background::Background;
 use crate::render::grasp::HandJoints;
 use crate::render::hand::hand_meshes;
+use crate::render::label::{label_color, split_label_faces};
 use crate::render::mesh::TriMesh;
 use crate::render::raster::Shading;
 use crate::render::scene::Scene;
@@ -101,7 +102,8 @@ pub fn object_color(name: &str) -> [f32; 3] {
     }
 }
 
-/// An object to draw: its model (metres, as stored), model (mm) → camera pose, albedo.
+/// An object to draw: its model (metres, as stored), model (mm) → camera pose, albedo (its
+/// label, on one side, gets [`label_color`]; see [`crate::render::label`]).
 #[derive(Debug, Clone, Copy)]
 pub struct PosedObject<'a> {
     /// The model as stored (metres).
@@ -140,11 +142,19 @@ pub fn frame_scene(
                 [p.x as f32, p.y as f32, p.z as f32]
             })
             .collect();
-        let mesh = TriMesh {
-            vertices,
-            faces: o.model_m.faces.clone(),
+        let (body, label) = split_label_faces(o.model_m);
+        let label = TriMesh {
+            vertices: Vec::clone(&vertices),
+            faces: label,
         };
-        meshes.push((mesh, shading(o.color)));
+        meshes.push((
+            TriMesh {
+                vertices,
+                faces: body,
+            },
+            shading(o.color),
+        ));
+        meshes.push((label, shading(label_color(o.color))));
     }
     Scene {
         background: sequence.background.clone(),
