@@ -15,7 +15,7 @@ use hope_model::mlp::FullyConnectedConfig;
 use hope_model::resnet::ResNetDepth;
 
 use crate::normalization::Normalization;
-use crate::schedule::StepLr;
+use crate::schedule::{Anneal, StepLr};
 use crate::stage::Stage;
 use crate::{Result, TrainError};
 
@@ -95,6 +95,10 @@ pub struct StageConfig {
     pub optimizer: AdamSettings,
     /// The learning-rate schedule, stepped once per epoch.
     pub schedule: StepLr,
+    /// A per-step factor on the scheduled rate through the stage (`None`: the rate is constant
+    /// within an epoch, as PyTorch's `StepLR` per epoch).
+    #[config(default = "None")]
+    pub anneal: Option<Anneal>,
     /// Loss weights (terms the stage does not produce are ignored).
     pub loss: LossWeights,
     /// σ of the Gaussian noise added to the 2D the stage lifts, in pixels per coordinate (0 for

@@ -19,7 +19,7 @@ pub struct MetricsRow {
     pub stage_epoch: usize,
     /// Steps taken since the start of the run, after this epoch.
     pub step: usize,
-    /// Learning rate of the epoch.
+    /// Learning rate of the epoch (its schedule's, before a stage's per-step anneal).
     pub lr: f64,
     /// Mean weighted loss over the epoch's steps.
     pub loss: f64,

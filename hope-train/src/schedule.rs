@@ -1,4 +1,5 @@
-//! PyTorch's `StepLR`, stepped once per epoch as the official `HOPE.py` does.
+//! PyTorch's `StepLR`, stepped once per epoch as the official `HOPE.py` does; and an optional
+//! per-step [`Anneal`] on top of it within a stage.
 //!
 //! Burn's own step scheduler counts `step()` calls; the official code calls
 //! `scheduler.step()` once per epoch, so the paper's "every 100 steps" are epochs. Here the rate
@@ -28,9 +29,46 @@ impl StepLr {
     }
 }
 
+/// A per-step factor on a stage's rate, on top of its per-epoch [`StepLr`].
+///
+/// Like the rest of the schedule it is a pure function of the step's place in the stage, so a
+/// resumed run continues with the rate the uninterrupted one would have had.
+#[derive(Config, Debug, PartialEq, Copy)]
+pub enum Anneal {
+    /// `½·(1 + cos(π·t/T))` at step `t` (0-based) of the stage's `T` steps: 1 at its first step,
+    /// falling to near 0 at its last (PyTorch's `CosineAnnealingLR` with `eta_min = 0` and
+    /// `T_max = T`, stepped per batch). For short budgets: a constant rate ends an epoch with
+    /// the noise of its rate; annealing to 0 removes it.
+    Cosine,
+}
+
+impl Anneal {
+    /// The factor at step `step` (0-based) of a stage of `steps` steps.
+    pub fn factor(&self, step: usize, steps: usize) -> f64 {
+        match self {
+            Anneal::Cosine => {
+                let t = step.min(steps) as f64 / steps.max(1) as f64;
+                0.5 * (1.0 + (std::f64::consts::PI * t).cos())
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cosine_anneal_falls_from_one_towards_zero_over_the_stage() {
+        let steps = 10;
+        let f: Vec<f64> = (0..steps)
+            .map(|t| Anneal::Cosine.factor(t, steps))
+            .collect();
+        assert_eq!(f[0], 1.0);
+        assert!((f[5] - 0.5).abs() < 1e-12, "half way: {}", f[5]);
+        assert!(f.windows(2).all(|w| w[1] < w[0]), "{f:?}");
+        assert!(f[9] > 0.0 && f[9] < 0.03, "last step: {}", f[9]);
+    }
 
     #[test]
     fn decays_every_step_size_epochs() {

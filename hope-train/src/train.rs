@@ -265,7 +265,14 @@ impl<'a> Run<'a> {
                     Some(p) => Some(p.next_batch().expect("one decoded batch per batch")?),
                     None => None,
                 };
-                let values = self.step(sc, opt, lr, rows, pixels, i)?;
+                let step_lr = match sc.anneal {
+                    Some(anneal) => {
+                        let step = self.progress.epoch * per_epoch + i;
+                        lr * anneal.factor(step, sc.epochs * per_epoch)
+                    }
+                    None => lr,
+                };
+                let values = self.step(sc, opt, step_lr, rows, pixels, i)?;
                 self.progress.step_in_epoch = i + 1;
                 self.progress.global_step += 1;
                 self.progress.epoch_sums.add(&values, rows.len());

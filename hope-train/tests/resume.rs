@@ -8,7 +8,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use hope_model::resnet::ResNetDepth;
-use hope_train::schedule::StepLr;
+use hope_train::schedule::{Anneal, StepLr};
 use hope_train::state::LAST;
 use hope_train::{
     train, ModelKind, Overrides, Preset, Stage, StageSelection, TrainError, TrainOptions,
@@ -131,6 +131,35 @@ fn killed_and_resumed_lifter_runs_end_with_the_uninterrupted_weights() {
         .unwrap();
     train(&reseeded, &options(&data, other.clone())).unwrap();
     assert!(common::weights(&other.join(LAST)) != expected);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_cosine_annealed_run_changes_the_weights_and_resumes_exactly() {
+    let (_tmp, dir) = common::temp_dir("resume-anneal");
+    let data = dir.join("npy");
+    std::fs::create_dir_all(&data).unwrap();
+    common::write_splits(&data, [6, 3], false);
+    let plain = lifter_config();
+    let mut config = plain.clone();
+    config.stages[0].anneal = Some(Anneal::Cosine);
+
+    let straight = dir.join("straight");
+    train(&config, &options(&data, straight.clone())).unwrap();
+    let expected = common::weights(&straight.join(LAST));
+    let unannealed = dir.join("unannealed");
+    train(&plain, &options(&data, unannealed.clone())).unwrap();
+    assert!(common::weights(&unannealed.join(LAST)) != expected);
+
+    // The rate is a function of the step's place in the stage: a kill mid-epoch resumes on it.
+    let killed = dir.join("killed");
+    run_with_kills(&config, &data, killed.clone(), &[5, 7]);
+    assert!(common::weights(&killed.join(LAST)) == expected);
+    // metrics.csv keeps the epoch's StepLR rate.
+    assert_eq!(
+        rows_without_seconds(&killed),
+        rows_without_seconds(&straight)
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
