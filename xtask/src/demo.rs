@@ -34,6 +34,7 @@ use hope_geom::ObbMethod;
 
 use hope_model::resnet::ResNetDepth;
 use hope_train::eval::{evaluate_checkpoint, EvalOptions};
+use hope_train::schedule::{Anneal, StepLr};
 use hope_train::{ModelKind, Overrides, Preset, Stage, StageSelection, TrainOptions};
 
 use crate::fpha::{run_overlay, run_prepare, PrepareArgs};
@@ -55,14 +56,17 @@ const SEQUENCES: u32 = 200;
 const HELD_OUT_SEQUENCES: u32 = 12;
 /// Seed of the held-out tree (the demo's tree has 2020).
 const HELD_OUT_SEED: u64 = 2021;
-/// Side of HOPE-Net's input in the demo (the paper's 224 is ~12× the work; at 96² px, two encoder
-/// epochs on 100 sequences gave the same validation 2D as at 64², 119 px, for 1.6× the time).
-const HOPENET_IMAGE_SIZE: usize = 64;
+/// Side of HOPE-Net's input in the demo (the paper's 224 is ~22× the work). At 96² px two encoder
+/// epochs on 100 sequences gave the same validation 2D as at 64², 119 px, for 1.6× the time; at
+/// 48² px one annealed encoder epoch reached 127.0 px against 123.0 at 64², in ~0.7× the time,
+/// which pays for more end-to-end epochs (see [`hopenet_recipe`]).
+const HOPENET_IMAGE_SIZE: usize = 48;
 /// … and in the quick demo.
 const QUICK_HOPENET_IMAGE_SIZE: usize = 32;
-/// Initial learning rate of the demo's end-to-end stage (the encoder stage's 1e-3 after one
-/// ×0.3 step).
+/// Initial learning rate of the demo's end-to-end stage (annealed to 0 over the stage).
 const END_TO_END_LR: f64 = 3e-4;
+/// Epochs of the demo's end-to-end stage.
+const END_TO_END_EPOCHS: usize = 4;
 /// σ (px per coordinate) of the noise on ground-truth 2D in the Graph U-Net stage: about the
 /// error the demo's encoder reaches (~145 px EPE at 64² px), so that the Graph U-Net learns to
 /// lift 2D as noisy as what it will get. Measured on the demo's tree, 40 epochs each: trained
@@ -333,18 +337,18 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         s.epochs = epochs;
         s.batch = batch;
         s.loss = hope_train::config::LossWeights::new(1.0, 1.0, 1.0);
-        // A few epochs per stage: the rate falls every epoch (×0.3) where the paper's falls
-        // every 100; the Graph U-Net stage's many short epochs every 10.
-        s.schedule = if stage == Stage::GraphUNet {
-            hope_train::schedule::StepLr::new(10, 0.5)
-        } else {
-            hope_train::schedule::StepLr::new(1, 0.3)
-        };
         s.noise_px = noise;
+        if stage == Stage::GraphUNet {
+            // Many short epochs: the rate halves every 10.
+            s.schedule = StepLr::new(10, 0.5);
+        } else {
+            // A few long epochs: the rate falls along a half cosine from the stage's first step
+            // to its last (the StepLR factor 1 keeps it out of the way).
+            s.schedule = StepLr::new(1, 1.0);
+            s.anneal = Some(Anneal::Cosine);
+        }
         s
     };
-    // The end-to-end stage continues the encoder's rate schedule: its one epoch is the
-    // encoder's second, at the rate the encoder stage's second epoch would have had.
     let end_to_end = |epochs: usize, batch: usize| {
         let mut s = stage(Stage::EndToEnd, epochs, batch, 0.0);
         s.optimizer.lr = END_TO_END_LR;
@@ -358,33 +362,21 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
             end_to_end(3, 8),
         ]
     } else {
-        // Measured on a held-out rendered tree (seed 77, 12 sequences: 1,440 frames, ten times
-        // the test split, whose 3D reads ±3–4 mm from the data order alone), 3D MPJPE against
-        // 105.2 mm from the demo's training mean pose:
-        // - encoder ×2 → Graph U-Net → graph part ×1 (Session 20's demo): 62.2 mm;
-        // - the same and one end-to-end epoch (+200 s): 59.1 mm;
-        // - encoder ×1 → Graph U-Net → graph part ×1 → end to end ×1 (this recipe, in the time
-        //   of the first): 58.7 mm (67.7 before its end-to-end epoch); that epoch at 1e-3
-        //   60.8 mm, with the 3D term weighted 3 58.7 mm;
-        // - Graph U-Net → end to end ×2 (no encoder stage): 61.5 mm.
-        // On the demo's own held-out tree (seed 2021) the first reads 67.4 mm and this recipe
-        // 62.5, against 109.2 from that tree's mean. The 3D error is mostly depth (the
-        // centroid's z: RMS 52.2 mm with the first recipe, 47.1 with this one, on seed 77),
-        // which the Graph U-Net can only read off the 2D pose's scale; the end-to-end stage
-        // trains the encoder through the lifting, on the 3D term too.
+        // Measured with the whole demo (`time cargo xtask demo`, test split / held-out tree,
+        // 3D MPJPE in mm against 103.6 / 109.2 from the mean pose):
+        // - 64² px, StepLR, end to end ×1 at a constant 3e-4 (Session 21): 59.3 / 63.8, 9 min 7 s;
+        // - 64² px, annealed stages, end to end ×2: 58.9 / 62.7, 8 min 44 s;
+        // - 48² px, annealed stages, end to end ×4 (this recipe): 59.6 / 59.9, 9 min 37 s; its
+        //   refined 2D 112.2 / 112.9 px against 125.5 / 120.4 at 64² px.
+        // An annealed encoder epoch alone: validation 2D 123.0 px against 127.8 at a constant
+        // 1e-3 (64² px). Continuing the first recipe with three more annealed end-to-end epochs
+        // at 64² px (+~10 min) reached 50.1 / 53.2 mm (2.07× / 2.05×).
         vec![
-            // One encoder epoch on this tree (frame cache filled): batch 32 at the paper's rate
-            // 1e-3 reached validation 2D 127.8 px; batch 16 133.3 px (197 s against 175 s); rate
-            // 3e-3 139.2 px.
             stage(Stage::Encoder, 1, 32, 0.0),
             stage(Stage::GraphUNet, 40, 64, GRAPH_UNET_NOISE_PX),
-            // Fits the refiner to the encoder before the end-to-end stage. Its rate did not
-            // matter beyond the data order's noise in Session 20 (validation / test 3D from
-            // the same weights, each run with its own order: 66.7 / 67.6 mm at 1e-3, 60.3 /
-            // 62.0 at 3e-4, 59.4 / 62.0 and 61.4 / 62.8 at 1e-4; the whole demo at 3e-4 62.5 /
-            // 63.4 against 62.9 / 63.7 at 1e-3).
+            // Fits the refiner to the encoder before the end-to-end stage.
             stage(Stage::GraphNet, 1, 32, 0.0),
-            end_to_end(1, 32),
+            end_to_end(END_TO_END_EPOCHS, 32),
         ]
     };
     let mut config = preset.config(
