@@ -367,7 +367,8 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         // - 64² px, StepLR, end to end ×1 at a constant 3e-4 (Session 21): 59.3 / 63.8, 9 min 7 s;
         // - 64² px, annealed stages, end to end ×2: 58.9 / 62.7, 8 min 44 s;
         // - 48² px, annealed stages, end to end ×4 (this recipe): 59.6 / 59.9, 9 min 37 s; its
-        //   refined 2D 112.2 / 112.9 px against 125.5 / 120.4 at 64² px.
+        //   refined 2D 112.2 / 112.9 px against 125.5 / 120.4 at 64² px;
+        // - 64² px, annealed stages, end to end ×4: 53.7 / 55.7 (1.93× / 1.96×), 14 min 11 s.
         // An annealed encoder epoch alone: validation 2D 123.0 px against 127.8 at a constant
         // 1e-3 (64² px). Continuing the first recipe with three more annealed end-to-end epochs
         // at 64² px (+~10 min) reached 50.1 / 53.2 mm (2.07× / 2.05×).
