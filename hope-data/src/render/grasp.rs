@@ -189,15 +189,8 @@ pub fn hand_joints(pose: &GraspPose, bones: &[f64; 20]) -> HandJoints {
 /// turned about it by a random roll and tilted a little, its centre across the proximal
 /// phalanges, its surface ~12 mm off the palm.
 pub fn object_in_hand(model_m: &Mesh, rng: &mut SynthRng) -> RigidTransform {
-    let (lo, hi) = model_m.vertices.iter().fold(
-        ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
-        |(lo, hi), v| {
-            (
-                std::array::from_fn(|i| lo[i].min(v[i] * 1000.0)),
-                std::array::from_fn(|i| hi[i].max(v[i] * 1000.0)),
-            )
-        },
-    );
+    let (lo_m, hi_m) = model_m.bounds();
+    let (lo, hi) = (lo_m.map(|v| v * 1000.0), hi_m.map(|v| v * 1000.0));
     let extent: [f64; 3] = std::array::from_fn(|i| hi[i] - lo[i]);
     let centre = Vector3::from_fn(|i, _| 0.5 * (lo[i] + hi[i]));
     let mut axes = [0usize, 1, 2];

@@ -17,8 +17,9 @@ use hope_geom::Mesh;
 /// (below a bottle's neck, which starts at 0.65 of its height).
 pub const LABEL_BAND: (f64, f64) = (0.15, 0.6);
 
-/// The label's albedo: the body's complement, so the two always differ (by at least 0.1 on
-/// some channel for any body albedo in [0, 1]; mid-grey, the one exception, gets a dark label).
+/// The label's albedo: the body's complement, so that the two differ by at least 0.1 on some
+/// channel; a body whose channels are all within 0.05 of mid-grey (its complement too close)
+/// gets a quarter of its own albedo instead.
 pub fn label_color(body: [f32; 3]) -> [f32; 3] {
     let complement = body.map(|c| 1.0 - c);
     let apart = body
@@ -34,13 +35,7 @@ pub fn label_color(body: [f32; 3]) -> [f32; 3] {
 
 /// The model's faces split into (body, label), each in the model's order.
 pub fn split_label_faces(model: &Mesh) -> (Vec<[u32; 3]>, Vec<[u32; 3]>) {
-    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for v in &model.vertices {
-        for k in 0..3 {
-            lo[k] = lo[k].min(v[k]);
-            hi[k] = hi[k].max(v[k]);
-        }
-    }
+    let (lo, hi) = model.bounds();
     let centre_x = 0.5 * (lo[0] + hi[0]);
     let z_range = (
         lo[2] + LABEL_BAND.0 * (hi[2] - lo[2]),
@@ -74,7 +69,7 @@ mod tests {
                 "{object}: {}",
                 label.len()
             );
-            // Half a turn about z takes every label face's centroid to a body face's side.
+            // All on the +x side, so half a turn about z puts the label where the body was.
             for face in &label {
                 let x: f64 = face.iter().map(|&i| model.vertices[i as usize].x).sum();
                 assert!(x > 0.0, "{object}: a label face on the -x side");

@@ -55,6 +55,19 @@ impl Mesh {
         self
     }
 
+    /// The axis-aligned bounds `(min, max)` of the vertices, per axis, in the mesh's units
+    /// (`(+∞, −∞)` on every axis for a mesh without vertices).
+    pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for v in &self.vertices {
+            for k in 0..3 {
+                lo[k] = lo[k].min(v[k]);
+                hi[k] = hi[k].max(v[k]);
+            }
+        }
+        (lo, hi)
+    }
+
     /// The mesh posed by a rigid transform (model frame → world frame).
     pub fn transformed(&self, pose: &RigidTransform) -> Mesh {
         Mesh {
@@ -149,6 +162,17 @@ pub(crate) fn fan_triangulate(polygon: &[u32], out: &mut Vec<[u32; 3]>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bounds_are_the_vertices_extremes_per_axis() {
+        let v = vec![Point3::new(1.0, -2.0, 3.0), Point3::new(-1.0, 5.0, 0.5)];
+        let m = Mesh::new(v, vec![]).unwrap();
+        assert_eq!(m.bounds(), ([-1.0, -2.0, 0.5], [1.0, 5.0, 3.0]));
+        let (lo, hi) = Mesh::default().bounds();
+        assert!(
+            lo.iter().all(|v| *v == f64::INFINITY) && hi.iter().all(|v| *v == f64::NEG_INFINITY)
+        );
+    }
 
     #[test]
     fn rejects_out_of_range_indices_and_nan() {
