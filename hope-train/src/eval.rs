@@ -53,7 +53,7 @@ pub struct EvalOptions {
     pub label_size: Option<(u32, u32)>,
 }
 
-/// The test frame drawn in a HOPE-Net report's overlay (`overlay-test.png`).
+/// The frame of the split drawn in a HOPE-Net report's overlay (`overlay-SPLIT.png`).
 pub const OVERLAY_FRAME: usize = 0;
 
 /// Per-node mean of `values` (`N × 29 × dim`).
@@ -242,7 +242,7 @@ pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
 }
 
 /// Draws the refined 2D prediction (and the ground truth) of frame [`OVERLAY_FRAME`] on its image
-/// (`REPORT/overlay-test.{png,svg}`); returns the PNG's path.
+/// (`REPORT/overlay-SPLIT.{png,svg}`, named after the split scored); returns the PNG's path.
 #[cfg(feature = "plots")]
 fn draw_overlay(
     o: &EvalOptions,
@@ -272,7 +272,11 @@ fn draw_overlay(
                 .collect(),
         ),
     };
-    let files = hope_eval::plots::overlay_2d(Some(&img), &overlay, &o.report.join("overlay-test"))?;
+    let files = hope_eval::plots::overlay_2d(
+        Some(&img),
+        &overlay,
+        &o.report.join(format!("overlay-{}", o.split)),
+    )?;
     Ok(files
         .first()
         .map(|p| p.display().to_string())

@@ -273,8 +273,11 @@ pub enum PredictInput {
     Images(Vec<PathBuf>),
 }
 
-/// Runs `runner` over `input` and writes `points3d.npy` (and, for HOPE-Net, `points2d_init.npy`
-/// and `points2d.npy`) into `out` as float64; returns the predictions.
+/// Runs `runner` over `input` and writes `points3d.npy` (and, for HOPE-Net on images,
+/// `points2d_init.npy` and `points2d.npy`) into `out` as float64; returns the predictions.
+///
+/// 2D keypoints given to a HOPE-Net go through its Graph U-Net stage alone (as `eval`'s noisy-2D
+/// runs do), so only `points3d.npy` is written.
 pub fn predict(
     runner: &Runner,
     input: &PredictInput,
@@ -283,23 +286,16 @@ pub fn predict(
 ) -> Result<Predictions> {
     let predictions = match input {
         PredictInput::Images(paths) => runner.images(paths, progress)?,
-        PredictInput::Points2d(points) => {
-            if runner.is_hopenet() {
-                return Err(TrainError::Config(
-                    "2D keypoints need a 2D→3D checkpoint (graphunet, graphnet, …); HOPE-Net takes images".into(),
-                ));
-            }
-            Predictions {
-                frames: points.len() / (NODES * 2),
-                points3d: runner.lift(points)?,
-                ..Default::default()
-            }
-        }
+        PredictInput::Points2d(points) => Predictions {
+            frames: points.len() / (NODES * 2),
+            points3d: runner.lift(points)?,
+            ..Default::default()
+        },
     };
     std::fs::create_dir_all(out).map_err(TrainError::io(out))?;
     let n = predictions.frames;
     write_points(&out.join("points3d.npy"), n, 3, &predictions.points3d)?;
-    if runner.is_hopenet() {
+    if matches!(input, PredictInput::Images(_)) {
         write_points(
             &out.join("points2d_init.npy"),
             n,

@@ -7,7 +7,7 @@ use hope_data::npy::{f64_npy, strings_npy, write_atomic};
 use hope_eval::Alignment;
 use hope_model::resnet::ResNetDepth;
 use hope_train::eval::{evaluate_checkpoint, EvalOptions};
-use hope_train::predict::{Runner, LIFT_BATCH};
+use hope_train::predict::{predict, PredictInput, Runner, LIFT_BATCH};
 use hope_train::{DeviceKind, ModelKind};
 
 fn fixture(name: &str) -> PathBuf {
@@ -117,6 +117,21 @@ fn hopenet_eval_reads_images_and_reports_2d_errors() {
     .unwrap();
     assert!(json["points2d_epe_px"].as_f64().unwrap() > 0.0);
     assert_eq!(json["methods"].as_array().unwrap().len(), 2);
+    // The overlay is named after the split it draws a frame of.
+    assert!(dir.join("report/overlay-test.png").is_file());
+    for kind in ["images", "points2d", "points3d"] {
+        std::fs::copy(
+            dir.join(format!("{kind}-test.npy")),
+            dir.join(format!("{kind}-train.npy")),
+        )
+        .unwrap();
+    }
+    let mut train = options(&dir, "hopenet10.pt", ModelKind::HopeNet, vec![]);
+    train.split = "train".into();
+    let json = evaluate_checkpoint(&train).unwrap();
+    let overlay = dir.join("report/overlay-train.png");
+    assert_eq!(json["overlay"].as_str(), Some(overlay.to_str().unwrap()));
+    assert!(overlay.is_file());
     // A missing image is an error naming it.
     std::fs::remove_file(dir.join("f1.png")).unwrap();
     let err = evaluate_checkpoint(&options(&dir, "hopenet10.pt", ModelKind::HopeNet, vec![]))
@@ -150,4 +165,32 @@ fn lifting_gives_the_same_points_on_the_engine_and_on_burn() {
         .zip(&burn)
         .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
     assert!(scale > 0.0 && err <= 1e-5 * scale, "{err} vs {scale}");
+}
+
+#[test]
+fn a_hopenet_lifts_2d_keypoints_with_its_graph_unet_stage() {
+    let tmp = tempfile::tempdir().unwrap();
+    let runner = Runner::load(
+        &fixture("hopenet10.pt"),
+        &ModelKind::HopeNet.config(ResNetDepth::ResNet10),
+        4,
+        DeviceKind::Cpu,
+    )
+    .unwrap();
+    let points: Vec<f64> = (0..3 * 29 * 2).map(|i| (i % 17) as f64 * 0.1).collect();
+    let out = tmp.path().join("pred");
+    let p = predict(
+        &runner,
+        &PredictInput::Points2d(points.clone()),
+        &out,
+        |_| {},
+    )
+    .unwrap();
+    assert_eq!(p.frames, 3);
+    assert_eq!(p.points3d, runner.lift(&points).unwrap());
+    assert!(p.points3d.iter().any(|v| *v != 0.0));
+    assert!(out.join("points3d.npy").is_file());
+    // No 2D came out of the network, so none is written.
+    assert!(!out.join("points2d.npy").exists());
+    assert!(!out.join("points2d_init.npy").exists());
 }

@@ -63,7 +63,8 @@ pub struct PredictArgs {
     /// The checkpoint and how to run it.
     #[command(flatten)]
     pub runner: RunnerArgs,
-    /// N×29×2 float32/float64 2D keypoints (Graph U-Net / GraphNet input).
+    /// N×29×2 float32/float64 2D keypoints (a lifter's input; a HOPE-Net runs its Graph U-Net stage
+    /// on them and writes points3d.npy alone).
     #[arg(long, conflicts_with = "images", required_unless_present = "images")]
     pub points2d: Option<PathBuf>,
     /// 1-D numpy string array of image paths (as `images-*.npy`; HOPE-Net input).
