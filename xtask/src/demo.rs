@@ -371,11 +371,11 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         //   refined 2D 112.2 / 112.9 px against 125.5 / 120.4 at 64² px;
         // - 64² px, the same: 53.7 / 55.7 (1.93× / 1.96×), 14 min 11 s;
         // - 48² px, end to end ×4 from 1e-3 (this recipe): 56.1 / 56.8 (1.85× / 1.92×), 13 min
-        //   47 s on a host 1.4× slower than the 9 min 37 s run's (its encoder epoch: 134 s
-        //   against 82 s). Rerun from its graph-part checkpoint (`xtask train --init`, another
-        //   data order), ×4 from 1e-3 read 54.8 / 57.3, from 2e-3 55.2 / 57.1, and batch 16 from
-        //   1e-3 was no better after two epochs. End to end ×5 from 1e-3: 54.6 / 56.1 (1.90× /
-        //   1.95×), 18 min 36 s on the same slow host.
+        //   47 s on a slower host than the 9 min 37 s run's (training 723 s against 521 s, the
+        //   same encoder epoch 134 s against 82 s). Rerun from its graph-part checkpoint
+        //   (`xtask train --init`, another data order), ×4 from 1e-3 read 54.8 / 57.3, from 2e-3
+        //   55.2 / 57.1, and batch 16 from 1e-3 was no better after two epochs. End to end ×5
+        //   from 1e-3: 54.6 / 56.1 (1.90× / 1.95×), 18 min 36 s on the same slow host.
         // An annealed encoder epoch alone: validation 2D 123.0 px against 127.8 at a constant
         // 1e-3 (64² px). Continuing the first recipe with three more annealed end-to-end epochs
         // at 64² px (+~10 min) reached 50.1 / 53.2 mm (2.07× / 2.05×).
