@@ -30,10 +30,7 @@ fn lifter(epochs: usize) -> TrainingConfig {
 
 #[test]
 fn bad_runs_are_refused_with_what_is_wrong() {
-    let (_tmp, dir) = common::temp_dir("errors");
-    let data = dir.join("npy");
-    std::fs::create_dir_all(&data).unwrap();
-    common::write_splits(&data, [4, 2], false);
+    let (_tmp, dir, data) = common::splits_dir("errors", [4, 2], false);
     let opts = |out: &str| TrainOptions {
         data: data.clone(),
         out: dir.join(out),

@@ -81,10 +81,7 @@ fn rows_without_seconds(out: &Path) -> Vec<String> {
 
 #[test]
 fn killed_and_resumed_lifter_runs_end_with_the_uninterrupted_weights() {
-    let (_tmp, dir) = common::temp_dir("resume-lifter");
-    let data = dir.join("npy");
-    std::fs::create_dir_all(&data).unwrap();
-    common::write_splits(&data, [6, 3], false);
+    let (_tmp, dir, data) = common::splits_dir("resume-lifter", [6, 3], false);
     let config = lifter_config();
 
     let straight = dir.join("straight");
@@ -136,10 +133,7 @@ fn killed_and_resumed_lifter_runs_end_with_the_uninterrupted_weights() {
 
 #[test]
 fn a_cosine_annealed_run_changes_the_weights_and_resumes_exactly() {
-    let (_tmp, dir) = common::temp_dir("resume-anneal");
-    let data = dir.join("npy");
-    std::fs::create_dir_all(&data).unwrap();
-    common::write_splits(&data, [6, 3], false);
+    let (_tmp, dir, data) = common::splits_dir("resume-anneal", [6, 3], false);
     let plain = lifter_config();
     let mut config = plain.clone();
     config.stages[0].anneal = Some(Anneal::Cosine);
@@ -165,10 +159,7 @@ fn a_cosine_annealed_run_changes_the_weights_and_resumes_exactly() {
 
 #[test]
 fn killed_and_resumed_hopenet_runs_end_with_the_uninterrupted_weights() {
-    let (_tmp, dir) = common::temp_dir("resume-hopenet");
-    let data = dir.join("npy");
-    std::fs::create_dir_all(&data).unwrap();
-    common::write_splits(&data, [4, 2], true);
+    let (_tmp, dir, data) = common::splits_dir("resume-hopenet", [4, 2], true);
     // Two stages (the encoder alone, then end to end): BatchNorm statistics, the stage
     // boundary and the frame cache all cross the kill.
     let mut config = Preset::Paper

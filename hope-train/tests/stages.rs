@@ -16,10 +16,7 @@ fn first_and_last_loss(metrics: &[hope_train::metrics::MetricsRow], stage: Stage
 
 #[test]
 fn every_hopenet_stage_lowers_its_loss_and_the_run_writes_its_files() {
-    let (_tmp, dir) = common::temp_dir("stages");
-    let data = dir.join("npy");
-    std::fs::create_dir_all(&data).unwrap();
-    common::write_splits(&data, [8, 2], true);
+    let (_tmp, dir, data) = common::splits_dir("stages", [8, 2], true);
     let config = Preset::Paper
         .config(
             ModelKind::HopeNet.config(ResNetDepth::ResNet10),
@@ -95,10 +92,7 @@ fn every_hopenet_stage_lowers_its_loss_and_the_run_writes_its_files() {
 
 #[test]
 fn the_graph_unet_stage_lowers_its_loss_for_every_lifter() {
-    let (_tmp, dir) = common::temp_dir("lifters");
-    let data = dir.join("npy");
-    std::fs::create_dir_all(&data).unwrap();
-    common::write_splits(&data, [16, 4], false);
+    let (_tmp, dir, data) = common::splits_dir("lifters", [16, 4], false);
     for model in [
         ModelKind::GraphUNet,
         ModelKind::GraphNet,
@@ -132,10 +126,7 @@ fn the_graph_unet_stage_lowers_its_loss_for_every_lifter() {
 
 #[test]
 fn the_graph_part_stage_lifts_the_encoders_2d_with_the_stages_noise() {
-    let (_tmp, dir) = common::temp_dir("graphnet-noise");
-    let data = dir.join("npy");
-    std::fs::create_dir_all(&data).unwrap();
-    common::write_splits(&data, [8, 2], true);
+    let (_tmp, dir, data) = common::splits_dir("graphnet-noise", [8, 2], true);
     let run = |noise_px: f64, name: &str| {
         let mut config = Preset::Paper
             .config(

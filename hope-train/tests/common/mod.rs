@@ -14,6 +14,20 @@ pub fn temp_dir(name: &str) -> (tempfile::TempDir, PathBuf) {
     (tmp, dir)
 }
 
+/// A fresh folder `name` ([`temp_dir`]) with [`write_splits`]`(frames, images)` in its `npy/`:
+/// `(guard, folder, npy folder)`.
+pub fn splits_dir(
+    name: &str,
+    frames: [usize; 2],
+    images: bool,
+) -> (tempfile::TempDir, PathBuf, PathBuf) {
+    let (tmp, dir) = temp_dir(name);
+    let data = dir.join("npy");
+    std::fs::create_dir_all(&data).unwrap();
+    write_splits(&data, frames, images);
+    (tmp, dir, data)
+}
+
 /// Deterministic pseudo-random values in [-1, 1).
 fn values(seed: u64, n: usize) -> Vec<f64> {
     let mut s = seed
