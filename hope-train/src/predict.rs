@@ -29,7 +29,16 @@ pub struct Predictions {
     pub points2d: Vec<f32>,
     /// `N×29×3`.
     pub points3d: Vec<f32>,
+    /// 2D files of an earlier run that [`predict`] removed from its output folder.
+    pub removed: Vec<PathBuf>,
 }
+
+/// The 3D in [`predict`]'s output folder.
+pub const POINTS3D_FILE: &str = "points3d.npy";
+/// The encoder's 2D in [`predict`]'s output folder.
+pub const POINTS2D_INIT_FILE: &str = "points2d_init.npy";
+/// The refined 2D in [`predict`]'s output folder.
+pub const POINTS2D_FILE: &str = "points2d.npy";
 
 /// Frames from which lifting runs on Burn, and its batch size there (`cargo bench -p
 /// hope-model`: at batch 512 Burn's node-major GEMMs take 3.5 ms, the engine's per-sample loops
@@ -277,14 +286,16 @@ pub enum PredictInput {
 /// `points2d_init.npy` and `points2d.npy`) into `out` as float64; returns the predictions.
 ///
 /// 2D keypoints given to a HOPE-Net go through its Graph U-Net stage alone (as `eval`'s noisy-2D
-/// runs do), so only `points3d.npy` is written.
+/// runs do), so only `points3d.npy` is written, and the 2D files of an earlier run on images in
+/// `out` are removed: left there, they would read as this 3D's 2D. Their paths are returned in
+/// [`Predictions::removed`].
 pub fn predict(
     runner: &Runner,
     input: &PredictInput,
     out: &Path,
     progress: impl FnMut(usize),
 ) -> Result<Predictions> {
-    let predictions = match input {
+    let mut predictions = match input {
         PredictInput::Images(paths) => runner.images(paths, progress)?,
         PredictInput::Points2d(points) => Predictions {
             frames: points.len() / (NODES * 2),
@@ -294,15 +305,27 @@ pub fn predict(
     };
     std::fs::create_dir_all(out).map_err(TrainError::io(out))?;
     let n = predictions.frames;
-    write_points(&out.join("points3d.npy"), n, 3, &predictions.points3d)?;
-    if matches!(input, PredictInput::Images(_)) {
-        write_points(
-            &out.join("points2d_init.npy"),
-            n,
-            2,
-            &predictions.points2d_init,
-        )?;
-        write_points(&out.join("points2d.npy"), n, 2, &predictions.points2d)?;
+    write_points(&out.join(POINTS3D_FILE), n, 3, &predictions.points3d)?;
+    let files2d = [
+        (out.join(POINTS2D_INIT_FILE), &predictions.points2d_init),
+        (out.join(POINTS2D_FILE), &predictions.points2d),
+    ];
+    match input {
+        PredictInput::Images(_) => {
+            for (path, values) in &files2d {
+                write_points(path, n, 2, values)?;
+            }
+        }
+        PredictInput::Points2d(_) => {
+            let mut removed = Vec::new();
+            for (path, _) in files2d {
+                if path.is_file() {
+                    std::fs::remove_file(&path).map_err(TrainError::io(&path))?;
+                    removed.push(path);
+                }
+            }
+            predictions.removed = removed;
+        }
     }
     Ok(predictions)
 }

@@ -179,6 +179,9 @@ fn a_hopenet_lifts_2d_keypoints_with_its_graph_unet_stage() {
     .unwrap();
     let points: Vec<f64> = (0..3 * 29 * 2).map(|i| (i % 17) as f64 * 0.1).collect();
     let out = tmp.path().join("pred");
+    // 2D files of an earlier run on images, which this 3D does not belong to.
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("points2d.npy"), b"stale").unwrap();
     let p = predict(
         &runner,
         &PredictInput::Points2d(points.clone()),
@@ -190,7 +193,8 @@ fn a_hopenet_lifts_2d_keypoints_with_its_graph_unet_stage() {
     assert_eq!(p.points3d, runner.lift(&points).unwrap());
     assert!(p.points3d.iter().any(|v| *v != 0.0));
     assert!(out.join("points3d.npy").is_file());
-    // No 2D came out of the network, so none is written.
+    // No 2D came out of the network, so none is written, and the earlier run's is removed.
     assert!(!out.join("points2d.npy").exists());
     assert!(!out.join("points2d_init.npy").exists());
+    assert_eq!(p.removed, vec![out.join("points2d.npy")]);
 }

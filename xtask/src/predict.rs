@@ -102,6 +102,12 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
     let bar = crate::fsutil::frames_bar(frames)?;
     let p = predict(&runner, &input, &args.out, |n| bar.inc(n as u64))?;
     bar.finish_and_clear();
+    for path in &p.removed {
+        eprintln!(
+            "predict: removed {} (an earlier run's 2D; 2D input gives 3D alone)",
+            path.display()
+        );
+    }
     eprintln!(
         "predict: {} frames with {} → {}",
         p.frames,
