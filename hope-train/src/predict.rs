@@ -306,25 +306,19 @@ pub fn predict(
     std::fs::create_dir_all(out).map_err(TrainError::io(out))?;
     let n = predictions.frames;
     write_points(&out.join(POINTS3D_FILE), n, 3, &predictions.points3d)?;
-    let files2d = [
-        (out.join(POINTS2D_INIT_FILE), &predictions.points2d_init),
-        (out.join(POINTS2D_FILE), &predictions.points2d),
-    ];
     match input {
         PredictInput::Images(_) => {
-            for (path, values) in &files2d {
-                write_points(path, n, 2, values)?;
-            }
+            let init = out.join(POINTS2D_INIT_FILE);
+            write_points(&init, n, 2, &predictions.points2d_init)?;
+            write_points(&out.join(POINTS2D_FILE), n, 2, &predictions.points2d)?;
         }
         PredictInput::Points2d(_) => {
-            let mut removed = Vec::new();
-            for (path, _) in files2d {
+            for path in [POINTS2D_INIT_FILE, POINTS2D_FILE].map(|f| out.join(f)) {
                 if path.is_file() {
                     std::fs::remove_file(&path).map_err(TrainError::io(&path))?;
-                    removed.push(path);
+                    predictions.removed.push(path);
                 }
             }
-            predictions.removed = removed;
         }
     }
     Ok(predictions)
