@@ -1,8 +1,8 @@
 //! A 2D convolution on Burn's flex backend as `im2col` + GEMM (one per image, or per few images
 //! where a layer has few output pixels): the forward, and for training the input gradient and
-//! the weight gradient `dW += dY · im2col(X)ᵀ`. 3×3 stride-1 layers on images of at least 14²
-//! with at most 512 input plus output channels (ResNet's layers 1–3 at 224²) take Winograd's
-//! F(2×2, 3×3) for all three instead ([`winograd`]).
+//! the weight gradient `dW += dY · im2col(X)ᵀ`. 3×3 stride-1 layers on images of at least 2²
+//! with at most 1,024 input plus output channels (every same-size 3×3 layer of ResNet10/18)
+//! take Winograd's F(2×2, 3×3) for all three instead ([`winograd`]).
 //!
 //! flex (Burn 0.22) does not implement `conv2d_weight_backward`, so Burn's generic fallback runs:
 //! a convolution of `X` with `dY` whose "batch" is the input channels, one skinny GEMM per input
@@ -444,11 +444,11 @@ pub(crate) mod tests {
             (1, 4, 6, 1, 2, 0, 9, 8),
             (2, 3, 5, 1, 1, 0, 5, 6),
             (1, 2, 3, 3, 1, 0, 6, 5),
-            // 20×20 outputs on im2col (513 channels in and out, past Winograd's gate), three
+            // 20×20 outputs on im2col (1,025 channels in and out, past Winograd's gate), three
             // images per GEMM: groups of 4 and 3 (chunks 3 + 1 and 3) on two threads, one group
             // of 7 (chunks 3, 3, 1) on one; five images: 3 + 2.
-            (7, 3, 510, 3, 1, 1, 20, 20),
-            (5, 3, 510, 3, 1, 1, 20, 20),
+            (7, 3, 1022, 3, 1, 1, 20, 20),
+            (5, 3, 1022, 3, 1, 1, 20, 20),
             // The same sizes on Winograd.
             (7, 3, 4, 3, 1, 1, 20, 20),
             (4, 64, 256, 1, 1, 0, 12, 12),
@@ -457,11 +457,11 @@ pub(crate) mod tests {
             (4, 64, 128, 1, 2, 0, 12, 12),
             (5, 32, 32, 3, 2, 1, 12, 12),
             (4, 512, 512, 3, 1, 1, 3, 3),
-            // Same-size 3×3 on 2×2 and 1×1 images (layer 4 at 64² and 32² px): rows with no
-            // input row inside.
-            (4, 8, 8, 3, 1, 1, 2, 2),
+            // Same-size 3×3 on 1×1 images (layer 4 at 32² px) on im2col: rows with no input
+            // row inside; on 2×2 (layer 4 at 56² px) and 3×3 on Winograd, one tile per image.
             (3, 8, 8, 3, 1, 1, 1, 1),
-            // Winograd's layers (3×3, stride 1, at least 14² pixels): odd and even sizes, with
+            (4, 8, 8, 3, 1, 1, 2, 2),
+            // Winograd's layers (3×3, stride 1, at least 2² pixels): odd and even sizes, with
             // one image and with several.
             (2, 3, 5, 3, 1, 1, 29, 30),
             (1, 4, 3, 3, 1, 1, 28, 28),
