@@ -1,10 +1,10 @@
 //! Criterion benchmarks for the shapes on Burn's flex CPU backend: GraphUNet forward at
 //! batch 1 and 512, one Adam training step at batch 64, HOPE-Net (ResNet10) forward at batch 1
 //! with and without BatchNorm folded into the convolutions, and one HOPE-Net (ResNet10) training
-//! step at batch 8, 224², and at the demo's batch 32, 64². Both networks are also timed in the
-//! plain-Rust inference engines (`hope_model::inference`), HOPE-Net at batch 1 and 16 and with
-//! its ResNet50 encoder (the official model). `cargo xtask bench model` times the same rows
-//! beside PyTorch in one run.
+//! step at batch 8, 224², at the demo's batch 64, 56², and at batch 32, 64². Both networks are
+//! also timed in the plain-Rust inference engines (`hope_model::inference`), HOPE-Net at batch 1
+//! and 16 and with its ResNet50 encoder (the official model). `cargo xtask bench model` times the
+//! same rows beside PyTorch in one run.
 
 use std::time::Duration;
 
@@ -99,9 +99,11 @@ fn hopenet(c: &mut Criterion) {
 
     // One training step as hope-train's end-to-end stage runs it: forward, the three-part loss,
     // backward, Adam (convolutions through `hope_model::conv_train`), at the batch 8,
-    // 224², and at the demo's batch 32, 64² (`cargo xtask demo`'s encoder stage).
+    // 224², at the demo's batch 64, 56² (`cargo xtask demo`'s end-to-end stage), and at batch
+    // 32, 64² (its encoder stage before Session 24; the row earlier measurements cite).
     g.sample_size(10).measurement_time(Duration::from_secs(20));
     train_step(&mut g, 8, 224, "train_step_b8");
+    train_step(&mut g, 64, 56, "train_step_b64_56px");
     train_step(&mut g, 32, 64, "train_step_b32_64px");
     g.finish();
 

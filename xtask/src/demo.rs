@@ -80,9 +80,10 @@ const END_TO_END_BATCH: usize = 64;
 /// order alone); the validation 2D, which meets its target with room to spare, 100.4 against
 /// 97.6 px.
 const END_TO_END_3D_WEIGHT: f64 = 3.0;
-/// σ (px per coordinate) of the noise on ground-truth 2D in the Graph U-Net stage: about the
-/// error the demo's encoder reaches (~145 px EPE at 64² px), so that the Graph U-Net learns to
-/// lift 2D as noisy as what it will get. Measured on the demo's tree, 40 epochs each: trained
+/// σ (px per coordinate) of the noise on ground-truth 2D in the Graph U-Net stage: chosen when
+/// the demo trained its encoder first, about the error that encoder reached (~145 px EPE at
+/// 64² px), so that the Graph U-Net learns to lift 2D as noisy as what it will get (the end to
+/// end stage's refined 2D now reaches ~100 px on validation). Measured on the demo's tree, 40 epochs each: trained
 /// with σ = 20 it lifts GT 2D + N(0, 100²) to 53.9 mm, trained with σ = 100 to 45.8 mm
 /// (27.5 vs 40.0 mm on clean 2D).
 const GRAPH_UNET_NOISE_PX: f64 = 100.0;
@@ -106,10 +107,11 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         ]
         .map(String::from)
         .to_vec(),
-        // 200 sequences of 6 frames (28,510 training frames), 2 encoder epochs: against 100
-        // sequences and 3 epochs, validation 2D fell from 115.9 to 109.3 px and test 3D from
-        // 64.9 to 60.1 mm. More encoder epochs overfit less on more data, but did not help 3D:
-        // a third epoch gave validation 2D 102.9 px and test 3D 61.6 mm.
+        // 200 sequences of 6 frames (28,510 training frames). Measured with an earlier recipe
+        // that trained the encoder alone first, 2 encoder epochs: against 100 sequences and 3
+        // epochs, validation 2D fell from 115.9 to 109.3 px and test 3D from 64.9 to 60.1 mm.
+        // More encoder epochs overfit less on more data, but did not help 3D: a third epoch
+        // gave validation 2D 102.9 px and test 3D 61.6 mm.
         sequences: if quick { 6 } else { SEQUENCES },
         frames: 6,
         images: SynthImages::Render,
@@ -392,7 +394,9 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         // on end-to-end epochs at batch 64 (`xtask train --config` on the demo's tree, best.bpk):
         // - 48² px, end to end ×6: 53.6 / 55.4 (1.93× / 1.97×), training 9 min 45 s;
         // - 56² px, end to end ×6 (this recipe): 50.3 / 53.7 (2.06× / 2.03×), 12 min 24 s; in
-        //   the whole demo 14 min 25 s, training 795 s (end-to-end epochs 117–138 s);
+        //   the whole demo 14 min 25 s, training 795 s (end-to-end epochs 117–138 s); after
+        //   368be74 (Winograd on layers 2–4), on another day's host, 49.6 / 54.0 (2.09× /
+        //   2.02×), the whole demo 12 min 47 s, training 698 s (end-to-end epochs 108–114 s);
         // - 56² px, end to end ×5: 51.6 / 54.8 (2.01× / 1.99×), 8 min 44 s in a faster spell
         //   of the host (its epochs 88–110 s).
         // Continuing the first 64² px recipe above with three more annealed end-to-end epochs
