@@ -8,6 +8,10 @@
 
 use std::time::Duration;
 
+#[path = "common/end_to_end_step.rs"]
+mod end_to_end_step;
+use end_to_end_step::EndToEndStep;
+
 use burn::nn::loss::{MseLoss, Reduction};
 use burn::optim::GradientsParams;
 use burn::prelude::*;
@@ -126,34 +130,14 @@ fn train_step(
     side: usize,
     name: &str,
 ) {
-    let ad = Device::flex().autodiff();
-    ad.seed(3);
-    let mut net = Some(HopeNetConfig::with_depth(ResNetDepth::ResNet10).init(&ad));
-    let images = Tensor::<4>::random([batch, 3, side, side], Distribution::Default, &ad);
-    let y2 = Tensor::<3>::random([batch, 29, 2], Distribution::Default, &ad);
-    let y3 = Tensor::<3>::random([batch, 29, 3], Distribution::Default, &ad);
     for (id, own) in [
         (name.to_string(), true),
         (format!("{name}_burn_conv"), false),
     ] {
         hope_model::conv_train::set_own_path(own);
-        // hope-train's optimizer (Burn's Adam, fused) in both.
-        let mut opt = FusedAdam::new(0.9, 0.999, 1e-8, 0.0).init();
-        g.bench_function(&id, |b| {
-            b.iter(|| {
-                // Moved into the step, as hope-train does (see `graph_unet`).
-                let n = net.take().expect("held between steps");
-                let out = n.forward(images.clone());
-                let mse = MseLoss::new();
-                let loss = mse.forward(out.points2d_init, y2.clone(), Reduction::Mean)
-                    + mse.forward(out.points2d, y2.clone(), Reduction::Mean)
-                    + mse.forward(out.points3d, y3.clone(), Reduction::Mean);
-                let grads = GradientsParams::from_grads(loss.backward(), &n);
-                let n = opt.step(1e-3, n, grads);
-                sync(n.graphunet.a_0.val());
-                net = Some(n);
-            })
-        });
+        // A fresh network, batch and optimizer (seed 3) for each.
+        let mut step = EndToEndStep::new(batch, side);
+        g.bench_function(&id, |b| b.iter(|| step.run()));
     }
     hope_model::conv_train::set_own_path(true);
 }
