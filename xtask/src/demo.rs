@@ -83,9 +83,9 @@ const END_TO_END_3D_WEIGHT: f64 = 3.0;
 /// σ (px per coordinate) of the noise on ground-truth 2D in the Graph U-Net stage: chosen when
 /// the demo trained its encoder first, about the error that encoder reached (~145 px EPE at
 /// 64² px), so that the Graph U-Net learns to lift 2D as noisy as what it will get (the end to
-/// end stage's refined 2D now reaches ~100 px on validation). Measured on the demo's tree, 40 epochs each: trained
-/// with σ = 20 it lifts GT 2D + N(0, 100²) to 53.9 mm, trained with σ = 100 to 45.8 mm
-/// (27.5 vs 40.0 mm on clean 2D).
+/// end stage's refined 2D now reaches ~100 px on validation). Measured on the demo's tree, 40
+/// epochs each: trained with σ = 20 it lifts GT 2D + N(0, 100²) to 53.9 mm, trained with
+/// σ = 100 to 45.8 mm (27.5 vs 40.0 mm on clean 2D).
 const GRAPH_UNET_NOISE_PX: f64 = 100.0;
 
 /// The demo: an FPHA tree rendered, checked, prepared, overlaid and scored (steps 1–5, here),

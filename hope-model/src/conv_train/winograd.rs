@@ -41,10 +41,10 @@ const MAX_CHANNELS: usize = 1024;
 ///   (2 ms of it transforming 2.4 M weights, twice a step), weight gradient 45.6 against 47.1.
 ///
 /// On the small images of the demo's 56² px input (layers 2–4 at 7², 4², 2², where im2col
-/// multiplies padding zeros: at 2² 5 of every 9 taps) the whole HOPE-Net-ResNet10 training
+/// multiplies padding zeros: at 2², 5 of every 9 taps) the whole HOPE-Net-ResNet10 training
 /// step at batch 64 took 229–255 ms (medians of 20, four alternating rounds) against 246–279
-/// with the old gate of 14² px and 512 channels (`cargo run -p hope-model --example train_step`, on a 2-core AVX2
-/// host). A gate of 4² px instead of 2² read 236–261 ms.
+/// with the old gate of 14² px and 512 channels (`cargo run -p hope-model --example
+/// train_step`, on a 2-core AVX2 host). A gate of 4² px instead of 2² read 236–261 ms.
 pub(super) fn applies([c, co, h, w]: [usize; 4], k: usize, stride: usize, padding: usize) -> bool {
     k == 3 && stride == 1 && padding == 1 && h * w >= MIN_PIXELS && c + co <= MAX_CHANNELS
 }
