@@ -119,8 +119,20 @@ pub(in crate::conv_train) fn weight_grad(
     [n, c, h, w]: [usize; 4],
     co: usize,
 ) -> Vec<f32> {
-    weight_grad_blocks(x, dy, [n, c, h, w], co, block_rows(c + co, w))
+    let tiles = n * h.div_ceil(2) * w.div_ceil(2);
+    if tiles < MIN_PART_TILES * rayon::current_num_threads() {
+        weight_grad_whole(x, dy, [n, c, h, w], co)
+    } else {
+        weight_grad_blocks(x, dy, [n, c, h, w], co, block_rows(c + co, w))
+    }
 }
+
+/// Fewest tiles per thread for which [`weight_grad`] gives each thread its own tiles and
+/// partial sum ([`weight_grad_blocks`]); with fewer, the GEMMs' inner dimension is that short
+/// while each thread still reads and writes all of `S` (16 · co · c values). At the demo's
+/// 56² px, layer 4 (512 channels at 2², 64 tiles at batch 64) took 12.6 ms that way against
+/// 9.9 ms in [`weight_grad_whole`]; layer 3 (256 at 4², 256 tiles) 7.1 against 7.8 ms.
+const MIN_PART_TILES: usize = 64;
 
 /// [`weight_grad`] in blocks of `block_rows` tile rows; each part (one per thread) sums its own
 /// blocks, and the parts' sums are added in order (the same result on every run with the same
@@ -174,15 +186,74 @@ fn weight_grad_blocks(
         })
         .collect();
     let sum = sum_in_order(partials, [XI * co, c], false);
-    // dW[o, i] = Gᵀ S[o, i] G: `gt` on S's columns, then on each row of the result.
+    filters_of(&sum, co, c)
+}
+
+/// [`weight_grad`] for layers with few tiles: both transforms of the whole batch (one on each
+/// of two threads), then the 16 GEMMs `S[ξ] = (A dY Aᵀ)[ξ] · V[ξ]ᵀ` over all tiles, spread over
+/// the threads by position `ξ`; each `S[ξ]` is computed by one GEMM, so the result does not
+/// depend on the thread count.
+fn weight_grad_whole(x: &[f32], dy: &[f32], [n, c, h, w]: [usize; 4], co: usize) -> Vec<f32> {
+    assert_eq!(x.len(), n * c * h * w, "input [n, c, h, w]");
+    assert_eq!(dy.len(), n * co * h * w, "output gradient [n, co, h, w]");
+    let (th, tw) = (h.div_ceil(2), w.div_ceil(2));
+    let (rows, tiles) = (n * th, n * th * tw);
+    let mut v = take_scratch(XI * c * tiles);
+    let mut mdy = take_scratch(XI * co * tiles);
+    let (vs, mdys) = (&mut v[..XI * c * tiles], &mut mdy[..XI * co * tiles]);
+    rayon::join(
+        || InputTransform::new(tw).run(x, [n, c, h, w], 0, rows, vs),
+        || GradTransform::new(tw).run(dy, [n, co, h, w], 0, rows, mdys),
+    );
+    let mut sum = take_scratch(XI * co * c);
+    sum.par_chunks_mut(co * c).enumerate().for_each(|(xi, s)| {
+        gemm_into(
+            s,
+            [co, c, tiles],
+            Operand::row_major(&mdy[xi * co * tiles..(xi + 1) * co * tiles], tiles),
+            Operand::col_major(&v[xi * c * tiles..(xi + 1) * c * tiles], tiles),
+            false,
+        );
+    });
+    give_scratch(v);
+    give_scratch(mdy);
+    let dw = filters_of(&sum, co, c);
+    give_scratch(sum);
+    dw
+}
+
+/// Input channels per pass of [`filters_of`]: its 12 intermediate rows stay in registers and L1.
+const FILTER_LANES: usize = 64;
+
+/// `dW[o, i] = Gᵀ S[o, i] G` (`[co, c, 3, 3]`) from `S` (`[16, co, c]`, position `4p + q` of
+/// the 4×4 tile first): `gt` on each of S's tile columns, then on each row of the result,
+/// computed for [`FILTER_LANES`] input channels at a time from 16 contiguous rows of `S`, so
+/// the loops vectorise (reading the 16 values of one filter at a time, 1 M values apart, took
+/// 6.9 ms of a 2² px layer's 512 × 512 weight gradient at batch 64).
+fn filters_of(sum: &[f32], co: usize, c: usize) -> Vec<f32> {
     par_chunks_zeroed(co * c * 9, c * 9, |oc, out| {
-        for (i, f) in out.chunks_exact_mut(9).enumerate() {
-            let at = |p: usize, q: usize| sum[(4 * p + q) * co * c + oc * c + i];
-            let columns: [[f32; 3]; 4] =
-                std::array::from_fn(|q| gt([at(0, q), at(1, q), at(2, q), at(3, q)]));
+        let mut t = [[[0f32; FILTER_LANES]; 3]; 4];
+        let mut f = [[0f32; FILTER_LANES]; 9];
+        for i0 in (0..c).step_by(FILTER_LANES) {
+            let len = FILTER_LANES.min(c - i0);
+            let row = |xi: usize| &sum[xi * co * c + oc * c + i0..][..len];
+            for (q, tq) in t.iter_mut().enumerate() {
+                let (r0, r1, r2, r3) = (row(q), row(4 + q), row(8 + q), row(12 + q));
+                for l in 0..len {
+                    let g = gt([r0[l], r1[l], r2[l], r3[l]]);
+                    (tq[0][l], tq[1][l], tq[2][l]) = (g[0], g[1], g[2]);
+                }
+            }
             for a in 0..3 {
-                let row = gt([columns[0][a], columns[1][a], columns[2][a], columns[3][a]]);
-                f[3 * a..3 * a + 3].copy_from_slice(&row);
+                for l in 0..len {
+                    let g = gt([t[0][a][l], t[1][a][l], t[2][a][l], t[3][a][l]]);
+                    (f[3 * a][l], f[3 * a + 1][l], f[3 * a + 2][l]) = (g[0], g[1], g[2]);
+                }
+            }
+            for (l, filter) in out[i0 * 9..(i0 + len) * 9].chunks_exact_mut(9).enumerate() {
+                for (k, v) in filter.iter_mut().enumerate() {
+                    *v = f[k][l];
+                }
             }
         }
     })
@@ -236,6 +307,15 @@ mod tests {
                 assert!(
                     e < 1e-5,
                     "n{n} {c}->{co} {h}x{w}, {block_rows} rows a block: {e}"
+                );
+            }
+            // All tiles at once, the positions on one thread and on two.
+            for threads in [1, 2] {
+                let dw = pool(threads).install(|| weight_grad_whole(&x, &dy, [n, c, h, w], co));
+                let e = max_rel(&dw, &reference);
+                assert!(
+                    e < 1e-5,
+                    "n{n} {c}->{co} {h}x{w}, whole, {threads} threads: {e}"
                 );
             }
         }
