@@ -88,6 +88,15 @@ const END_TO_END_3D_WEIGHT: f64 = 3.0;
 /// σ = 100 to 45.8 mm (27.5 vs 40.0 mm on clean 2D).
 const GRAPH_UNET_NOISE_PX: f64 = 100.0;
 
+/// Batch of step 7's Graph U-Net (the official recipe's is 64). Its steps are small enough that
+/// their count sets the time: 40 epochs at batch 64 and 1e-3 took 34 s to a best validation
+/// MPJPE of 20.1 mm (test 19.8 mm); at batch 256 and [`GRAPH_UNET_DEMO_LR`], 22 s to 19.9 mm
+/// (`cargo xtask train --config` on the demo's tree).
+const GRAPH_UNET_DEMO_BATCH: usize = 256;
+/// Learning rate of step 7's Graph U-Net at [`GRAPH_UNET_DEMO_BATCH`] (the official 1e-3 is for
+/// batch 64).
+const GRAPH_UNET_DEMO_LR: f64 = 3e-3;
+
 /// The demo: an FPHA tree rendered, checked, prepared, overlaid and scored (steps 1–5, here),
 /// HO-3D and ObMan ([`other_datasets`]), a Graph U-Net ([`graph_unet`]) and HOPE-Net from
 /// images ([`hopenet_from_images`]).
@@ -260,7 +269,7 @@ fn other_datasets(quick: bool, out: &Path) -> anyhow::Result<()> {
 /// Step 7: a Graph U-Net trained on the prepared FPHA split `npy` (2D → 3D) and evaluated on
 /// its test split.
 fn graph_unet(quick: bool, out: &Path, npy: &Path) -> anyhow::Result<()> {
-    println!("\n== 7. train a Graph U-Net (2D → 3D, the official recipe on normalised labels) on the train split with hope-train, evaluate it on test");
+    println!("\n== 7. train a Graph U-Net (2D → 3D, the official recipe at batch 256 on normalised labels) on the train split with hope-train, evaluate it on test");
     let run = out.join("train-graphunet");
     let _ = std::fs::remove_dir_all(&run);
     let config = Preset::Official
@@ -270,7 +279,8 @@ fn graph_unet(quick: bool, out: &Path, npy: &Path) -> anyhow::Result<()> {
         )?
         .with_overrides(&Overrides {
             epochs: Some(if quick { 50 } else { 40 }),
-            batch: quick.then_some(16),
+            batch: Some(if quick { 16 } else { GRAPH_UNET_DEMO_BATCH }),
+            lr: (!quick).then_some(GRAPH_UNET_DEMO_LR),
             val_every: Some(if quick { 10 } else { 5 }),
             ..Default::default()
         })?;
