@@ -95,6 +95,38 @@ impl GraphConv {
         self.activate(self.fc.forward(lx))
     }
 
+    /// [`forward_normalized`](Self::forward_normalized) when every node's input ends with the
+    /// same `shared` features (HOPE-Net's GraphNet: each keypoint's (x, y), then the image
+    /// feature): with `s = L·1`, `L [P, 1 shareᵀ] W = (L P) W_P + s (shareᵀ W_shared)`, so the
+    /// shared part is multiplied once per sample instead of once per node (HOPE-Net-ResNet10's
+    /// first layer: 512 of its 514 inputs), and the repeated input is never built. The same
+    /// parameters and the same result as on the concatenated input, up to rounding.
+    ///
+    /// # Shapes
+    /// - `own`: `[B, N, p]`, `shared`: `[B, in_features − p]`, `l`: `[N, N]` →
+    ///   `[B, N, out_features]`
+    pub fn forward_shared(&self, own: Tensor<3>, shared: Tensor<2>, l: Tensor<2>) -> Tensor<3> {
+        let [b, n, p] = own.dims();
+        let [_, f] = shared.dims();
+        let w = self.fc.weight.val();
+        let out = w.dims()[1];
+        let (w_own, w_shared) = (w.clone().slice([0..p, 0..out]), w.slice([p..p + f, 0..out]));
+        // L P for every sample at once, as in `forward_normalized`.
+        let lp = l
+            .clone()
+            .matmul(own.swap_dims(0, 1).reshape([n, b * p]))
+            .reshape([n, b, p])
+            .swap_dims(0, 1);
+        let y = lp.reshape([b * n, p]).matmul(w_own).reshape([b, n, out]);
+        let s = l.sum_dim(1).reshape([1, n, 1]);
+        let y = y + s * shared.matmul(w_shared).reshape([b, 1, out]);
+        let y = match &self.fc.bias {
+            Some(bias) => y + bias.val().reshape([1, 1, out]),
+            None => y,
+        };
+        self.activate(y)
+    }
+
     /// [`forward_normalized`](Self::forward_normalized) on node-major activations, the layout
     /// [`GraphUNet`](crate::graph_unet::GraphUNet) keeps between its layers: `L X` and the
     /// Linear are then one GEMM each, with no transposed copy.
@@ -150,6 +182,41 @@ mod tests {
             .try_to_vec::<f32>()
             .unwrap();
         assert_eq!(l, lb);
+    }
+
+    /// The shared-feature form gives the output and the gradients of the layer on the
+    /// concatenated input.
+    #[test]
+    fn shared_features_equal_the_concatenated_input() {
+        let dev = Device::flex().autodiff();
+        dev.seed(5);
+        let (b, n, p, f) = (3, 7, 2, 9);
+        let conv = GraphConvConfig::new(p + f, 4).init(&dev);
+        let own = Tensor::<3>::random([b, n, p], burn::tensor::Distribution::Default, &dev);
+        let shared = Tensor::<2>::random([b, f], burn::tensor::Distribution::Default, &dev);
+        // Not symmetric, rows of different sums.
+        let a = Tensor::<2>::random([n, n], burn::tensor::Distribution::Default, &dev);
+        let l = normalize_adjacency(a);
+        let repeated = shared.clone().reshape([b, 1, f]).repeat_dim(1, n);
+        let x = Tensor::cat(vec![own.clone(), repeated], 2);
+        let reference = conv.forward_normalized(x, l.clone());
+        let y = conv.forward_shared(own, shared, l);
+        let err = |a: Tensor<3>, b: Tensor<3>| {
+            let scale = b.clone().abs().max().into_scalar::<f32>();
+            (a - b).abs().max().into_scalar::<f32>() / scale
+        };
+        assert!(err(y.clone(), reference.clone()) < 1e-5);
+        let (g, g_ref) = (y.sum().backward(), reference.sum().backward());
+        let dw = conv.fc.weight.val().grad(&g).expect("a weight gradient");
+        let dw_ref = conv
+            .fc
+            .weight
+            .val()
+            .grad(&g_ref)
+            .expect("a weight gradient");
+        let scale = dw_ref.clone().abs().max().into_scalar::<f32>();
+        let e = (dw - dw_ref).abs().max().into_scalar::<f32>() / scale;
+        assert!(e < 1e-5, "weight gradient: {e}");
     }
 
     #[test]

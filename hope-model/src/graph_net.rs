@@ -63,4 +63,17 @@ impl GraphNet {
         let h = self.gconv2.forward_normalized(h, l.clone());
         self.gconv3.forward_normalized(h, l)
     }
+
+    /// [`forward`](Self::forward) on inputs whose nodes end with the same `shared` features
+    /// (HOPE-Net's image feature after each keypoint's 2D), without repeating them per node
+    /// (see [`GraphConv::forward_shared`]).
+    ///
+    /// # Shapes
+    /// - `own`: `[B, N, p]`, `shared`: `[B, in_features − p]` → `[B, N, out_features]`
+    pub fn forward_shared(&self, own: Tensor<3>, shared: Tensor<2>) -> Tensor<3> {
+        let l = normalize_adjacency(self.a_hat.val());
+        let h = self.gconv1.forward_shared(own, shared, l.clone());
+        let h = self.gconv2.forward_normalized(h, l.clone());
+        self.gconv3.forward_normalized(h, l)
+    }
 }

@@ -3,7 +3,6 @@
 
 use burn::prelude::*;
 
-use crate::adjacency::NUM_NODES;
 use crate::graph_net::{GraphNet, GraphNetConfig};
 use crate::graph_unet::{GraphUNet, GraphUNetConfig};
 use crate::resnet::{ResNet, ResNetConfig, ResNetDepth};
@@ -68,10 +67,11 @@ impl HopeNet {
     /// - `images`: `[B, 3, 224, 224]`, RGB in `[0, 1]` → [`HopeNetOutput`]
     pub fn forward(&self, images: Tensor<4>) -> HopeNetOutput {
         let (points2d_init, features) = self.resnet.forward(images);
-        let [b, f] = features.dims();
-        let features = features.reshape([b, 1, f]).repeat_dim(1, NUM_NODES);
-        let input = Tensor::cat(vec![points2d_init.clone(), features], 2);
-        let points2d = self.graphnet.forward(input);
+        // Each node's input is its 2D and the image feature (the official code repeats the
+        // feature per node and concatenates; the shared form is the same network).
+        let points2d = self
+            .graphnet
+            .forward_shared(points2d_init.clone(), features);
         let points3d = self.graphunet.forward(points2d.clone());
         HopeNetOutput {
             points2d_init,

@@ -13,7 +13,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-use hope_model::adjacency::NUM_NODES;
 use hope_model::burn::module::{ModuleVisitor, Param};
 use hope_model::burn::optim::{GradientsParams, ModuleOptimizer};
 use hope_model::burn::prelude::*;
@@ -349,10 +348,9 @@ impl<'a> Run<'a> {
                 } else {
                     init2d
                 };
-                let [b, f] = features.dims();
-                let features = features.reshape([b, 1, f]).repeat_dim(1, NUM_NODES);
-                let input = Tensor::cat(vec![init2d, features], 2).autodiff();
-                let refined = m.graphnet.forward(input);
+                let refined = m
+                    .graphnet
+                    .forward_shared(init2d.autodiff(), features.autodiff());
                 let points3d = m.graphunet.forward(refined.clone());
                 Terms {
                     refined2d: Some(mse(refined, gt2d())),
