@@ -88,6 +88,11 @@ const END_TO_END_3D_WEIGHT: f64 = 3.0;
 /// σ = 100 to 45.8 mm (27.5 vs 40.0 mm on clean 2D).
 const GRAPH_UNET_NOISE_PX: f64 = 100.0;
 
+/// Epochs of the demo's Graph U-Net stage (step 8, before end to end). In the whole demo at
+/// 95216af, half as many (the rate halving every 5) saved 18 s and read 3D 51.0 / 53.9 mm
+/// (2.03× / 2.03×, test split / held-out tree) against 48.5 / 53.7 (2.13× / 2.03×) with 40.
+const GRAPH_UNET_EPOCHS: usize = 40;
+
 /// Batch of step 7's Graph U-Net (the official recipe's is 64). Its steps are small enough that
 /// their count sets the time: 40 epochs at batch 64 and 1e-3 took 34 s to a best validation
 /// MPJPE of 20.1 mm (test 19.8 mm); at batch 256 and [`GRAPH_UNET_DEMO_LR`], 22 s to 19.9 mm
@@ -365,8 +370,9 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         s.loss = hope_train::config::LossWeights::new(1.0, 1.0, 1.0);
         s.noise_px = noise;
         if stage == Stage::GraphUNet {
-            // Many short epochs: the rate halves every 10.
-            s.schedule = StepLr::new(10, 0.5);
+            // Many short epochs: the rate halves every quarter of the stage (the quick demo's
+            // 10 epochs keep one rate).
+            s.schedule = StepLr::new(if quick { 10 } else { GRAPH_UNET_EPOCHS / 4 }, 0.5);
         } else {
             // A few long epochs: the rate falls along a half cosine from the stage's first step
             // to its last (the StepLR factor 1 keeps it out of the way).
@@ -407,12 +413,15 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         //   the whole demo 14 min 25 s, training 795 s (end-to-end epochs 117–138 s); after
         //   368be74 (Winograd on layers 2–4), on another day's host, 49.6 / 54.0 (2.09× /
         //   2.02×), the whole demo 12 min 47 s, training 698 s (end-to-end epochs 108–114 s);
+        //   after Session 26's step (bd8ef06, 95216af; ~1.17× faster) and step 7 at batch 256,
+        //   48.5 / 53.7 (2.13× / 2.03×), the whole demo 11 min 37 s, training 641 s
+        //   (end-to-end epochs 96–105 s, a noisy host);
         // - 56² px, end to end ×5: 51.6 / 54.8 (2.01× / 1.99×), 8 min 44 s in a faster spell
         //   of the host (its epochs 88–110 s).
         // Continuing the first 64² px recipe above with three more annealed end-to-end epochs
         // (+~10 min) had reached 50.1 / 53.2 mm.
         vec![
-            stage(Stage::GraphUNet, 40, 64, GRAPH_UNET_NOISE_PX),
+            stage(Stage::GraphUNet, GRAPH_UNET_EPOCHS, 64, GRAPH_UNET_NOISE_PX),
             end_to_end(END_TO_END_EPOCHS, END_TO_END_BATCH),
         ]
     };
