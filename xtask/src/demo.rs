@@ -413,7 +413,7 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         //   the whole demo 14 min 25 s, training 795 s (end-to-end epochs 117–138 s); after
         //   368be74 (Winograd on layers 2–4), on another day's host, 49.6 / 54.0 (2.09× /
         //   2.02×), the whole demo 12 min 47 s, training 698 s (end-to-end epochs 108–114 s);
-        //   after Session 26's step (bd8ef06, 95216af; ~1.17× faster) and step 7 at batch 256,
+        //   after Session 26's step (bd8ef06, 95216af; ~1.12× faster) and step 7 at batch 256,
         //   48.5 / 53.7 (2.13× / 2.03×), the whole demo 11 min 37 s, training 641 s
         //   (end-to-end epochs 96–105 s, a noisy host);
         // - 56² px, end to end ×5: 51.6 / 54.8 (2.01× / 1.99×), 8 min 44 s in a faster spell
