@@ -371,8 +371,8 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         s.noise_px = noise;
         if stage == Stage::GraphUNet {
             // Many short epochs: the rate halves every quarter of the stage (the quick demo's
-            // 10 epochs keep one rate).
-            s.schedule = StepLr::new(if quick { 10 } else { GRAPH_UNET_EPOCHS / 4 }, 0.5);
+            // few epochs keep one rate).
+            s.schedule = StepLr::new(if quick { epochs } else { epochs / 4 }, 0.5);
         } else {
             // A few long epochs: the rate falls along a half cosine from the stage's first step
             // to its last (the StepLR factor 1 keeps it out of the way).
