@@ -2,7 +2,8 @@
 //! where a layer has few output pixels): the forward, and for training the input gradient and
 //! the weight gradient `dW += dY · im2col(X)ᵀ`. 3×3 stride-1 layers on images of at least 2²
 //! with at most 1,024 input plus output channels (every same-size 3×3 layer of ResNet10/18)
-//! take Winograd's F(2×2, 3×3) for all three instead ([`winograd`]).
+//! take Winograd's F(2×2, 3×3) for all three instead ([`winograd`]), except on 2×2 images,
+//! where the layer is one dense matrix product ([`dense2x2`]: the demo's layer 4 at 56² px).
 //!
 //! flex (Burn 0.22) does not implement `conv2d_weight_backward`, so Burn's generic fallback runs:
 //! a convolution of `X` with `dY` whose "batch" is the input channels, one skinny GEMM per input
@@ -28,6 +29,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use crate::inference::kernels::{gemm_into, give_scratch, take_scratch, Operand};
 use crate::memory::par_chunks_zeroed;
 
+mod dense2x2;
 mod im2col;
 mod products;
 mod winograd;
@@ -238,6 +240,10 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
     let [co, _, k, _] = weight.layout().shape().dims::<4>();
     let geometry = Im2col::new([c, h, w], k, options);
     let (kk, p, chw) = (c * k * k, geometry.ho * geometry.wo, c * h * w);
+    if dense2x2::applies([h, w], k, options.stride[0], options.padding[0].0) {
+        let out = dense2x2::forward(xs, [n, c], ws, co);
+        return FlexTensor::from_data(TensorData::new(out, vec![n, co, h, w]));
+    }
     if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
         let mut out = vec![0f32; n * co * p];
         let u = winograd::filters(ws, co, c, false);
@@ -295,6 +301,10 @@ fn weight_grad(
     let yd = dy.layout().shape().dims::<4>();
     let (n, c, h, w) = (xd[0], xd[1], xd[2], xd[3]);
     let (co, k) = (weight_dims[0], weight_dims[2]);
+    if dense2x2::applies([h, w], k, options.stride[0], options.padding[0].0) {
+        let dw = dense2x2::weight_grad(xs, dys, [n, c], co);
+        return FlexTensor::from_data(TensorData::new(dw, weight_dims.to_vec()));
+    }
     if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
         assert_eq!(
             [h, w],
@@ -366,6 +376,10 @@ fn input_grad(
     let geometry = Im2col::new([c, h, w], k, options);
     let (kk, p) = (c * k * k, geometry.ho * geometry.wo);
     let chw = c * h * w;
+    if dense2x2::applies([h, w], k, options.stride[0], options.padding[0].0) {
+        let dx = dense2x2::input_grad(dys, [n, co], ws, c);
+        return FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]));
+    }
     if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
         let mut dx = vec![0f32; n * chw];
         // The same convolution of dY with the filters flipped and transposed.

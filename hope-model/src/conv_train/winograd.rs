@@ -18,7 +18,7 @@ pub(super) use weight_grad::weight_grad;
 
 /// Fewest pixels per image for which [`applies`] takes this path: 2×2 images are one tile.
 /// (1×1 images would be one tile of which a single output is kept: im2col reads the centre tap
-/// alone.)
+/// alone.) [`super::conv2d`] asks [`super::dense2x2`] first, which takes the 2×2 images.
 const MIN_PIXELS: usize = 2 * 2;
 
 /// Most input plus output channels (`c + co`) for which [`applies`] takes this path: ResNet's

@@ -277,6 +277,30 @@ pub(crate) fn gemm_into(
     }
 }
 
+/// [`gemm_into`] on all rayon threads (gemm splits the product between them): for one large
+/// product that is the whole layer.
+pub(crate) fn gemm_parallel_into(
+    dst: &mut [f32],
+    [m, n, k]: [usize; 3],
+    lhs: Operand,
+    rhs: Operand,
+) {
+    assert!(dst.len() >= m * n, "gemm output of the wrong size");
+    // SAFETY: the assert keeps every element gemm writes (dst at i·n + j) in bounds, and
+    // `gemm_at` checks the operands; dst is borrowed mutably, so it aliases neither.
+    unsafe {
+        gemm_at(
+            dst.as_mut_ptr(),
+            n,
+            [m, n, k],
+            lhs,
+            rhs,
+            false,
+            gemm::Parallelism::Rayon(rayon::current_num_threads()),
+        );
+    }
+}
+
 /// `c = lhs · rhs` (or `c += …` when `accumulate`) into `c`, whose rows are `ldc` values
 /// apart: the one gemm call that [`matmul`], [`gemm_into`] and [`ColumnBlock::matmul`] share.
 ///
