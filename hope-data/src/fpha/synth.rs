@@ -348,14 +348,29 @@ struct RenderJob {
     noise_seed: u64,
 }
 
-/// Renders and writes `jobs` on every core.
+/// A sequence's frames to render: its look, its object (model, albedo) if one is drawn, and
+/// its frames.
+struct RenderSequence {
+    look: SequenceLook,
+    object: Option<(Mesh, [f32; 3])>,
+    jobs: Vec<RenderJob>,
+}
+
+/// Frames gathered from consecutive sequences before they are rendered together: rendered
+/// sequence by sequence (6 frames), the two cores were busy ~1.15 of the time, waiting on each
+/// other at every sequence's end.
+const RENDER_BATCH_FRAMES: usize = 240;
+
+/// Renders and writes the frames of `sequences` (of one subject) on every core.
 fn render_frames(
-    jobs: &[RenderJob],
+    sequences: &[RenderSequence],
     subject: &SubjectLook,
-    look: &SequenceLook,
-    object: Option<(&Mesh, [f32; 3])>,
     camera: &RenderCamera,
 ) -> Result<()> {
+    let jobs: Vec<(&RenderSequence, &RenderJob)> = sequences
+        .iter()
+        .flat_map(|s| s.jobs.iter().map(move |j| (s, j)))
+        .collect();
     let next = std::sync::atomic::AtomicUsize::new(0);
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
@@ -366,18 +381,24 @@ fn render_frames(
                 scope.spawn(|| -> Result<()> {
                     loop {
                         let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        let Some(job) = jobs.get(i) else {
+                        let Some(&(sequence, job)) = jobs.get(i) else {
                             return Ok(());
                         };
-                        let posed = match (object, &job.object) {
+                        let posed = match (&sequence.object, &job.object) {
                             (Some((model_m, color)), Some(to_camera)) => Some(PosedObject {
                                 model_m,
                                 to_camera,
-                                color,
+                                color: *color,
                             }),
                             _ => None,
                         };
-                        let scene = frame_scene(subject, look, &job.joints, posed, job.noise_seed);
+                        let scene = frame_scene(
+                            subject,
+                            &sequence.look,
+                            &job.joints,
+                            posed,
+                            job.noise_seed,
+                        );
                         let jpeg = encode_jpeg(&scene.render(camera), RENDER_JPEG_QUALITY)
                             .map_err(|e| DataError::invalid(&job.path, e.to_string()))?;
                         write(&job.path, &jpeg)?;
@@ -429,6 +450,8 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
             "Subject {subject}\nsynthetic, written by hope-data\naction sequence  frames\n"
         );
         let subject_look = SubjectLook::of_subject(subject, config.seed);
+        // Sequences whose frames are still to be rendered (all of this subject's).
+        let (mut pending, mut pending_frames) = (Vec::new(), 0);
         for (a, action) in config.actions.iter().enumerate() {
             let object = object_of_action(action);
             let has_object = posed.contains(&action);
@@ -502,11 +525,17 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
                         write(&color, jpeg.as_deref().unwrap_or(&[]))?;
                     }
                 }
-                if let Some(look) = &look {
-                    let object = model
-                        .as_ref()
-                        .map(|m| (m, crate::render::object_color(object)));
-                    render_frames(&jobs, &subject_look, look, object, &camera)?;
+                if let Some(look) = look {
+                    pending_frames += jobs.len();
+                    pending.push(RenderSequence {
+                        look,
+                        object: model.map(|m| (m, crate::render::object_color(object))),
+                        jobs,
+                    });
+                    if pending_frames >= RENDER_BATCH_FRAMES {
+                        render_frames(&pending, &subject_look, &camera)?;
+                        (pending, pending_frames) = (Vec::new(), 0);
+                    }
                 }
                 report.frames += config.frames as usize;
                 let skel_path = root
@@ -557,6 +586,7 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
                 let _ = writeln!(info, "{action} {seq}  {}", config.frames);
             }
         }
+        render_frames(&pending, &subject_look, &camera)?;
         write(
             &root
                 .join(SUBJECTS_INFO_DIR)
