@@ -115,7 +115,11 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         //   2.02×), the whole demo 12 min 47 s, training 698 s (end-to-end epochs 108–114 s);
         //   after Session 26's step (bd8ef06, 95216af; ~1.12× faster) and step 7 at batch 256,
         //   48.5 / 53.7 (2.13× / 2.03×), the whole demo 11 min 37 s, training 641 s
-        //   (end-to-end epochs 96–105 s, a noisy host);
+        //   (end-to-end epochs 96–105 s, a noisy host); after Session 27 (45c9b01: 2×2 layers as
+        //   dense products; d20fae5: batched rendering; the Graph U-Net stage at batch 256),
+        //   50.9 / 53.9 (2.04× / 2.03×), the whole demo 14 min 29 s against 15 min 39 s for the
+        //   code before it, back to back in a slow spell of the host (training 800 s against 864;
+        //   end-to-end epochs 115–138 s against 124–144); 11 min 49 s in an earlier spell;
         // - 56² px, end to end ×5: 51.6 / 54.8 (2.01× / 1.99×), 8 min 44 s in a faster spell
         //   of the host (its epochs 88–110 s).
         // Continuing the first 64² px recipe above with three more annealed end-to-end epochs
