@@ -57,12 +57,13 @@ fn dense_filters(weight: &[f32], co: usize, c: usize) -> Vec<f32> {
 fn product_transposed(dst: &mut [f32], [m, n, k]: [usize; 3], lhs: Operand, rhs: Operand) {
     let mut t = take_scratch(m * n);
     gemm_parallel_into(&mut t, [m, n, k], lhs, rhs);
-    let t = &t;
+    let tr = &t;
     dst.par_chunks_mut(m).enumerate().for_each(|(j, row)| {
         for (i, v) in row.iter_mut().enumerate() {
-            *v = t[i * n + j];
+            *v = tr[i * n + j];
         }
     });
+    give_scratch(t);
 }
 
 /// `y = conv3x3(x, W)`.
@@ -122,34 +123,25 @@ pub(super) fn weight_grad(x: &[f32], dy: &[f32], [n, c]: [usize; 2], co: usize) 
         Operand::col_major(dy, rows),
         Operand::row_major(x, cols),
     );
-    let dt = &dt;
-    par_chunks_zeroed(co * c * 9, c * 9, |o, dw| {
+    let dts = &dt;
+    let dw = par_chunks_zeroed(co * c * 9, c * 9, |o, dw| {
         for q in 0..PIXELS {
-            let row = &dt[(o * PIXELS + q) * cols..][..cols];
+            let row = &dts[(o * PIXELS + q) * cols..][..cols];
             for (filter, values) in dw.chunks_exact_mut(9).zip(row.chunks_exact(PIXELS)) {
                 for (p, &v) in values.iter().enumerate() {
                     filter[tap(p, q)] += v;
                 }
             }
         }
-    })
+    });
+    give_scratch(dt);
+    dw
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn values(len: usize, seed: u64) -> Vec<f32> {
-        let mut s = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
-        (0..len)
-            .map(|_| {
-                s ^= s << 13;
-                s ^= s >> 7;
-                s ^= s << 17;
-                (s % 2001) as f32 / 1000.0 - 1.0
-            })
-            .collect()
-    }
+    use crate::inference::winograd::tests::{max_rel, values};
 
     /// The direct convolution's `(y, dx, dW)` in f64 for `⟨y, dy⟩`.
     fn direct(x: &[f32], w: &[f32], dy: &[f32], [n, c, co]: [usize; 3]) -> [Vec<f64>; 3] {
@@ -183,15 +175,6 @@ mod tests {
             }
         }
         [y, dx, dw]
-    }
-
-    fn max_rel(a: &[f32], b: &[f64]) -> f64 {
-        assert_eq!(a.len(), b.len());
-        let scale = b.iter().fold(0f64, |m, v| m.max(v.abs())).max(1e-30);
-        a.iter()
-            .zip(b)
-            .fold(0f64, |m, (&p, &q)| m.max((p as f64 - q).abs()))
-            / scale
     }
 
     /// The forward, the input gradient and the weight gradient equal the direct convolution's,

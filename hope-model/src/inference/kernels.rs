@@ -261,29 +261,36 @@ pub(crate) fn gemm_into(
     rhs: Operand,
     accumulate: bool,
 ) {
-    assert!(dst.len() >= m * n, "gemm output of the wrong size");
-    // SAFETY: the assert keeps every element gemm writes (dst at i·n + j) in bounds, and
-    // `gemm_at` checks the operands; dst is borrowed mutably, so it aliases neither.
-    unsafe {
-        gemm_at(
-            dst.as_mut_ptr(),
-            n,
-            [m, n, k],
-            lhs,
-            rhs,
-            accumulate,
-            gemm::Parallelism::None,
-        );
-    }
+    gemm_dense(
+        dst,
+        [m, n, k],
+        lhs,
+        rhs,
+        accumulate,
+        gemm::Parallelism::None,
+    );
 }
 
-/// [`gemm_into`] on all rayon threads (gemm splits the product between them): for one large
-/// product that is the whole layer.
+/// [`gemm_into`] (without accumulating) on all rayon threads (gemm splits the product between
+/// them): for one large product that is the whole layer.
 pub(crate) fn gemm_parallel_into(
     dst: &mut [f32],
     [m, n, k]: [usize; 3],
     lhs: Operand,
     rhs: Operand,
+) {
+    let threads = gemm::Parallelism::Rayon(rayon::current_num_threads());
+    gemm_dense(dst, [m, n, k], lhs, rhs, false, threads);
+}
+
+/// [`gemm_at`] into a row-major `m × n` slice, checked to hold it.
+fn gemm_dense(
+    dst: &mut [f32],
+    [m, n, k]: [usize; 3],
+    lhs: Operand,
+    rhs: Operand,
+    accumulate: bool,
+    parallelism: gemm::Parallelism,
 ) {
     assert!(dst.len() >= m * n, "gemm output of the wrong size");
     // SAFETY: the assert keeps every element gemm writes (dst at i·n + j) in bounds, and
@@ -295,9 +302,9 @@ pub(crate) fn gemm_parallel_into(
             [m, n, k],
             lhs,
             rhs,
-            false,
-            gemm::Parallelism::Rayon(rayon::current_num_threads()),
-        );
+            accumulate,
+            parallelism,
+        )
     }
 }
 
