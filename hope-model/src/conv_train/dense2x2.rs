@@ -9,8 +9,9 @@
 //!
 //! The demo's layer 4 (512 channels at 2² at its 56² px input) took 8.1–8.4 ms forward by
 //! Winograd's F(2×2, 3×3), whose transforms of one tile per image cost more than its GEMMs
-//! (in one measured split: filters 1.8 ms, input transform 2.4, GEMMs 3.3, output transform
-//! 1.2, the batch as one block).
+//! (split in a variant that ran the batch as one block: filters 1.8 ms, input transform 2.4 on
+//! one thread, GEMMs 3.3, output transform 1.2). `T` has `16 · out · in` values (16 MB at 512
+//! channels), built on every call as Winograd's filters are.
 
 use rayon::prelude::*;
 
@@ -38,7 +39,8 @@ fn tap(p: usize, q: usize) -> usize {
 fn dense_filters(weight: &[f32], co: usize, c: usize) -> Vec<f32> {
     assert_eq!(weight.len(), co * c * 9, "3×3 weights");
     let mut t = take_scratch(PIXELS * co * PIXELS * c);
-    t.par_chunks_mut(PIXELS * PIXELS * c)
+    // At least 1: filters without inputs have no values to write.
+    t.par_chunks_mut((PIXELS * PIXELS * c).max(1))
         .enumerate()
         .for_each(|(o, rows)| {
             for (q, row) in rows.chunks_exact_mut(PIXELS * c).enumerate() {
@@ -58,11 +60,13 @@ fn product_transposed(dst: &mut [f32], [m, n, k]: [usize; 3], lhs: Operand, rhs:
     let mut t = take_scratch(m * n);
     gemm_parallel_into(&mut t, [m, n, k], lhs, rhs);
     let tr = &t;
-    dst.par_chunks_mut(m).enumerate().for_each(|(j, row)| {
-        for (i, v) in row.iter_mut().enumerate() {
-            *v = tr[i * n + j];
-        }
-    });
+    dst.par_chunks_mut(m.max(1))
+        .enumerate()
+        .for_each(|(j, row)| {
+            for (i, v) in row.iter_mut().enumerate() {
+                *v = tr[i * n + j];
+            }
+        });
     give_scratch(t);
 }
 
