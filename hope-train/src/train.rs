@@ -60,6 +60,11 @@ pub struct TrainOptions {
     /// Stop after this many steps of the run without writing anything, as if the process had
     /// been killed there (what the resume tests use).
     pub halt_after_steps: Option<usize>,
+    /// Return after this many of the config's stages, once the last of them has written its
+    /// `last.bpk` (which then starts the next stage): a later call with [`Self::resume`] trains
+    /// the rest, with the weights an uninterrupted run would reach. The demo trains HOPE-Net's
+    /// Graph U-Net stage beside another job that way.
+    pub stop_after_stages: Option<usize>,
 }
 
 /// What a run did.
@@ -69,7 +74,7 @@ pub struct TrainSummary {
     pub run: PathBuf,
     /// Steps taken since the start of the run.
     pub steps: usize,
-    /// Whether every stage finished (false after `halt_after_steps`).
+    /// Whether every stage finished (false after `halt_after_steps` or `stop_after_stages`).
     pub finished: bool,
     /// Every metrics row.
     pub metrics: Vec<MetricsRow>,
@@ -217,7 +222,12 @@ impl<'a> Run<'a> {
     }
 
     fn run(mut self) -> Result<TrainSummary> {
-        while self.progress.stage < self.config.stages.len() {
+        let stages = self.config.stages.len();
+        let end = self
+            .options
+            .stop_after_stages
+            .map_or(stages, |n| n.min(stages));
+        while self.progress.stage < end {
             let stage = &self.config.stages[self.progress.stage];
             let mut opt = stage.optimizer.init();
             if let Some(record) = self.optimizer.take() {
@@ -227,7 +237,7 @@ impl<'a> Run<'a> {
                 return Ok(self.summary(false));
             }
         }
-        Ok(self.summary(true))
+        Ok(self.summary(self.progress.stage >= stages))
     }
 
     /// Runs the rest of the current stage; `false` when halted.

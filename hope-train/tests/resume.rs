@@ -5,7 +5,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use hope_model::resnet::ResNetDepth;
 use hope_train::schedule::{Anneal, StepLr};
@@ -157,11 +157,13 @@ fn a_cosine_annealed_run_changes_the_weights_and_resumes_exactly() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-#[test]
-fn killed_and_resumed_hopenet_runs_end_with_the_uninterrupted_weights() {
-    let (_tmp, dir, data) = common::splits_dir("resume-hopenet", [4, 2], true);
-    // Two stages (the encoder alone, then end to end): BatchNorm statistics, the stage
-    // boundary and the frame cache all cross the kill.
+/// Held by the tests that train HOPE-Net: two HOPE-Net trainings at once in one process on a
+/// busy machine have ended with other weights than one at a time (the Graph U-Net's alone have
+/// not), so the bit-exactness these tests check is that of one training at a time.
+static HOPENET: Mutex<()> = Mutex::new(());
+
+/// HOPE-Net at 32² px in two of the paper's stages, 2 epochs each in batches of 2.
+fn two_stage_hopenet(stages: [Stage; 2]) -> TrainingConfig {
     let mut config = Preset::Paper
         .config(
             ModelKind::HopeNet.config(ResNetDepth::ResNet10),
@@ -175,9 +177,17 @@ fn killed_and_resumed_hopenet_runs_end_with_the_uninterrupted_weights() {
             ..Default::default()
         })
         .unwrap();
+    config.stages.retain(|s| stages.contains(&s.stage));
     config
-        .stages
-        .retain(|s| matches!(s.stage, Stage::Encoder | Stage::EndToEnd));
+}
+
+#[test]
+fn killed_and_resumed_hopenet_runs_end_with_the_uninterrupted_weights() {
+    let _one_at_a_time = HOPENET.lock().unwrap_or_else(|e| e.into_inner());
+    let (_tmp, dir, data) = common::splits_dir("resume-hopenet", [4, 2], true);
+    // Two stages (the encoder alone, then end to end): BatchNorm statistics, the stage
+    // boundary and the frame cache all cross the kill.
+    let config = two_stage_hopenet([Stage::Encoder, Stage::EndToEnd]);
     let straight = dir.join("straight");
     train(&config, &options(&data, straight.clone())).unwrap();
     let expected = common::weights(&straight.join(LAST));
@@ -209,5 +219,49 @@ fn killed_and_resumed_hopenet_runs_end_with_the_uninterrupted_weights() {
     )
     .unwrap();
     assert!(common::weights(&interrupted.join(LAST)) == expected);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_run_stopped_after_its_first_stage_resumes_to_the_uninterrupted_weights() {
+    let _one_at_a_time = HOPENET.lock().unwrap_or_else(|e| e.into_inner());
+    let (_tmp, dir, data) = common::splits_dir("resume-stages", [4, 2], true);
+    // The demo's stages: the Graph U-Net on ground-truth 2D (no images), then end to end.
+    let config = two_stage_hopenet([Stage::GraphUNet, Stage::EndToEnd]);
+    let straight = dir.join("straight");
+    let whole = train(&config, &options(&data, straight.clone())).unwrap();
+    assert!(whole.finished && whole.steps == 8);
+    let expected = common::weights(&straight.join(LAST));
+
+    let split = dir.join("split");
+    let stop = |n| TrainOptions {
+        stop_after_stages: Some(n),
+        ..options(&data, split.clone())
+    };
+    let first = train(&config, &stop(1)).unwrap();
+    assert!(!first.finished && first.steps == 4);
+    assert!(first
+        .metrics
+        .iter()
+        .all(|r| r.stage == Stage::GraphUNet.name()));
+    assert!(common::weights(&split.join(LAST)) != expected);
+    let rest = train(
+        &config,
+        &TrainOptions {
+            resume: true,
+            ..options(&data, split.clone())
+        },
+    )
+    .unwrap();
+    assert!(rest.finished && rest.steps == 8);
+    assert!(common::weights(&split.join(LAST)) == expected);
+    assert_eq!(
+        rows_without_seconds(&split),
+        rows_without_seconds(&straight)
+    );
+    // A stop at or past the last stage is the whole run.
+    std::fs::remove_dir_all(&split).unwrap();
+    assert!(train(&config, &stop(2)).unwrap().finished);
+    assert!(common::weights(&split.join(LAST)) == expected);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -162,6 +162,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         verbose: true,
         interrupt: Some(hope_train::interrupt::on_sigint()?),
         halt_after_steps: None,
+        stop_after_stages: None,
     };
     match hope_train::train(&config, &options) {
         Ok(s) => {
