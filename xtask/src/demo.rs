@@ -16,12 +16,12 @@
 //!    (`OUT/train-graphunet`: `cargo xtask train --stage graphunet --model graphunet …`) and
 //!    evaluates its best checkpoint on the test split, also on noisy ground-truth 2D
 //!    (`OUT/eval`: `cargo xtask eval … --noise 20,50`).
-//! 8. Trains HOPE-Net-ResNet10 from the rendered images (the Graph U-Net alone on noisy
-//!    ground-truth 2D, then the whole network end to end) with normalised labels at a small
-//!    image size (`OUT/train-hopenet`), and evaluates it on the test split against the mean pose
-//!    of the training split (`OUT/eval-hopenet`: PCK curves, the overlay of a test frame), then
-//!    on a held-out tree rendered with another seed, ten times the test split
-//!    (`OUT/eval-heldout`).
+//! 8. Trains HOPE-Net-ResNet10 from the rendered images with normalised labels at a small image
+//!    size (`OUT/train-hopenet`): the Graph U-Net alone on noisy ground-truth 2D (beside step 7:
+//!    both keep one core busy), then the whole network end to end, resuming that run. Evaluates
+//!    it on the test split against the mean pose of the training split (`OUT/eval-hopenet`: PCK
+//!    curves, the overlay of a test frame), then on a held-out tree rendered with another seed,
+//!    ten times the test split (`OUT/eval-heldout`).
 
 use std::path::Path;
 
@@ -83,7 +83,10 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         // that trained the encoder alone first, 2 encoder epochs: against 100 sequences and 3
         // epochs, validation 2D fell from 115.9 to 109.3 px and test 3D from 64.9 to 60.1 mm.
         // More encoder epochs overfit less on more data, but did not help 3D: a third epoch
-        // gave validation 2D 102.9 px and test 3D 61.6 mm.
+        // gave validation 2D 102.9 px and test 3D 61.6 mm. With this recipe cut to five
+        // end-to-end epochs, 400 sequences of 3 frames (the same 36,000 frames, twice the
+        // scenes) read test / held-out 3D 56.6 / 55.9 mm against 51.6 / 54.8 (Session 28): the
+        // recipe is short of steps, not of scenes.
         sequences: if quick { 6 } else { SEQUENCES },
         frames: 6,
         images: SynthImages::Render,
@@ -173,8 +176,17 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
         scored["auc"].as_f64().unwrap_or(f64::NAN)
     );
     other_datasets(quick, out)?;
-    graph_unet(quick, out, &npy)?;
-    hopenet_from_images(quick, out, &npy, &config)?;
+    // Step 8's first stage (the Graph U-Net alone on noisy ground-truth 2D) and step 7 are
+    // small networks whose steps keep one core busy each: they train side by side.
+    let recipe = hopenet_recipe(quick, &npy)?;
+    let lifter = std::thread::scope(|s| {
+        let first = s.spawn(|| first_stage(&recipe, out, &npy));
+        graph_unet(quick, out, &npy)?;
+        first
+            .join()
+            .map_err(|_| anyhow::anyhow!("step 8's first stage panicked"))?
+    })?;
+    hopenet_from_images(quick, out, &npy, &config, &recipe, &lifter)?;
     println!(
         "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/, train-graphunet/ (config.json, metrics.csv, curves.png, last.bpk, best.bpk), eval/, train-hopenet/, eval-hopenet/ (overlay-test.png), fpha-heldout/, heldout-npy/, eval-heldout/ (overlay-train.png)",
         out.display()
@@ -320,8 +332,9 @@ fn hopenet_from_images(
     out: &Path,
     npy: &Path,
     synth: &SynthConfig,
+    config: &hope_train::TrainingConfig,
+    first: &FirstStage,
 ) -> anyhow::Result<()> {
-    let config = hopenet_recipe(quick, npy)?;
     println!(
         "\n== 8. train HOPE-Net-ResNet10 from the rendered images ({}² px; stages {}), evaluate it on test against the mean pose",
         config.image_size,
@@ -332,32 +345,42 @@ fn hopenet_from_images(
             .collect::<Vec<_>>()
             .join(" → ")
     );
-    let run = out.join("train-hopenet");
-    let _ = std::fs::remove_dir_all(&run);
+    println!(
+        "{} ×{} (trained beside step 7): {} steps in {:.0} s; best validation MPJPE {}",
+        config.stages[0].stage.name(),
+        config.stages[0].epochs,
+        first.summary.steps,
+        first.seconds,
+        best_mpjpe(&first.summary)
+    );
+    let run = first.summary.run.clone();
     let started = std::time::Instant::now();
     let summary = hope_train::train(
-        &config,
+        config,
         &TrainOptions {
             data: npy.to_path_buf(),
             out: run.clone(),
+            resume: true,
             verbose: !quick,
             ..Default::default()
         },
     )?;
+    anyhow::ensure!(
+        summary.finished,
+        "the HOPE-Net run stopped before its last stage"
+    );
     println!(
         "{} steps in {:.0} s; best validation MPJPE {}",
-        summary.steps,
+        summary.steps - first.summary.steps,
         started.elapsed().as_secs_f64(),
-        summary
-            .best
-            .map_or("–".into(), |(m, e)| format!("{m:.2} mm (epoch {e})"))
+        best_mpjpe(&summary)
     );
     let checkpoint = [hope_train::state::BEST, hope_train::state::LAST]
         .map(|f| run.join(f))
         .into_iter()
         .find(|p| p.is_file())
         .context("the run wrote no checkpoint")?;
-    let eval = against_mean_pose(&checkpoint, &config, npy, "test", &out.join("eval-hopenet"))?;
+    let eval = against_mean_pose(&checkpoint, config, npy, "test", &out.join("eval-hopenet"))?;
     let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
     let methods = eval["methods"].as_array().cloned().unwrap_or_default();
     let (net, base) = (&methods[0], &methods[methods.len() - 1]);
@@ -399,7 +422,51 @@ fn hopenet_from_images(
     if let Some(overlay) = eval["overlay"].as_str() {
         println!("  overlay of a test frame (prediction vs ground truth): {overlay}");
     }
-    held_out(quick, out, synth, &checkpoint, &config)
+    held_out(quick, out, synth, &checkpoint, config)
+}
+
+/// Step 8's first stage, trained beside step 7.
+struct FirstStage {
+    summary: hope_train::TrainSummary,
+    /// Wall time, s.
+    seconds: f64,
+}
+
+/// Trains the first stage of `recipe` (a Graph U-Net stage: no images) into `OUT/train-hopenet`
+/// without printing, and stops there: [`hopenet_from_images`] resumes the run for the rest
+/// (with the weights a run straight through would reach).
+fn first_stage(
+    recipe: &hope_train::TrainingConfig,
+    out: &Path,
+    npy: &Path,
+) -> anyhow::Result<FirstStage> {
+    anyhow::ensure!(
+        recipe.stages.len() > 1 && recipe.stages[0].stage == Stage::GraphUNet,
+        "the demo's HOPE-Net recipe should start with a Graph U-Net stage"
+    );
+    let run = out.join("train-hopenet");
+    let _ = std::fs::remove_dir_all(&run);
+    let started = std::time::Instant::now();
+    let summary = hope_train::train(
+        recipe,
+        &TrainOptions {
+            data: npy.to_path_buf(),
+            out: run,
+            stop_after_stages: Some(1),
+            ..Default::default()
+        },
+    )?;
+    Ok(FirstStage {
+        summary,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// A run's best validation MPJPE and its epoch, for printing.
+fn best_mpjpe(summary: &hope_train::TrainSummary) -> String {
+    summary
+        .best
+        .map_or("–".into(), |(m, e)| format!("{m:.2} mm (epoch {e})"))
 }
 
 /// Step 8's second measure: the same checkpoint on a tree rendered with another seed (new

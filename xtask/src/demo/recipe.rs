@@ -49,7 +49,9 @@ const GRAPH_UNET_EPOCHS: usize = 40;
 /// batch 64 and 1e-3 took 34 s to a best validation MPJPE of 20.1 mm (test 19.8 mm); at batch
 /// 256 and [`GRAPH_UNET_DEMO_LR`], 22 s to 19.9 mm (`cargo xtask train --config` on the demo's
 /// tree). Step 8's stage took ~38 s at batch 64 and ~24 s at 256 (Session 27, in the whole demo:
-/// 3D 50.9 / 53.9 mm, 2.04× / 2.03×, against 48.5 / 53.7 at batch 64 with the earlier step).
+/// 3D 50.9 / 53.9 mm, 2.04× / 2.03×, against 48.5 / 53.7 at batch 64 with the earlier step); it
+/// now trains beside step 7 (Session 28: the demo's steps other than the end-to-end epochs took
+/// 68 s against 90 s, back to back).
 pub(super) const GRAPH_UNET_DEMO_BATCH: usize = 256;
 /// Learning rate of the demo's Graph U-Nets at [`GRAPH_UNET_DEMO_BATCH`] (the official 1e-3 is
 /// for batch 64).
