@@ -25,10 +25,12 @@ use crate::fpha::index::{
     MODELS_DIR, OBJECT_ANNOTATION_DIRS, SUBJECTS_INFO_DIR, VIDEO_DIR,
 };
 use crate::render::{
-    encode_jpeg, frame_scene, hand_joints, object_in_hand, GraspPose, PosedObject, RenderCamera,
-    SequenceLook, SubjectLook,
+    hand_joints, object_in_hand, GraspPose, RenderCamera, SequenceLook, SubjectLook,
 };
 use crate::synth_rng::SynthRng;
+
+mod batch;
+use batch::{render_frames, RenderJob, RenderSequence, RENDER_BATCH_FRAMES};
 
 /// What the colour "images" are.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -337,81 +339,6 @@ impl Motion {
             }
         }
     }
-}
-
-/// A rendered frame to write: its file, the hand in the colour camera, the object (model mm →
-/// colour camera) if one is drawn.
-struct RenderJob {
-    path: PathBuf,
-    joints: [[f64; 3]; NUM_HAND_JOINTS],
-    object: Option<RigidTransform>,
-    noise_seed: u64,
-}
-
-/// A sequence's frames to render: its look, its object (model, albedo) if one is drawn, and
-/// its frames.
-struct RenderSequence {
-    look: SequenceLook,
-    object: Option<(Mesh, [f32; 3])>,
-    jobs: Vec<RenderJob>,
-}
-
-/// Frames gathered from consecutive sequences before they are rendered together: rendered
-/// sequence by sequence (6 frames), the two cores were busy ~1.15 of the time, waiting on each
-/// other at every sequence's end.
-const RENDER_BATCH_FRAMES: usize = 240;
-
-/// Renders and writes the frames of `sequences` (of one subject) on every core.
-fn render_frames(
-    sequences: &[RenderSequence],
-    subject: &SubjectLook,
-    camera: &RenderCamera,
-) -> Result<()> {
-    let jobs: Vec<(&RenderSequence, &RenderJob)> = sequences
-        .iter()
-        .flat_map(|s| s.jobs.iter().map(move |j| (s, j)))
-        .collect();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(jobs.len().max(1));
-    std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..threads)
-            .map(|_| {
-                scope.spawn(|| -> Result<()> {
-                    loop {
-                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        let Some(&(sequence, job)) = jobs.get(i) else {
-                            return Ok(());
-                        };
-                        let posed = match (&sequence.object, &job.object) {
-                            (Some((model_m, color)), Some(to_camera)) => Some(PosedObject {
-                                model_m,
-                                to_camera,
-                                color: *color,
-                            }),
-                            _ => None,
-                        };
-                        let scene = frame_scene(
-                            subject,
-                            &sequence.look,
-                            &job.joints,
-                            posed,
-                            job.noise_seed,
-                        );
-                        let jpeg = encode_jpeg(&scene.render(camera), RENDER_JPEG_QUALITY)
-                            .map_err(|e| DataError::invalid(&job.path, e.to_string()))?;
-                        write(&job.path, &jpeg)?;
-                    }
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            .map(|w| w.join().expect("a render worker panicked"))
-            .collect::<Result<Vec<()>>>()
-    })?;
-    Ok(())
 }
 
 /// Writes the tree under `root` (created if needed).
