@@ -37,9 +37,9 @@ use hope_train::eval::{evaluate_checkpoint, EvalOptions};
 use hope_train::{ModelKind, Overrides, Preset, Stage, StageSelection, TrainOptions};
 
 use crate::fpha::{run_overlay, run_prepare, PrepareArgs};
+use crate::score::{Order, ScoreArgs, Units};
 
 mod recipe;
-use crate::score::{Order, ScoreArgs, Units};
 pub use recipe::hopenet_recipe;
 use recipe::{GRAPH_UNET_DEMO_BATCH, GRAPH_UNET_DEMO_LR};
 
