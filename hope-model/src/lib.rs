@@ -12,6 +12,7 @@
 //!   with their own backward on flex; [`fused_adam`]: Burn's Adam in one pass per parameter.
 //! - [`checkpoint`]: official PyTorch state_dicts in, Burnpack (+ config) out and in.
 //! - [`memory`]: keep the allocator's freed memory for the next training step.
+//! - [`generator`]: the lock around Burn's process-wide random generator.
 //!
 //! Every network is built from a `…Config` (JSON-serialisable) with `init(&device)`; the default
 //! device is Burn's pure-Rust `flex` CPU backend.
@@ -22,6 +23,7 @@ pub mod checkpoint;
 pub mod conv_train;
 pub mod error;
 pub mod fused_adam;
+pub mod generator;
 pub mod gpool;
 pub mod graph_conv;
 pub mod graph_net;

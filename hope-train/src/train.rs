@@ -30,9 +30,6 @@ use crate::state::{self, Progress, BEST, CONFIG_FILE, LAST};
 use crate::validate::{validate, Validation};
 use crate::{Result, TrainError};
 
-/// Held while a run seeds Burn's generator and draws its initial weights.
-static INIT_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 /// How and where a run runs (what is not part of its [`TrainingConfig`]).
 #[derive(Debug, Clone, Default)]
 pub struct TrainOptions {
@@ -137,18 +134,19 @@ impl<'a> Run<'a> {
                 )));
             }
             // Burn's random initialisation draws from one generator per backend, shared by the
-            // whole process: seeding and drawing happen under a lock, so that runs started
-            // side by side (tests, sweeps) each get the weights of their own seed.
-            let model = {
-                let _guard = INIT_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-                device.seed(config.seed);
-                let model = match &options.init {
-                    Some(init) => state::load_init(init, &config.model, &device)?,
-                    None => config.model.init(&device),
-                };
-                // Parameters are drawn lazily, on first use: draw them all now.
-                non_finite_parameters(&model);
-                model
+            // whole process: seeding and drawing happen under its lock, so that runs started
+            // side by side (tests, sweeps) each get the weights of their own seed. A load takes
+            // the lock itself (and overwrites what it drew).
+            let model = match &options.init {
+                Some(init) => state::load_init(init, &config.model, &device)?,
+                None => {
+                    let _generator = hope_model::generator::lock();
+                    device.seed(config.seed);
+                    let model = config.model.init(&device);
+                    // Parameters are drawn lazily, on first use: draw them all now.
+                    non_finite_parameters(&model);
+                    model
+                }
             };
             (model, Progress::default(), None)
         };

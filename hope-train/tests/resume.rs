@@ -5,7 +5,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use hope_model::resnet::ResNetDepth;
 use hope_train::schedule::{Anneal, StepLr};
@@ -157,11 +157,6 @@ fn a_cosine_annealed_run_changes_the_weights_and_resumes_exactly() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Held by the tests that train HOPE-Net: two HOPE-Net trainings at once in one process on a
-/// busy machine have ended with other weights than one at a time (the Graph U-Net's alone have
-/// not), so the bit-exactness these tests check is that of one training at a time.
-static HOPENET: Mutex<()> = Mutex::new(());
-
 /// HOPE-Net at 32² px in two of the paper's stages, 2 epochs each in batches of 2.
 fn two_stage_hopenet(stages: [Stage; 2]) -> TrainingConfig {
     let mut config = Preset::Paper
@@ -183,7 +178,6 @@ fn two_stage_hopenet(stages: [Stage; 2]) -> TrainingConfig {
 
 #[test]
 fn killed_and_resumed_hopenet_runs_end_with_the_uninterrupted_weights() {
-    let _one_at_a_time = HOPENET.lock().unwrap_or_else(|e| e.into_inner());
     let (_tmp, dir, data) = common::splits_dir("resume-hopenet", [4, 2], true);
     // Two stages (the encoder alone, then end to end): BatchNorm statistics, the stage
     // boundary and the frame cache all cross the kill.
@@ -224,7 +218,6 @@ fn killed_and_resumed_hopenet_runs_end_with_the_uninterrupted_weights() {
 
 #[test]
 fn a_run_stopped_after_its_first_stage_resumes_to_the_uninterrupted_weights() {
-    let _one_at_a_time = HOPENET.lock().unwrap_or_else(|e| e.into_inner());
     let (_tmp, dir, data) = common::splits_dir("resume-stages", [4, 2], true);
     // The demo's stages: the Graph U-Net on ground-truth 2D (no images), then end to end.
     let config = two_stage_hopenet([Stage::GraphUNet, Stage::EndToEnd]);

@@ -70,6 +70,8 @@ pub fn load(
     device: &Device,
 ) -> Result<(Model, ModelConfig), ModelError> {
     let name = config.describe();
+    // Building the network and reading its parameters' shapes draws them.
+    let _generator = crate::generator::lock();
     let mut model = config.init(device);
     let expected = Expected::of(&model, None, false);
     let tensors = reader.into_tensors().map_err(|e| ModelError::Read {

@@ -240,6 +240,8 @@ pub fn load_checkpoint(
         return burnpack::load(reader, path, config, device);
     }
     let name = pytorch_config.describe();
+    // Building the network and reading its parameters' shapes draws them.
+    let _generator = crate::generator::lock();
     // PyTorch keys have no enum variant at the top: load into the concrete network.
     fn load<M: ModuleSnapshot>(mut m: M, path: &Path, name: &str) -> Result<M, ModelError> {
         load_pytorch(&mut m, path, name).map(|_| m)
