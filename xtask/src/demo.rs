@@ -179,14 +179,14 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
     // Step 8's first stage (the Graph U-Net alone on noisy ground-truth 2D) and step 7 are
     // small networks whose steps keep one core busy each: they train side by side.
     let recipe = hopenet_recipe(quick, &npy)?;
-    let lifter = std::thread::scope(|s| {
+    let first = std::thread::scope(|s| {
         let first = s.spawn(|| first_stage(&recipe, out, &npy));
         graph_unet(quick, out, &npy)?;
         first
             .join()
             .map_err(|_| anyhow::anyhow!("step 8's first stage panicked"))?
     })?;
-    hopenet_from_images(quick, out, &npy, &config, &recipe, &lifter)?;
+    hopenet_from_images(quick, out, &npy, &config, &recipe, &first)?;
     println!(
         "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/, train-graphunet/ (config.json, metrics.csv, curves.png, last.bpk, best.bpk), eval/, train-hopenet/, eval-hopenet/ (overlay-test.png), fpha-heldout/, heldout-npy/, eval-heldout/ (overlay-train.png)",
         out.display()
