@@ -4,6 +4,9 @@
 //! with at most 1,024 input plus output channels (every same-size 3×3 layer of ResNet10/18)
 //! take Winograd's F(2×2, 3×3) for all three instead ([`winograd`]), except on 2×2 images,
 //! where the layer is one dense matrix product ([`dense2x2`]: the demo's layer 4 at 56² px).
+//! Other layers with at most 16 output pixels and a kernel wider than 1 (stride-2 layers on
+//! tiny images, 3×3 on 1×1) go output pixel by output pixel, multiplying only the taps inside
+//! the image ([`pixels`]).
 //!
 //! flex (Burn 0.22) does not implement `conv2d_weight_backward`, so Burn's generic fallback runs:
 //! a convolution of `X` with `dY` whose "batch" is the input channels, one skinny GEMM per input
@@ -31,9 +34,11 @@ use crate::memory::par_chunks_zeroed;
 
 mod dense2x2;
 mod im2col;
+mod pixels;
 mod products;
 mod winograd;
 use im2col::Im2col;
+use pixels::Pixels;
 use products::sum_transposed;
 
 /// Whether [`conv2d`] takes its own path on flex (the default), or is Burn's `conv2d` everywhere
@@ -251,6 +256,12 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
         give_scratch(u);
         return FlexTensor::from_data(TensorData::new(out, vec![n, co, h, w]));
     }
+    let (stride, pad) = (options.stride[0], options.padding[0].0);
+    if let Some(pixels) = Pixels::of([c, h, w], co, k, stride, pad) {
+        let out = pixels.forward(xs, n, ws);
+        let shape = vec![n, co, geometry.ho, geometry.wo];
+        return FlexTensor::from_data(TensorData::new(out, shape));
+    }
     let per = per_group(n);
     let chunk = images_per_gemm(p, per);
     let out = par_chunks_zeroed(n * co * p, per * co * p, |group, ys| {
@@ -312,6 +323,10 @@ fn weight_grad(
             "a same-size layer's output gradient"
         );
         let dw = winograd::weight_grad(xs, dys, [n, c, h, w], co);
+        return FlexTensor::from_data(TensorData::new(dw, weight_dims.to_vec()));
+    }
+    if let Some(pixels) = Pixels::of([c, h, w], co, k, options.stride[0], options.padding[0].0) {
+        let dw = pixels.weight_grad(xs, dys, n);
         return FlexTensor::from_data(TensorData::new(dw, weight_dims.to_vec()));
     }
     let geometry = Im2col::new([c, h, w], k, options);
@@ -386,6 +401,10 @@ fn input_grad(
         let u = winograd::filters(ws, co, c, true);
         winograd::conv3x3(dys, [n, co, h, w], &u, c, &mut dx);
         give_scratch(u);
+        return FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]));
+    }
+    if let Some(pixels) = Pixels::of([c, h, w], co, k, options.stride[0], options.padding[0].0) {
+        let dx = pixels.input_grad(dys, n, ws);
         return FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]));
     }
     let per = per_group(n);
@@ -471,10 +490,15 @@ pub(crate) mod tests {
             (4, 64, 128, 1, 2, 0, 12, 12),
             (5, 32, 32, 3, 2, 1, 12, 12),
             (4, 512, 512, 3, 1, 1, 3, 3),
-            // Same-size 3×3 on 1×1 images (layer 4 at 32² px) on im2col: rows with no input
-            // row inside; on 2×2 (layer 4 at 56² px) and 3×3 on Winograd, one tile per image.
+            // Same-size 3×3 on 1×1 images (layer 4 at 32² px), by output pixel: one tap inside;
+            // on 2×2 (layer 4 at 56² px) as a dense product, 3×3 on Winograd.
             (3, 8, 8, 3, 1, 1, 1, 1),
             (4, 8, 8, 3, 1, 1, 2, 2),
+            // Layers with at most 16 output pixels, by output pixel (`pixels`): the demo's
+            // stride-2 layers 3 and 4 at 56² px, a 7×7 kernel.
+            (3, 16, 40, 3, 2, 1, 4, 4),
+            (2, 6, 12, 3, 2, 1, 7, 7),
+            (2, 3, 8, 7, 2, 3, 5, 6),
             // Winograd's layers (3×3, stride 1, at least 2² pixels): odd and even sizes, with
             // one image and with several.
             (2, 3, 5, 3, 1, 1, 29, 30),

@@ -283,6 +283,35 @@ pub(crate) fn gemm_parallel_into(
     gemm_dense(dst, [m, n, k], lhs, rhs, false, threads);
 }
 
+/// `dst = lhs · rhs` (or `dst += …` when `accumulate`) on this thread into the `m × n` block of
+/// `dst` whose rows are `ldc` values apart (a block of a larger row-major matrix).
+pub(crate) fn gemm_block_into(
+    dst: &mut [f32],
+    ldc: usize,
+    [m, n, k]: [usize; 3],
+    lhs: Operand,
+    rhs: Operand,
+    accumulate: bool,
+) {
+    assert!(
+        m == 0 || n == 0 || (m - 1) * ldc + n <= dst.len(),
+        "gemm output block out of bounds"
+    );
+    // SAFETY: the assert keeps every element gemm writes (dst at i·ldc + j, i < m, j < n) in
+    // bounds, and `gemm_at` checks the operands; dst is borrowed mutably, so it aliases neither.
+    unsafe {
+        gemm_at(
+            dst.as_mut_ptr(),
+            ldc,
+            [m, n, k],
+            lhs,
+            rhs,
+            accumulate,
+            gemm::Parallelism::None,
+        )
+    }
+}
+
 /// [`gemm_at`] into a row-major `m × n` slice, checked to hold it.
 fn gemm_dense(
     dst: &mut [f32],
