@@ -29,7 +29,9 @@ const END_TO_END_BATCH: usize = 64;
 /// from the same checkpoint, weight 3 against 1: validation 3D 52.2 against 54.0 mm, held-out
 /// tree 56.4 against 57.3, test split 56.0 against 54.8 (its 138 frames move ±3 mm with the data
 /// order alone); the validation 2D, which meets its target with room to spare, 100.4 against
-/// 97.6 px.
+/// 97.6 px. Five end-to-end epochs at weight 6 (Session 29, `xtask train --config` on the demo's
+/// tree, the demo's stages otherwise): test 55.5 mm, held-out 56.6 (validation 54.6), against
+/// 51.6 / 54.8 for five at weight 3: a heavier 3D term does not buy back an epoch.
 const END_TO_END_3D_WEIGHT: f64 = 3.0;
 /// σ (px per coordinate) of the noise on ground-truth 2D in the Graph U-Net stage: chosen when
 /// the demo trained its encoder first, about the error that encoder reached (~145 px EPE at
