@@ -124,6 +124,9 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         //   50.9 / 53.9 (2.04× / 2.03×), the whole demo 14 min 29 s against 15 min 39 s for the
         //   code before it, back to back in a slow spell of the host (training 800 s against 864;
         //   end-to-end epochs 115–138 s against 124–144); 11 min 49 s in an earlier spell;
+        //   after Session 29's convolutions by output pixel (hope-model's conv_train/pixels.rs),
+        //   50.9 / 53.3 (2.04× / 2.05×), the whole demo 12 min 6 s against 12 min 18 s back to
+        //   back (end-to-end stage 658 s against 661);
         // - 56² px, end to end ×5: 51.6 / 54.8 (2.01× / 1.99×), 8 min 44 s in a faster spell
         //   of the host (its epochs 88–110 s).
         // Continuing the first 64² px recipe above with three more annealed end-to-end epochs
