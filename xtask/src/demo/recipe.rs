@@ -126,7 +126,14 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
         //   end-to-end epochs 115–138 s against 124–144); 11 min 49 s in an earlier spell;
         //   after Session 29's convolutions by output pixel (hope-model's conv_train/pixels.rs),
         //   50.9 / 53.3 (2.04× / 2.05×), the whole demo 12 min 6 s against 12 min 18 s back to
-        //   back (end-to-end stage 658 s against 661);
+        //   back (end-to-end stage 658 s against 661); on 24 Dec 2026's host (an AMD EPYC with
+        //   AVX-512, 2 cores), 48.5 / 52.8 (2.14× / 2.07×), the whole demo 5 min 8 s, the
+        //   end-to-end stage 273 s (epochs 44–49 s);
+        // - 56² px, end to end ×6 with progressive resizing (epochs 1–2 at 40² px, 3–4 at 48²,
+        //   the rest and validation at 56²; Session 30, the same host, back to back):
+        //   53.0 / 54.0 (1.95× / 2.02×), the end-to-end stage 274 s (epochs 37–57 s: on that
+        //   host a 40² px epoch costs ~0.85 of a 56² one, and each new side decodes every JPEG
+        //   again), so no time saved; the stage option was dropped;
         // - 56² px, end to end ×5: 51.6 / 54.8 (2.01× / 1.99×), 8 min 44 s in a faster spell
         //   of the host (its epochs 88–110 s).
         // Continuing the first 64² px recipe above with three more annealed end-to-end epochs
