@@ -145,41 +145,8 @@ pub(super) fn weight_grad(x: &[f32], dy: &[f32], [n, c]: [usize; 2], co: usize) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::inference::winograd::tests::{max_rel, values};
-
-    /// The direct convolution's `(y, dx, dW)` in f64 for `⟨y, dy⟩`.
-    fn direct(x: &[f32], w: &[f32], dy: &[f32], [n, c, co]: [usize; 3]) -> [Vec<f64>; 3] {
-        let (mut y, mut dx, mut dw) = (
-            vec![0f64; n * co * 4],
-            vec![0f64; n * c * 4],
-            vec![0f64; co * c * 9],
-        );
-        for b in 0..n {
-            for o in 0..co {
-                for oy in 0..2 {
-                    for ox in 0..2 {
-                        let yi = ((b * co + o) * 2 + oy) * 2 + ox;
-                        for i in 0..c {
-                            for ky in 0..3 {
-                                for kx in 0..3 {
-                                    let (iy, ix) =
-                                        ((oy + ky).wrapping_sub(1), (ox + kx).wrapping_sub(1));
-                                    if iy < 2 && ix < 2 {
-                                        let xi = ((b * c + i) * 2 + iy) * 2 + ix;
-                                        let wi = ((o * c + i) * 3 + ky) * 3 + kx;
-                                        y[yi] += x[xi] as f64 * w[wi] as f64;
-                                        dx[xi] += dy[yi] as f64 * w[wi] as f64;
-                                        dw[wi] += dy[yi] as f64 * x[xi] as f64;
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        [y, dx, dw]
-    }
+    use crate::conv_train::tests::{check_on_one_and_two_threads, direct_conv};
+    use crate::inference::winograd::tests::values;
 
     /// The forward, the input gradient and the weight gradient equal the direct convolution's,
     /// on one thread and on two, with input and output channels that differ.
@@ -191,24 +158,14 @@ mod tests {
                 values(co * c * 9, 2),
                 values(n * co * 4, 3),
             );
-            let [y0, dx0, dw0] = direct(&x, &w, &dy, [n, c, co]);
-            for threads in [1, 2] {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .unwrap();
-                let (y, dx, dw) = pool.install(|| {
-                    (
-                        forward(&x, [n, c], &w, co),
-                        input_grad(&dy, [n, co], &w, c),
-                        weight_grad(&x, &dy, [n, c], co),
-                    )
-                });
-                let case = format!("n{n} {c}->{co}, {threads} threads");
-                assert!(max_rel(&y, &y0) < 1e-5, "{case}: output");
-                assert!(max_rel(&dx, &dx0) < 1e-5, "{case}: input gradient");
-                assert!(max_rel(&dw, &dw0) < 1e-5, "{case}: weight gradient");
-            }
+            let reference = direct_conv(&x, &w, &dy, [n, c, 2, 2], [co, 3, 1, 1]);
+            check_on_one_and_two_threads(&format!("n{n} {c}->{co}"), &reference, || {
+                [
+                    forward(&x, [n, c], &w, co),
+                    input_grad(&dy, [n, co], &w, c),
+                    weight_grad(&x, &dy, [n, c], co),
+                ]
+            });
         }
     }
 

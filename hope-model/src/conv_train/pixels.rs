@@ -340,36 +340,8 @@ fn finish(input: Vec<f32>, parts: Vec<Vec<f32>>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::inference::winograd::tests::{max_rel, values};
-
-    /// The direct convolution's `(y, dx, dW)` in f64 for `⟨y, dy⟩`.
-    fn direct(g: &Pixels, n: usize, x: &[f32], w: &[f32], dy: &[f32]) -> [Vec<f64>; 3] {
-        let (c, co, k) = (g.c, g.co, g.k);
-        let mut y = vec![0f64; n * co * g.pixels()];
-        let mut dx = vec![0f64; x.len()];
-        let mut dw = vec![0f64; w.len()];
-        for b in 0..n {
-            for o in 0..co {
-                for (oy, ox) in (0..g.ho).flat_map(|oy| (0..g.wo).map(move |ox| (oy, ox))) {
-                    let yi = ((b * co + o) * g.ho + oy) * g.wo + ox;
-                    for i in 0..c {
-                        for (ky, kx) in (0..k).flat_map(|ky| (0..k).map(move |kx| (ky, kx))) {
-                            let iy = (oy * g.stride + ky).wrapping_sub(g.pad);
-                            let ix = (ox * g.stride + kx).wrapping_sub(g.pad);
-                            if iy < g.h && ix < g.w {
-                                let xi = ((b * c + i) * g.h + iy) * g.w + ix;
-                                let wi = ((o * c + i) * k + ky) * k + kx;
-                                y[yi] += x[xi] as f64 * w[wi] as f64;
-                                dx[xi] += dy[yi] as f64 * w[wi] as f64;
-                                dw[wi] += dy[yi] as f64 * x[xi] as f64;
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        [y, dx, dw]
-    }
+    use crate::conv_train::tests::{check_on_one_and_two_threads, direct_conv};
+    use crate::inference::winograd::tests::values;
 
     /// The forward, the input gradient and the weight gradient equal the direct convolution's
     /// on one thread and on two: the demo's stride-2 layer shapes (7² → 4², 4² → 2²), 3×3 on
@@ -393,24 +365,15 @@ mod tests {
                 values(co * c * k * k, 2),
                 values(n * co * g.pixels(), 3),
             );
-            let [y0, dx0, dw0] = direct(&g, n, &x, &wt, &dy);
-            for threads in [1, 2] {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .unwrap();
-                let (y, dx, dw) = pool.install(|| {
-                    (
-                        g.forward(&x, n, &wt),
-                        g.input_grad(&dy, n, &wt),
-                        g.weight_grad(&x, &dy, n),
-                    )
-                });
-                let case = format!("n{n} {c}->{co} k{k} s{s} p{pad} {h}x{w}, {threads} threads");
-                assert!(max_rel(&y, &y0) < 1e-5, "{case}: output");
-                assert!(max_rel(&dx, &dx0) < 1e-5, "{case}: input gradient");
-                assert!(max_rel(&dw, &dw0) < 1e-5, "{case}: weight gradient");
-            }
+            let reference = direct_conv(&x, &wt, &dy, [n, c, h, w], [co, k, s, pad]);
+            let case = format!("n{n} {c}->{co} k{k} s{s} p{pad} {h}x{w}");
+            check_on_one_and_two_threads(&case, &reference, || {
+                [
+                    g.forward(&x, n, &wt),
+                    g.input_grad(&dy, n, &wt),
+                    g.weight_grad(&x, &dy, n),
+                ]
+            });
         }
     }
 
