@@ -65,6 +65,52 @@ pub(super) const GRAPH_UNET_DEMO_LR: f64 = 3e-3;
 /// the rate annealed along a half cosine, at a small image size. The 2D terms have weight 1 and
 /// the 3D term [`END_TO_END_3D_WEIGHT`] (the labels are normalised, so the terms are comparable;
 /// the paper's α = β = 0.1 weigh raw pixels against millimetres).
+///
+/// # Measured
+/// With the whole demo (`time cargo xtask demo`, test split / held-out tree,
+/// 3D MPJPE in mm against 103.6 / 109.2 from the mean pose), all with the paper's stage
+/// order (encoder ×1 → Graph U-Net ×40 → graph part ×1 → end to end) before Session 24:
+/// - 64² px, StepLR, end to end ×1 at a constant 3e-4 (Session 21): 59.3 / 63.8, 9 min 7 s;
+/// - 64² px, annealed stages, end to end ×2: 58.9 / 62.7, 8 min 44 s;
+/// - 48² px, annealed stages, end to end ×4 from 3e-4: 59.6 / 59.9, 9 min 37 s;
+/// - 64² px, the same: 53.7 / 55.7 (1.93× / 1.96×), 14 min 11 s;
+/// - 48² px, end to end ×4 from 1e-3 (batch 32): 56.1 / 56.8 (1.85× / 1.92×), 13 min 47 s
+///   on a slow host (training 723 s); ×5: 54.6 / 56.1, 18 min 36 s.
+///
+/// Its end-to-end stage rerun from its graph-part checkpoint (`xtask train --init`,
+/// another data order, 4 epochs): from 1e-3 54.8 / 57.3; from 2e-3 55.2 / 57.1; 3D weight
+/// 3: 56.0 / 56.4 (validation 52.2 mm against 54.0); 3D weight 3 at batch 64 from 2e-3:
+/// 55.0 / 56.5 with ~12 % shorter epochs.
+///
+/// This recipe (Session 24) drops the encoder and graph-part stages and spends their time
+/// on end-to-end epochs at batch 64 (`xtask train --config` on the demo's tree, best.bpk):
+/// - 48² px, end to end ×6: 53.6 / 55.4 (1.93× / 1.97×), training 9 min 45 s;
+/// - 56² px, end to end ×6 (this recipe): 50.3 / 53.7 (2.06× / 2.03×), 12 min 24 s; in
+///   the whole demo 14 min 25 s, training 795 s (end-to-end epochs 117–138 s); after
+///   368be74 (Winograd on layers 2–4), on another day's host, 49.6 / 54.0 (2.09× /
+///   2.02×), the whole demo 12 min 47 s, training 698 s (end-to-end epochs 108–114 s);
+///   after Session 26's step (bd8ef06, 95216af; ~1.12× faster) and step 7 at batch 256,
+///   48.5 / 53.7 (2.13× / 2.03×), the whole demo 11 min 37 s, training 641 s
+///   (end-to-end epochs 96–105 s, a noisy host); after Session 27 (45c9b01: 2×2 layers as
+///   dense products; d20fae5: batched rendering; the Graph U-Net stage at batch 256),
+///   50.9 / 53.9 (2.04× / 2.03×), the whole demo 14 min 29 s against 15 min 39 s for the
+///   code before it, back to back in a slow spell of the host (training 800 s against 864;
+///   end-to-end epochs 115–138 s against 124–144); 11 min 49 s in an earlier spell;
+///   after Session 29's convolutions by output pixel (hope-model's conv_train/pixels.rs),
+///   50.9 / 53.3 (2.04× / 2.05×), the whole demo 12 min 6 s against 12 min 18 s back to
+///   back (end-to-end stage 658 s against 661); on 24 Dec 2026's host (an AMD EPYC with
+///   AVX-512, 2 cores), 48.5 / 52.8 (2.14× / 2.07×), the whole demo 5 min 8 s, the
+///   end-to-end stage 273 s (epochs 44–49 s);
+/// - 56² px, end to end ×6 with progressive resizing (epochs 1–2 at 40² px, 3–4 at 48²,
+///   the rest and validation at 56²; Session 30, the same host, back to back):
+///   53.0 / 54.0 (1.95× / 2.02×), the end-to-end stage 274 s (epochs 37–57 s: on that
+///   host a 40² px epoch costs ~0.85 of a 56² one, and each new side decodes every JPEG
+///   again), so no time saved; the stage option was dropped;
+/// - 56² px, end to end ×5: 51.6 / 54.8 (2.01× / 1.99×), 8 min 44 s in a faster spell
+///   of the host (its epochs 88–110 s).
+///
+/// Continuing the first 64² px recipe above with three more annealed end-to-end epochs
+/// (+~10 min) had reached 50.1 / 53.2 mm.
 pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::TrainingConfig> {
     let preset = Preset::Paper;
     let stage = |stage: Stage, epochs: usize, batch: usize, noise: f64| {
@@ -97,47 +143,7 @@ pub fn hopenet_recipe(quick: bool, npy: &Path) -> anyhow::Result<hope_train::Tra
             end_to_end(QUICK_END_TO_END_EPOCHS, 8),
         ]
     } else {
-        // Measured with the whole demo (`time cargo xtask demo`, test split / held-out tree,
-        // 3D MPJPE in mm against 103.6 / 109.2 from the mean pose), all with the paper's stage
-        // order (encoder ×1 → Graph U-Net ×40 → graph part ×1 → end to end) before Session 24:
-        // - 64² px, StepLR, end to end ×1 at a constant 3e-4 (Session 21): 59.3 / 63.8, 9 min 7 s;
-        // - 64² px, annealed stages, end to end ×2: 58.9 / 62.7, 8 min 44 s;
-        // - 48² px, annealed stages, end to end ×4 from 3e-4: 59.6 / 59.9, 9 min 37 s;
-        // - 64² px, the same: 53.7 / 55.7 (1.93× / 1.96×), 14 min 11 s;
-        // - 48² px, end to end ×4 from 1e-3 (batch 32): 56.1 / 56.8 (1.85× / 1.92×), 13 min 47 s
-        //   on a slow host (training 723 s); ×5: 54.6 / 56.1, 18 min 36 s.
-        // Its end-to-end stage rerun from its graph-part checkpoint (`xtask train --init`,
-        // another data order, 4 epochs): from 1e-3 54.8 / 57.3; from 2e-3 55.2 / 57.1; 3D weight
-        // 3: 56.0 / 56.4 (validation 52.2 mm against 54.0); 3D weight 3 at batch 64 from 2e-3:
-        // 55.0 / 56.5 with ~12 % shorter epochs.
-        // This recipe (Session 24) drops the encoder and graph-part stages and spends their time
-        // on end-to-end epochs at batch 64 (`xtask train --config` on the demo's tree, best.bpk):
-        // - 48² px, end to end ×6: 53.6 / 55.4 (1.93× / 1.97×), training 9 min 45 s;
-        // - 56² px, end to end ×6 (this recipe): 50.3 / 53.7 (2.06× / 2.03×), 12 min 24 s; in
-        //   the whole demo 14 min 25 s, training 795 s (end-to-end epochs 117–138 s); after
-        //   368be74 (Winograd on layers 2–4), on another day's host, 49.6 / 54.0 (2.09× /
-        //   2.02×), the whole demo 12 min 47 s, training 698 s (end-to-end epochs 108–114 s);
-        //   after Session 26's step (bd8ef06, 95216af; ~1.12× faster) and step 7 at batch 256,
-        //   48.5 / 53.7 (2.13× / 2.03×), the whole demo 11 min 37 s, training 641 s
-        //   (end-to-end epochs 96–105 s, a noisy host); after Session 27 (45c9b01: 2×2 layers as
-        //   dense products; d20fae5: batched rendering; the Graph U-Net stage at batch 256),
-        //   50.9 / 53.9 (2.04× / 2.03×), the whole demo 14 min 29 s against 15 min 39 s for the
-        //   code before it, back to back in a slow spell of the host (training 800 s against 864;
-        //   end-to-end epochs 115–138 s against 124–144); 11 min 49 s in an earlier spell;
-        //   after Session 29's convolutions by output pixel (hope-model's conv_train/pixels.rs),
-        //   50.9 / 53.3 (2.04× / 2.05×), the whole demo 12 min 6 s against 12 min 18 s back to
-        //   back (end-to-end stage 658 s against 661); on 24 Dec 2026's host (an AMD EPYC with
-        //   AVX-512, 2 cores), 48.5 / 52.8 (2.14× / 2.07×), the whole demo 5 min 8 s, the
-        //   end-to-end stage 273 s (epochs 44–49 s);
-        // - 56² px, end to end ×6 with progressive resizing (epochs 1–2 at 40² px, 3–4 at 48²,
-        //   the rest and validation at 56²; Session 30, the same host, back to back):
-        //   53.0 / 54.0 (1.95× / 2.02×), the end-to-end stage 274 s (epochs 37–57 s: on that
-        //   host a 40² px epoch costs ~0.85 of a 56² one, and each new side decodes every JPEG
-        //   again), so no time saved; the stage option was dropped;
-        // - 56² px, end to end ×5: 51.6 / 54.8 (2.01× / 1.99×), 8 min 44 s in a faster spell
-        //   of the host (its epochs 88–110 s).
-        // Continuing the first 64² px recipe above with three more annealed end-to-end epochs
-        // (+~10 min) had reached 50.1 / 53.2 mm.
+        // The recipes measured on the way to this one: the doc comment above.
         vec![
             {
                 let mut s = stage(
