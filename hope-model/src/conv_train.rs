@@ -245,18 +245,18 @@ fn forward(x: FlexTensor, weight: FlexTensor, options: &ConvOptions<2>) -> FlexT
     let [co, _, k, _] = weight.layout().shape().dims::<4>();
     let geometry = Im2col::new([c, h, w], k, options);
     let (kk, p, chw) = (c * k * k, geometry.ho * geometry.wo, c * h * w);
-    if dense2x2::applies([h, w], k, options.stride[0], options.padding[0].0) {
+    let (stride, pad) = (options.stride[0], options.padding[0].0);
+    if dense2x2::applies([h, w], k, stride, pad) {
         let out = dense2x2::forward(xs, [n, c], ws, co);
         return FlexTensor::from_data(TensorData::new(out, vec![n, co, h, w]));
     }
-    if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
+    if winograd::applies([c, co, h, w], k, stride, pad) {
         let mut out = vec![0f32; n * co * p];
         let u = winograd::filters(ws, co, c, false);
         winograd::conv3x3(xs, [n, c, h, w], &u, co, &mut out);
         give_scratch(u);
         return FlexTensor::from_data(TensorData::new(out, vec![n, co, h, w]));
     }
-    let (stride, pad) = (options.stride[0], options.padding[0].0);
     if let Some(pixels) = Pixels::of([c, h, w], co, k, stride, pad) {
         let out = pixels.forward(xs, n, ws);
         let shape = vec![n, co, geometry.ho, geometry.wo];
@@ -312,11 +312,12 @@ fn weight_grad(
     let yd = dy.layout().shape().dims::<4>();
     let (n, c, h, w) = (xd[0], xd[1], xd[2], xd[3]);
     let (co, k) = (weight_dims[0], weight_dims[2]);
-    if dense2x2::applies([h, w], k, options.stride[0], options.padding[0].0) {
+    let (stride, pad) = (options.stride[0], options.padding[0].0);
+    if dense2x2::applies([h, w], k, stride, pad) {
         let dw = dense2x2::weight_grad(xs, dys, [n, c], co);
         return FlexTensor::from_data(TensorData::new(dw, weight_dims.to_vec()));
     }
-    if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
+    if winograd::applies([c, co, h, w], k, stride, pad) {
         assert_eq!(
             [h, w],
             [yd[2], yd[3]],
@@ -325,7 +326,7 @@ fn weight_grad(
         let dw = winograd::weight_grad(xs, dys, [n, c, h, w], co);
         return FlexTensor::from_data(TensorData::new(dw, weight_dims.to_vec()));
     }
-    if let Some(pixels) = Pixels::of([c, h, w], co, k, options.stride[0], options.padding[0].0) {
+    if let Some(pixels) = Pixels::of([c, h, w], co, k, stride, pad) {
         let dw = pixels.weight_grad(xs, dys, n);
         return FlexTensor::from_data(TensorData::new(dw, weight_dims.to_vec()));
     }
@@ -391,11 +392,12 @@ fn input_grad(
     let geometry = Im2col::new([c, h, w], k, options);
     let (kk, p) = (c * k * k, geometry.ho * geometry.wo);
     let chw = c * h * w;
-    if dense2x2::applies([h, w], k, options.stride[0], options.padding[0].0) {
+    let (stride, pad) = (options.stride[0], options.padding[0].0);
+    if dense2x2::applies([h, w], k, stride, pad) {
         let dx = dense2x2::input_grad(dys, [n, co], ws, c);
         return FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]));
     }
-    if winograd::applies([c, co, h, w], k, options.stride[0], options.padding[0].0) {
+    if winograd::applies([c, co, h, w], k, stride, pad) {
         let mut dx = vec![0f32; n * chw];
         // The same convolution of dY with the filters flipped and transposed.
         let u = winograd::filters(ws, co, c, true);
@@ -403,7 +405,7 @@ fn input_grad(
         give_scratch(u);
         return FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]));
     }
-    if let Some(pixels) = Pixels::of([c, h, w], co, k, options.stride[0], options.padding[0].0) {
+    if let Some(pixels) = Pixels::of([c, h, w], co, k, stride, pad) {
         let dx = pixels.input_grad(dys, n, ws);
         return FlexTensor::from_data(TensorData::new(dx, vec![n, c, h, w]));
     }

@@ -293,6 +293,40 @@ pub(crate) fn gemm_block_into(
     rhs: Operand,
     accumulate: bool,
 ) {
+    gemm_block(
+        dst,
+        ldc,
+        [m, n, k],
+        lhs,
+        rhs,
+        accumulate,
+        gemm::Parallelism::None,
+    );
+}
+
+/// [`gemm_block`] into a row-major `m × n` slice (rows `n` values apart).
+fn gemm_dense(
+    dst: &mut [f32],
+    [m, n, k]: [usize; 3],
+    lhs: Operand,
+    rhs: Operand,
+    accumulate: bool,
+    parallelism: gemm::Parallelism,
+) {
+    gemm_block(dst, n, [m, n, k], lhs, rhs, accumulate, parallelism);
+}
+
+/// [`gemm_at`] into the `m × n` block of `dst` whose rows are `ldc` values apart, checked to
+/// lie in `dst`.
+fn gemm_block(
+    dst: &mut [f32],
+    ldc: usize,
+    [m, n, k]: [usize; 3],
+    lhs: Operand,
+    rhs: Operand,
+    accumulate: bool,
+    parallelism: gemm::Parallelism,
+) {
     assert!(
         m == 0 || n == 0 || (m - 1) * ldc + n <= dst.len(),
         "gemm output block out of bounds"
@@ -303,31 +337,6 @@ pub(crate) fn gemm_block_into(
         gemm_at(
             dst.as_mut_ptr(),
             ldc,
-            [m, n, k],
-            lhs,
-            rhs,
-            accumulate,
-            gemm::Parallelism::None,
-        )
-    }
-}
-
-/// [`gemm_at`] into a row-major `m × n` slice, checked to hold it.
-fn gemm_dense(
-    dst: &mut [f32],
-    [m, n, k]: [usize; 3],
-    lhs: Operand,
-    rhs: Operand,
-    accumulate: bool,
-    parallelism: gemm::Parallelism,
-) {
-    assert!(dst.len() >= m * n, "gemm output of the wrong size");
-    // SAFETY: the assert keeps every element gemm writes (dst at i·n + j) in bounds, and
-    // `gemm_at` checks the operands; dst is borrowed mutably, so it aliases neither.
-    unsafe {
-        gemm_at(
-            dst.as_mut_ptr(),
-            n,
             [m, n, k],
             lhs,
             rhs,
