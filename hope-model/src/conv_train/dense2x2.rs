@@ -145,7 +145,7 @@ pub(super) fn weight_grad(x: &[f32], dy: &[f32], [n, c]: [usize; 2], co: usize) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::conv_train::tests::{check_on_one_and_two_threads, direct_conv};
+    use crate::conv_train::reference::{check_on_one_and_two_threads, direct_conv};
     use crate::inference::winograd::tests::values;
 
     /// The forward, the input gradient and the weight gradient equal the direct convolution's,

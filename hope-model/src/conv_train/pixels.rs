@@ -340,7 +340,7 @@ fn finish(input: Vec<f32>, parts: Vec<Vec<f32>>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::conv_train::tests::{check_on_one_and_two_threads, direct_conv};
+    use crate::conv_train::reference::{check_on_one_and_two_threads, direct_conv};
     use crate::inference::winograd::tests::values;
 
     /// The forward, the input gradient and the weight gradient equal the direct convolution's
