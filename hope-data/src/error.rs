@@ -61,6 +61,15 @@ pub enum DataError {
     },
 }
 
+impl From<hope_geom::io::WriteError> for DataError {
+    fn from(e: hope_geom::io::WriteError) -> Self {
+        DataError::Io {
+            path: e.path,
+            source: e.source,
+        }
+    }
+}
+
 impl DataError {
     pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> DataError {
         let path = path.into();

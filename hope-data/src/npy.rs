@@ -53,25 +53,10 @@ pub fn write_split(
     Ok(written)
 }
 
-/// Writes bytes to `path` through a temporary file and a rename. The temporary name is unique
-/// to the call (process id and a counter), so threads writing the same path at once each rename
-/// a whole file into place.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let parent = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(DataError::io(parent))?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tmp = parent.join(format!(".{name}.tmp-{}-{call}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(DataError::io(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(DataError::io(path))
-}
+/// The workspace's one atomic write ([`hope_geom::io::write_atomic`]), re-exported where the
+/// `.npy` writers are; its [`WriteError`](hope_geom::io::WriteError) converts into
+/// [`DataError::Io`](crate::DataError::Io).
+pub use hope_geom::io::write_atomic;
 
 /// One split of a HOPE `.npy` dataset, read back.
 #[derive(Debug, Clone, PartialEq)]

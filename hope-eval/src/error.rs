@@ -31,3 +31,12 @@ pub enum EvalError {
         message: String,
     },
 }
+
+impl From<hope_geom::io::WriteError> for EvalError {
+    fn from(e: hope_geom::io::WriteError) -> Self {
+        EvalError::Output {
+            path: e.path.display().to_string(),
+            message: e.source.to_string(),
+        }
+    }
+}

@@ -8,6 +8,7 @@
 //!   documented corner order.
 //! - [`camera`]: pinhole projection, the dataset cameras, the OpenGL↔OpenCV flip.
 //! - [`hull`]: the 3D convex hull the minimum-volume box is built on.
+//! - [`io`]: the workspace's one atomic file write.
 //! - [`skeleton`]: the 29-node HOPE graph: joint names and orders, bones, finger/joint groups.
 //!
 //! All computation is in f64; f32 conversions sit at the edges ([`transform::points_from_f32`]).
@@ -18,6 +19,7 @@
 pub mod camera;
 pub mod error;
 pub mod hull;
+pub mod io;
 pub mod mesh;
 pub mod obb;
 pub mod skeleton;

@@ -7,7 +7,7 @@
 //! that follow before anything is allocated from it. Writing produces version 1.0 headers,
 //! little-endian, C order, padded to 64 bytes as numpy pads them.
 
-use crate::value::{Dtype, NdArray};
+use crate::value::{fortran_to_c, Dtype, NdArray};
 
 /// The first bytes of every `.npy` file.
 pub const MAGIC: &[u8] = b"\x93NUMPY";
@@ -191,27 +191,6 @@ fn unicode_width(descr: &str) -> Option<usize> {
         .strip_prefix('U')?
         .parse()
         .ok()
-}
-
-/// Items stored in Fortran order (element `(i0, …, ik)` at `Σ i_j · Π_{l<j} shape_l`), in C
-/// order.
-pub(crate) fn fortran_to_c<T: Clone>(items: &[T], shape: &[usize]) -> Vec<T> {
-    let mut idx = vec![0usize; shape.len()];
-    (0..items.len())
-        .map(|c| {
-            let mut rem = c;
-            for (i, &s) in idx.iter_mut().zip(shape).rev() {
-                *i = rem % s;
-                rem /= s;
-            }
-            let (mut f, mut stride) = (0, 1);
-            for (&i, &s) in idx.iter().zip(shape) {
-                f += i * stride;
-                stride *= s;
-            }
-            items[f].clone()
-        })
-        .collect()
 }
 
 /// A version 1.0 header for `descr` (e.g. `<f8`) and `shape`, C order, padded so that the data

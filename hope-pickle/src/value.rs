@@ -139,7 +139,7 @@ impl NdArray {
         if !self.fortran || self.shape.len() < 2 {
             return raw;
         }
-        crate::npy::fortran_to_c(&raw, &self.shape)
+        fortran_to_c(&raw, &self.shape)
     }
 }
 
@@ -305,6 +305,27 @@ impl fmt::Display for Dtype {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&self.str())
     }
+}
+
+/// Items stored in Fortran order (element `(i0, …, ik)` at `Σ i_j · Π_{l<j} shape_l`), in C
+/// order.
+pub(crate) fn fortran_to_c<T: Clone>(items: &[T], shape: &[usize]) -> Vec<T> {
+    let mut idx = vec![0usize; shape.len()];
+    (0..items.len())
+        .map(|c| {
+            let mut rem = c;
+            for (i, &s) in idx.iter_mut().zip(shape).rev() {
+                *i = rem % s;
+                rem /= s;
+            }
+            let (mut f, mut stride) = (0, 1);
+            for (&i, &s) in idx.iter().zip(shape) {
+                f += i * stride;
+                stride *= s;
+            }
+            items[f].clone()
+        })
+        .collect()
 }
 
 #[cfg(test)]

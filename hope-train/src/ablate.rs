@@ -20,11 +20,13 @@ use hope_model::mlp::FullyConnectedConfig;
 use hope_model::node_pool::Pooling;
 use serde::Serialize;
 
-use crate::batcher::NODES;
-use crate::config::{Overrides, Preset};
+use hope_model::adjacency::NUM_NODES;
+
+use crate::config::Overrides;
 use crate::eval::{add_noise, mean_error};
 use crate::normalization::Normalization;
 use crate::predict::Runner;
+use crate::preset::Preset;
 use crate::stage::{Stage, StageSelection};
 use crate::train::{train, TrainOptions};
 use crate::{DeviceKind, Result, TrainError};
@@ -212,7 +214,7 @@ pub fn ablate(o: &AblateOptions) -> Result<serde_json::Value> {
             o.data.display()
         )));
     }
-    let gt = Keypoints::new(test.points3d.clone(), [test.len(), NODES, 3])?;
+    let gt = Keypoints::new(test.points3d.clone(), [test.len(), NUM_NODES, 3])?;
     // MPJPE is homogeneous: errors in label units times mm per unit are errors in mm.
     let mpjpe_mm = |pred: &[f32]| -> Result<f64> { Ok(mean_error(pred, &gt)? * o.mm_per_unit) };
     let normalization = Normalization::fit_dir(&o.data)?;
@@ -252,13 +254,13 @@ pub fn ablate(o: &AblateOptions) -> Result<serde_json::Value> {
         "orderings": orderings,
     });
     std::fs::create_dir_all(&o.out).map_err(TrainError::io(&o.out))?;
-    crate::state::write_atomic(
+    hope_geom::io::write_atomic(
         &o.out.join("ablation.json"),
         serde_json::to_string_pretty(&json)
             .expect("JSON serialises")
             .as_bytes(),
     )?;
-    crate::state::write_atomic(
+    hope_geom::io::write_atomic(
         &o.out.join("ablation.md"),
         markdown(o, &rows, &orderings, test.len()).as_bytes(),
     )?;

@@ -4,13 +4,13 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use hope_data::HopeSplit;
+use hope_model::adjacency::NUM_NODES;
 use hope_model::burn::prelude::*;
 
+use crate::normalization::Normalization;
 use crate::pipeline::{FrameCache, ImageSource};
+use crate::stage::TRAIN_SPLIT;
 use crate::{Result, TrainError};
-
-/// Keypoints per frame: 21 hand joints and 8 box corners.
-pub const NODES: usize = 29;
 
 /// A split's labels (as float32, what the network sees) and, when needed, its images.
 #[derive(Debug, Clone)]
@@ -48,9 +48,9 @@ impl SplitData {
             });
         }
         let s = HopeSplit::load(dir, split)?;
-        if !s.is_empty() && s.keypoints != NODES {
+        if !s.is_empty() && s.keypoints != NUM_NODES {
             return Err(TrainError::Config(format!(
-                "{}: split '{split}' has {} keypoints per frame; HOPE-Net trains on {NODES} (21 hand joints + 8 corners)",
+                "{}: split '{split}' has {} keypoints per frame; HOPE-Net trains on {NUM_NODES} (21 hand joints + 8 corners)",
                 dir.display(),
                 s.keypoints
             )));
@@ -75,10 +75,17 @@ impl SplitData {
         } else {
             &self.points3d
         };
-        let per = NODES * dim;
+        let per = NUM_NODES * dim;
         rows.iter()
             .flat_map(|&r| values[r * per..(r + 1) * per].iter().copied())
             .collect()
+    }
+
+    /// The labels in network units ([`Normalization`]'s forward map), in place.
+    pub fn normalize(&mut self, n: &Normalization) {
+        debug_assert_eq!(self.points2d.len(), self.frames * NUM_NODES * 2);
+        n.normalize2d(&mut self.points2d);
+        n.normalize3d(&mut self.points3d);
     }
 
     /// The `dim`-D labels of `rows` as `[B, 29, dim]` on `device`.
@@ -87,10 +94,19 @@ impl SplitData {
     }
 }
 
+impl Normalization {
+    /// The statistics of the training split of a HOPE `.npy` folder (its labels as float32, as
+    /// the network sees them).
+    pub fn fit_dir(dir: &Path) -> Result<Self> {
+        let split = SplitData::load(dir, TRAIN_SPLIT, None, None, None)?;
+        Ok(Self::fit(&split.points2d, &split.points3d))
+    }
+}
+
 /// `values` (`B × 29 × dim`, row-major) as `[B, 29, dim]`.
 pub fn points_tensor(values: Vec<f32>, dim: usize, device: &Device) -> Tensor<3> {
-    let b = values.len() / (NODES * dim);
-    Tensor::from_data(TensorData::new(values, [b, NODES, dim]), device)
+    let b = values.len() / (NUM_NODES * dim);
+    Tensor::from_data(TensorData::new(values, [b, NUM_NODES, dim]), device)
 }
 
 /// `[B, 3, S, S]` pixels as a tensor.

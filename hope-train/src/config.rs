@@ -1,5 +1,5 @@
 //! [`TrainingConfig`]: everything a run depends on, with the `official` and `paper` presets
-//! ([`Preset`], in `config/preset.rs`).
+//! ([`Preset`](crate::Preset), in `preset.rs`).
 
 use std::path::Path;
 
@@ -19,13 +19,6 @@ use crate::schedule::{Anneal, StepLr};
 use crate::stage::Stage;
 use crate::{Result, TrainError};
 
-mod preset;
-pub use preset::Preset;
-
-/// Name of the training split in a HOPE `.npy` folder.
-pub const TRAIN_SPLIT: &str = "train";
-/// Name of the validation split.
-pub const VAL_SPLIT: &str = "val";
 /// The image side HOPE-Net is trained at by the official code and the paper (`Resize((224, 224))`).
 pub const DEFAULT_IMAGE_SIZE: usize = 224;
 
@@ -373,6 +366,7 @@ fn diff_json(path: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::preset::Preset;
     use crate::stage::StageSelection;
 
     #[test]

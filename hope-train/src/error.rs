@@ -93,6 +93,15 @@ pub enum TrainError {
     },
 }
 
+impl From<hope_geom::io::WriteError> for TrainError {
+    fn from(e: hope_geom::io::WriteError) -> Self {
+        Self::Io {
+            path: e.path,
+            message: e.source.to_string(),
+        }
+    }
+}
+
 impl TrainError {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Self {

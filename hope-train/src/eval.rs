@@ -9,7 +9,9 @@ use hope_eval::report::{method_json, write_report, MethodResult, ReportInfo};
 use hope_eval::{align, evaluate, Alignment, JointOrder, Keypoints, PckRange};
 use hope_model::checkpoint::ModelConfig;
 
-use crate::batcher::{resolve_images, NODES};
+use hope_model::adjacency::NUM_NODES;
+
+use crate::batcher::resolve_images;
 use crate::device::DeviceKind;
 use crate::predict::Runner;
 use crate::rng::{Purpose, Stream};
@@ -58,7 +60,7 @@ pub const OVERLAY_FRAME: usize = 0;
 
 /// Per-node mean of `values` (`N × 29 × dim`).
 fn mean_pose(values: &[f64], dim: usize) -> Vec<f64> {
-    let per = NODES * dim;
+    let per = NUM_NODES * dim;
     let n = (values.len() / per).max(1) as f64;
     let mut mean = vec![0.0; per];
     for frame in values.chunks_exact(per) {
@@ -108,9 +110,9 @@ pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
             o.split
         )));
     }
-    if split.keypoints != NODES {
+    if split.keypoints != NUM_NODES {
         return Err(TrainError::Config(format!(
-            "{}: expected {NODES} keypoints per frame, got {}",
+            "{}: expected {NUM_NODES} keypoints per frame, got {}",
             o.data.display(),
             split.keypoints
         )));
@@ -119,7 +121,7 @@ pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
     let scale = o.mm_per_unit;
     let gt = Keypoints::new(
         split.points3d.iter().map(|x| x * scale).collect(),
-        [n, NODES, 3],
+        [n, NUM_NODES, 3],
     )?;
     let mut runner = Runner::load(&o.checkpoint, &o.model, o.batch, o.device)?;
     if let Some(size) = o.image_size {
@@ -139,7 +141,7 @@ pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
     if runner.is_hopenet() {
         let paths = resolve_images(&split.images, o.image_root.as_deref());
         let out = runner.images(&paths, |_| {})?;
-        let gt2d = Keypoints::new(split.points2d.clone(), [n, NODES, 2])?;
+        let gt2d = Keypoints::new(split.points2d.clone(), [n, NUM_NODES, 2])?;
         json["points2d_init_px"] = epe_parts(&out.points2d_init, &gt2d)?;
         json["points2d_px"] = epe_parts(&out.points2d, &gt2d)?;
         json["points2d_init_epe_px"] = json["points2d_init_px"]["all"].clone();
@@ -157,9 +159,9 @@ pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
     }
     if let Some(base) = &o.baseline {
         let b = HopeSplit::load(&o.data, base)?;
-        if b.is_empty() || b.keypoints != NODES {
+        if b.is_empty() || b.keypoints != NUM_NODES {
             return Err(TrainError::Config(format!(
-                "{}: the baseline split '{base}' has no frame of {NODES} keypoints",
+                "{}: the baseline split '{base}' has no frame of {NUM_NODES} keypoints",
                 o.data.display()
             )));
         }
@@ -169,7 +171,7 @@ pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
                 .flat_map(|_| m.iter().map(|&v| v as f32))
                 .collect::<Vec<f32>>()
         };
-        let gt2d = Keypoints::new(split.points2d.clone(), [n, NODES, 2])?;
+        let gt2d = Keypoints::new(split.points2d.clone(), [n, NUM_NODES, 2])?;
         json["baseline"] = serde_json::json!({
             "split": base,
             "points2d_px": epe_parts(&tile(&m2), &gt2d)?,
@@ -194,7 +196,7 @@ pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
     let mut first_aligned = None;
     for (method, values) in predictions {
         let values: Vec<f64> = values.iter().map(|&v| f64::from(v) * scale).collect();
-        let pred = Keypoints::new(values, [n, NODES, 3])?;
+        let pred = Keypoints::new(values, [n, NUM_NODES, 3])?;
         let aligned = align(&pred, &gt, o.align, JointOrder::Hope)?;
         let measures = evaluate(&aligned, &gt, None, &range)?;
         let pcp_curve = pcp(&aligned, &gt, None, &PcpConfig::new(range))?;
@@ -220,7 +222,7 @@ pub fn evaluate_checkpoint(o: &EvalOptions) -> Result<serde_json::Value> {
                 "data".into(),
                 format!("{} (split {})", o.data.display(), o.split),
             ),
-            ("frames × keypoints".into(), format!("{n} × {NODES}")),
+            ("frames × keypoints".into(), format!("{n} × {NUM_NODES}")),
             ("alignment".into(), o.align.name().into()),
             ("units".into(), "mm".into()),
             ("noise".into(), noise),
@@ -256,7 +258,7 @@ fn draw_overlay(
     use hope_geom::camera::rescale_pixel;
     let size = img.dimensions();
     let labels = o.label_size.unwrap_or(size);
-    let frame = OVERLAY_FRAME * NODES * 2;
+    let frame = OVERLAY_FRAME * NUM_NODES * 2;
     let points = |v: Vec<f64>| -> Vec<[f64; 2]> {
         v.chunks_exact(2)
             .map(|p| rescale_pixel([p[0], p[1]], labels, size))
@@ -264,9 +266,9 @@ fn draw_overlay(
     };
     let overlay = hope_eval::plots::Overlay2d {
         size,
-        gt: points(gt[frame..frame + NODES * 2].to_vec()),
+        gt: points(gt[frame..frame + NUM_NODES * 2].to_vec()),
         pred: points(
-            pred[frame..frame + NODES * 2]
+            pred[frame..frame + NUM_NODES * 2]
                 .iter()
                 .map(|&v| f64::from(v))
                 .collect(),

@@ -3,7 +3,8 @@
 //! HOPE-Net training (Doosti et al., CVPR 2020, Section 4) on Burn 0.22, and the application
 //! layer where hope-data's datasets meet hope-model's networks.
 //!
-//! - [`config`]: [`TrainingConfig`] with the `official` and `paper` presets, each value cited.
+//! - [`config`], [`preset`]: [`TrainingConfig`] and the `official` and `paper` presets, each
+//!   value cited.
 //! - [`stage`]: encoder, Graph U-Net, graph part, end to end.
 //! - [`loss`], [`schedule`]: the three-part MSE loss; PyTorch's StepLR stepped per epoch.
 //! - [`batcher`], [`pipeline`]: splits in memory; images decoded ahead and cached.
@@ -27,6 +28,7 @@ pub mod metrics;
 pub mod normalization;
 pub mod pipeline;
 pub mod predict;
+pub mod preset;
 pub mod rng;
 pub mod schedule;
 pub mod speed;
@@ -35,9 +37,10 @@ pub mod state;
 pub mod train;
 pub mod validate;
 
-pub use config::{ModelKind, Overrides, Preset, StageConfig, TrainingConfig};
+pub use config::{ModelKind, Overrides, StageConfig, TrainingConfig};
 pub use device::DeviceKind;
 pub use error::{Result, TrainError};
 pub use normalization::Normalization;
+pub use preset::Preset;
 pub use stage::{Stage, StageSelection};
 pub use train::{train, TrainOptions, TrainSummary};

@@ -110,7 +110,7 @@ pub fn csv(rows: &[MetricsRow]) -> String {
 /// `curves.svg`; returns the files written.
 pub fn write(run: &Path, rows: &[MetricsRow]) -> Result<Vec<PathBuf>> {
     let path = run.join("metrics.csv");
-    crate::state::write_atomic(&path, csv(rows).as_bytes())?;
+    hope_geom::io::write_atomic(&path, csv(rows).as_bytes())?;
     let mut files = vec![path];
     #[cfg(feature = "plots")]
     if !rows.is_empty() {

@@ -11,10 +11,6 @@
 
 use hope_model::burn::prelude::*;
 
-use crate::batcher::{SplitData, NODES};
-use crate::config::TRAIN_SPLIT;
-use crate::Result;
-
 /// The affine map from labels to what the network learns.
 #[derive(Config, Debug, PartialEq)]
 pub struct Normalization {
@@ -47,27 +43,18 @@ fn fit_axes<const D: usize>(values: &[f32]) -> ([f64; D], f64) {
 }
 
 impl Normalization {
-    /// The statistics of a split's labels.
-    pub fn fit(split: &SplitData) -> Self {
-        let (mean2d, scale2d) = fit_axes::<2>(&split.points2d);
-        let (mean3d, scale3d) = fit_axes::<3>(&split.points3d);
+    /// The statistics of a split's labels: its 2D points (`… × 2`, px) and 3D points
+    /// (`… × 3`, label units). [`Normalization::fit_dir`] fits a HOPE `.npy` folder's training
+    /// split.
+    pub fn fit(points2d: &[f32], points3d: &[f32]) -> Self {
+        let (mean2d, scale2d) = fit_axes::<2>(points2d);
+        let (mean3d, scale3d) = fit_axes::<3>(points3d);
         Normalization {
             mean2d,
             scale2d,
             mean3d,
             scale3d,
         }
-    }
-
-    /// The statistics of the training split of a HOPE `.npy` folder.
-    pub fn fit_dir(dir: &std::path::Path) -> Result<Self> {
-        Ok(Self::fit(&SplitData::load(
-            dir,
-            TRAIN_SPLIT,
-            None,
-            None,
-            None,
-        )?))
     }
 
     fn forward<const D: usize>(values: &mut [f32], mean: [f64; D], scale: f64) {
@@ -105,13 +92,6 @@ impl Normalization {
     pub fn denormalize3d(&self, values: &mut [f32]) {
         Self::inverse(values, self.mean3d, self.scale3d);
     }
-
-    /// A split's labels in network units.
-    pub fn apply(&self, split: &mut SplitData) {
-        self.normalize2d(&mut split.points2d);
-        self.normalize3d(&mut split.points3d);
-        debug_assert_eq!(split.points2d.len(), split.frames * NODES * 2);
-    }
 }
 
 #[cfg(test)]
@@ -126,27 +106,21 @@ mod tests {
         let points3d: Vec<f32> = (0..29 * 3 * 3)
             .map(|i| 300.0 + (i * 13 % 47) as f32)
             .collect();
-        let mut split = SplitData {
-            name: "train".into(),
-            frames: 3,
-            points2d: points2d.clone(),
-            points3d: points3d.clone(),
-            image_paths: Vec::new(),
-            images: None,
-        };
-        let n = Normalization::fit(&split);
-        n.apply(&mut split);
-        let refit = Normalization::fit(&split);
+        let (mut p2, mut p3) = (points2d.clone(), points3d.clone());
+        let n = Normalization::fit(&p2, &p3);
+        n.normalize2d(&mut p2);
+        n.normalize3d(&mut p3);
+        let refit = Normalization::fit(&p2, &p3);
         for m in refit.mean2d.iter().chain(&refit.mean3d) {
             assert!(m.abs() < 1e-5, "{m}");
         }
         assert!((refit.scale2d - 1.0).abs() < 1e-5 && (refit.scale3d - 1.0).abs() < 1e-5);
-        n.denormalize2d(&mut split.points2d);
-        n.denormalize3d(&mut split.points3d);
-        for (a, b) in split.points2d.iter().zip(&points2d) {
+        n.denormalize2d(&mut p2);
+        n.denormalize3d(&mut p3);
+        for (a, b) in p2.iter().zip(&points2d) {
             assert!((a - b).abs() < 1e-3);
         }
-        for (a, b) in split.points3d.iter().zip(&points3d) {
+        for (a, b) in p3.iter().zip(&points3d) {
             assert!((a - b).abs() < 1e-3);
         }
     }

@@ -71,7 +71,7 @@ impl FrameCache {
         let mut bytes = Vec::with_capacity(CACHE_MAGIC.len() + rgb.len());
         bytes.extend_from_slice(CACHE_MAGIC);
         bytes.extend_from_slice(&rgb);
-        crate::state::write_atomic(&entry, &bytes)?;
+        hope_geom::io::write_atomic(&entry, &bytes)?;
         Ok(rgb)
     }
 }

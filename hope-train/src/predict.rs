@@ -11,7 +11,9 @@ use hope_model::lifter::Lifter;
 
 use rayon::prelude::*;
 
-use crate::batcher::{points_tensor, resolve_images, values, NODES};
+use hope_model::adjacency::NUM_NODES;
+
+use crate::batcher::{points_tensor, resolve_images, values};
 use crate::config::DEFAULT_IMAGE_SIZE;
 use crate::device::DeviceKind;
 use crate::normalization::Normalization;
@@ -237,7 +239,7 @@ impl Runner {
 
     /// [`Runner::lift`] in the network's own units (normalised if the run normalised).
     fn lift_units(&self, points2d: &[f64]) -> Result<Vec<f32>> {
-        let frames = points2d.len() / (NODES * 2);
+        let frames = points2d.len() / (NUM_NODES * 2);
         let mut input: Vec<f32> = points2d.iter().map(|&v| v as f32).collect();
         if let Some(n) = &self.normalization {
             n.normalize2d(&mut input);
@@ -245,11 +247,11 @@ impl Runner {
         if let Some(engine) = self.lift_engine.as_ref().filter(|_| frames < LIFT_BATCH) {
             return Ok(engine.forward(&input));
         }
-        let mut out = Vec::with_capacity(frames * NODES * 3);
+        let mut out = Vec::with_capacity(frames * NUM_NODES * 3);
         let batch = self.batch.max(LIFT_BATCH);
         for start in (0..frames).step_by(batch) {
             let end = (start + batch).min(frames);
-            let x = input[start * NODES * 2..end * NODES * 2].to_vec();
+            let x = input[start * NUM_NODES * 2..end * NUM_NODES * 2].to_vec();
             let x = points_tensor(x, 2, &self.device);
             let y = match &self.model {
                 Model::HopeNet(m) => m.graphunet.forward(x),
@@ -269,7 +271,7 @@ pub fn image_paths(list: &Path, root: Option<&Path>) -> Result<Vec<PathBuf>> {
 /// Writes `values` (`frames × 29 × dim`) as float64 `.npy`, atomically.
 pub fn write_points(path: &Path, frames: usize, dim: usize, values: &[f32]) -> Result<()> {
     let v: Vec<f64> = values.iter().map(|&x| f64::from(x)).collect();
-    write_atomic(path, &f64_npy(&[frames, NODES, dim], &v))?;
+    write_atomic(path, &f64_npy(&[frames, NUM_NODES, dim], &v))?;
     Ok(())
 }
 
@@ -298,7 +300,7 @@ pub fn predict(
     let mut predictions = match input {
         PredictInput::Images(paths) => runner.images(paths, progress)?,
         PredictInput::Points2d(points) => Predictions {
-            frames: points.len() / (NODES * 2),
+            frames: points.len() / (NUM_NODES * 2),
             points3d: runner.lift(points)?,
             ..Default::default()
         },

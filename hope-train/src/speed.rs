@@ -29,13 +29,11 @@ use crate::{Result, TrainError};
 
 mod frames;
 
-pub use frames::{copied_jpegs, textured_jpegs};
+pub use frames::{copied_jpegs, textured_jpegs, PIPELINE_FRAMES};
 use frames::{generated_jpegs, given_jpegs};
 
 /// Side of the network input in every row (the paper's).
 pub const IMAGE_SIDE: usize = 224;
-/// Frames of the input-pipeline rows.
-pub const PIPELINE_FRAMES: usize = 16;
 // Issue #13's targets, as speed-ups over PyTorch eager.
 /// HOPE-Net-ResNet10's forward, batch 1 and 16.
 const TARGET_RESNET10_FORWARD: f64 = 1.5;

@@ -2,6 +2,11 @@
 
 use hope_model::burn::prelude::*;
 
+/// Name of the training split in a HOPE `.npy` folder.
+pub const TRAIN_SPLIT: &str = "train";
+/// Name of the validation split.
+pub const VAL_SPLIT: &str = "val";
+
 /// One stage of a run. A stage trains one part of the network on its own loss; the rest is
 /// frozen (evaluated without gradients, BatchNorm on its running statistics).
 #[derive(Config, Debug, Copy, PartialEq, Eq)]

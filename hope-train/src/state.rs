@@ -80,12 +80,6 @@ pub struct Checkpoint {
     pub progress: Progress,
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same folder and a rename (the
-/// workspace's one implementation, [`hope_data::npy::write_atomic`]).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    Ok(hope_data::npy::write_atomic(path, bytes)?)
-}
-
 fn pack_err(path: &Path) -> impl Fn(burn_pack::Error) -> TrainError + '_ {
     move |e| TrainError::Checkpoint {
         path: path.to_path_buf(),
@@ -147,7 +141,7 @@ pub fn save(
         )
         .into_bytes()
         .map_err(pack_err(path))?;
-    write_atomic(path, &bytes)
+    Ok(hope_geom::io::write_atomic(path, &bytes)?)
 }
 
 /// Reads a checkpoint written by [`save`], the model onto `device`.

@@ -19,13 +19,13 @@ use hope_model::burn::prelude::*;
 use hope_model::checkpoint::Model;
 
 use crate::batcher::{batches, images_tensor, points_tensor, SplitData};
-use crate::config::{StageConfig, TrainingConfig, TRAIN_SPLIT, VAL_SPLIT};
+use crate::config::{StageConfig, TrainingConfig};
 use crate::device::DeviceKind;
 use crate::loss::{mse, TermValues, Terms};
 use crate::metrics::MetricsRow;
 use crate::pipeline::{FrameCache, Prefetcher};
 use crate::rng::{permutation, Purpose, Stream};
-use crate::stage::Stage;
+use crate::stage::{Stage, TRAIN_SPLIT, VAL_SPLIT};
 use crate::state::{self, Progress, BEST, CONFIG_FILE, LAST};
 use crate::validate::{validate, Validation};
 use crate::{Result, TrainError};
@@ -158,7 +158,7 @@ impl<'a> Run<'a> {
             );
         }
         progress.threads = threads;
-        state::write_atomic(&out.join(CONFIG_FILE), config.to_json().as_bytes())?;
+        hope_geom::io::write_atomic(&out.join(CONFIG_FILE), config.to_json().as_bytes())?;
         if options.verbose {
             println!(
                 "config ({}):\n{}",
@@ -188,8 +188,8 @@ impl<'a> Run<'a> {
             eprintln!("note: the val split is empty: no validation, no best.bpk");
         }
         if let Some(n) = &config.normalization {
-            n.apply(&mut train);
-            n.apply(&mut val);
+            train.normalize(n);
+            val.normalize(n);
         }
         // Rows written after the checkpoint (by a run that was then killed) are dropped.
         crate::metrics::write(out, &progress.metrics)?;
@@ -541,7 +541,7 @@ pub fn non_finite_parameters(model: &Model) -> usize {
 /// Copies `last` to `checkpoint-<step>.bpk` and deletes all but the newest `keep` of those.
 fn keep_numbered(out: &Path, last: &Path, step: usize, keep: usize) -> Result<()> {
     let numbered = out.join(format!("checkpoint-{step:09}.bpk"));
-    state::write_atomic(
+    hope_geom::io::write_atomic(
         &numbered,
         &std::fs::read(last).map_err(TrainError::io(last))?,
     )?;

@@ -4,7 +4,9 @@ use hope_eval::Keypoints;
 use hope_model::burn::prelude::*;
 use hope_model::checkpoint::Model;
 
-use crate::batcher::{images_tensor, values, SplitData, NODES};
+use hope_model::adjacency::NUM_NODES;
+
+use crate::batcher::{images_tensor, values, SplitData};
 use crate::eval::mean_error;
 use crate::stage::Stage;
 use crate::Result;
@@ -29,8 +31,11 @@ pub struct Validation {
 /// Mean error of `pred` against `gt` (`N × 29 × dim`, the split's units) times `scale`
 /// (distances are homogeneous, so this is the error in the scaled units).
 fn epe(pred: Vec<f32>, gt: &[f32], dim: usize, scale: f64) -> Result<f64> {
-    let n = gt.len() / (NODES * dim);
-    let gt = Keypoints::new(gt.iter().map(|&v| f64::from(v)).collect(), [n, NODES, dim])?;
+    let n = gt.len() / (NUM_NODES * dim);
+    let gt = Keypoints::new(
+        gt.iter().map(|&v| f64::from(v)).collect(),
+        [n, NUM_NODES, dim],
+    )?;
     Ok(mean_error(&pred, &gt)? * scale)
 }
 

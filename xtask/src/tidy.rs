@@ -1,6 +1,9 @@
 //! Project checks that run as tests (`cargo test --workspace`), rust-analyzer style.
 
 #[cfg(test)]
+mod imports;
+
+#[cfg(test)]
 mod tests {
     use std::path::{Path, PathBuf};
 
@@ -355,5 +358,50 @@ mod tests {
         assert_eq!((f[0].0.as_str(), f[0].1, f[0].2), ("a", 2, 3));
         assert_eq!((f[1].0.as_str(), f[1].2), ("b", 5));
         assert!(f[1].3.contains(LONG_REASON));
+    }
+
+    /// The crates whose files are checked for circles.
+    const ALL_CRATES: [&str; 8] = [
+        "hope-geom",
+        "hope-pickle",
+        "hope-data",
+        "hope-eval",
+        "hope-model",
+        "hope-train",
+        "hope-py",
+        "xtask",
+    ];
+
+    /// No circle of files inside any crate: a file's imports (followed through re-exports to the
+    /// file that defines the item) never lead back to it.
+    #[test]
+    fn no_circle_of_files_inside_a_crate() {
+        let mut found = Vec::new();
+        for krate in ALL_CRATES {
+            let g = super::imports::graph(&root().join(krate).join("src"));
+            for cycle in super::imports::cycles(&g) {
+                let names: Vec<String> = cycle.iter().map(super::imports::show).collect();
+                found.push(format!("{krate}: {}", names.join(" ↔ ")));
+            }
+        }
+        assert!(found.is_empty(), "circles of files:\n{}", found.join("\n"));
+    }
+
+    /// Inside hope-train no file uses what one of its ancestors defines: a floor never reaches
+    /// back up to the floor that contains it.
+    #[test]
+    fn no_arrow_back_up_inside_the_model_and_training() {
+        let mut found = Vec::new();
+        for krate in ["hope-train"] {
+            let g = super::imports::graph(&root().join(krate).join("src"));
+            for (from, to) in super::imports::upward(&g) {
+                found.push(format!(
+                    "{krate}: {} → {}",
+                    super::imports::show(&from),
+                    super::imports::show(&to)
+                ));
+            }
+        }
+        assert!(found.is_empty(), "arrows back up:\n{}", found.join("\n"));
     }
 }

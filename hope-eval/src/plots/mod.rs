@@ -23,8 +23,9 @@ pub use self::heatmap::HeatMap;
 pub use self::overlay::{overlay_2d, Overlay2d};
 pub use self::series::{Series, SeriesPanel, SeriesPlot};
 pub use self::views3d::TwoViews3d;
+use hope_geom::io::write_atomic;
+
 use crate::error::{EvalError, Result};
-use crate::report::write_atomic;
 
 /// The font family every plot uses (registered from the embedded DejaVu Sans).
 pub const FONT: &str = "sans-serif";

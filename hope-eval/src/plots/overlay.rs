@@ -8,8 +8,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{init_font, text, Figure, FONT, PALETTE};
+use hope_geom::io::write_atomic;
+
 use crate::error::{EvalError, Result};
-use crate::report::write_atomic;
 
 /// Skeletons (21 or 29 HOPE-order keypoints, pixels) drawn in image coordinates.
 #[derive(Debug, Clone)]

@@ -10,6 +10,8 @@ use std::path::{Path, PathBuf};
 use hope_geom::skeleton::{HOPE_JOINT_NAMES, NUM_HAND_JOINTS};
 use serde_json::json;
 
+use hope_geom::io::write_atomic;
+
 use crate::breakdown::{breakdown, Breakdown};
 use crate::error::{EvalError, Result};
 use crate::pck::Measures;
@@ -105,19 +107,16 @@ pub fn write_report(
         .collect();
     let metrics = json!({ "info": info_json, "methods": methods.iter().map(method_json).collect::<Vec<_>>() });
     let text = serde_json::to_string_pretty(&metrics).expect("JSON values serialise");
-    written.push(write_atomic(&dir.join("metrics.json"), text.as_bytes())?);
-    written.push(write_atomic(
-        &dir.join("per_joint.csv"),
-        per_joint_csv(methods).as_bytes(),
-    )?);
-    written.push(write_atomic(
-        &dir.join("curves.csv"),
-        curves_csv(methods).as_bytes(),
-    )?);
-    written.push(write_atomic(
-        &dir.join("report.md"),
-        markdown(info, methods).as_bytes(),
-    )?);
+    for (name, bytes) in [
+        ("metrics.json", text),
+        ("per_joint.csv", per_joint_csv(methods)),
+        ("curves.csv", curves_csv(methods)),
+        ("report.md", markdown(info, methods)),
+    ] {
+        let path = dir.join(name);
+        write_atomic(&path, bytes.as_bytes())?;
+        written.push(path);
+    }
     Ok(written)
 }
 
@@ -218,27 +217,6 @@ fn markdown(info: &ReportInfo, methods: &[MethodResult]) -> String {
     }
     s += "\nFiles: `metrics.json`, `per_joint.csv`, `curves.csv`; plots as PNG and SVG where drawn.\n";
     s
-}
-
-/// Writes `bytes` to a temporary file beside `path`, then renames it into place.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
-    let out = |e: std::io::Error| EvalError::Output {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    };
-    let parent = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(out)?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(out)?;
-    std::fs::rename(&tmp, path).map_err(out)?;
-    Ok(path.to_path_buf())
 }
 
 #[cfg(test)]

@@ -13,6 +13,7 @@
 
 mod aabb;
 mod frames;
+mod hull_order;
 mod min_volume;
 mod pca;
 #[cfg(feature = "qhull")]

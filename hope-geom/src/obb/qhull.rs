@@ -17,7 +17,7 @@
 use nalgebra::{Point3, Vector2, Vector3};
 use qhull::Qh;
 
-use super::trimesh::{Edges2d, QhullOrder};
+use super::hull_order::{Edges2d, QhullOrder};
 use crate::error::{GeomError, Result};
 
 /// trimesh's `util.TOL_ZERO` (100 × f64 resolution): faces with a shorter cross product are

@@ -1,7 +1,7 @@
 //! From the arena to the result: nodes to [`Value`]s, moved out where they are referenced once,
 //! within the expansion budget.
 
-use super::globals::Callable;
+use super::callable::Callable;
 use super::nodes::Node;
 use super::{Fail, Id, Vm, MAX_DEPTH};
 use crate::dict::DictBuilder;

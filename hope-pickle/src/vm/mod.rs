@@ -7,6 +7,7 @@
 //! from the file is checked against the bytes that remain before anything is allocated, and the
 //! bytes the VM makes are bounded by a multiple of the file's size.
 
+mod callable;
 mod convert;
 mod dispatch;
 mod globals;

@@ -1,6 +1,6 @@
 //! The arena's nodes: what the VM's stack and memo hold, by index, owning nothing.
 
-use super::globals::Callable;
+use super::callable::Callable;
 use super::Id;
 use crate::value::Dtype;
 

@@ -3,8 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
-use super::PIPELINE_FRAMES;
 use crate::{Result, TrainError};
+
+/// Frames of the input-pipeline rows.
+pub const PIPELINE_FRAMES: usize = 16;
 
 /// FPHA's colour frames, the pipeline rows' input.
 const FRAME_SIZE: (u32, u32) = (1920, 1080);

@@ -7,7 +7,7 @@
 use hope_model::checkpoint::ModelConfig;
 use hope_model::resnet::ResNetDepth;
 
-use super::{AdamSettings, LossWeights, StageConfig, TrainingConfig};
+use crate::config::{AdamSettings, LossWeights, StageConfig, TrainingConfig};
 use crate::schedule::StepLr;
 use crate::stage::{Stage, StageSelection};
 use crate::Result;
