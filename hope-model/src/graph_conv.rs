@@ -4,6 +4,8 @@ use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
+use crate::layers::{values, DenseLayer, GraphLayer};
+
 /// Added to the degree before the inverse square root, as in the official code.
 pub const DEGREE_EPSILON: f64 = 1e-5;
 
@@ -71,6 +73,20 @@ pub struct GraphConv {
     /// Whether ReLU follows.
     #[module(skip)]
     pub activation: bool,
+}
+
+impl GraphConv {
+    /// The convolution as a [`GraphLayer::GraphConv`] over `normalized` (`[N, N]`, the
+    /// [`normalize_adjacency`] of the level's parameter).
+    pub fn layer(&self, normalized: Tensor<2>) -> GraphLayer {
+        let nodes = normalized.dims()[0];
+        GraphLayer::GraphConv {
+            laplacian: values(normalized),
+            nodes,
+            fc: DenseLayer::from_linear(&self.fc),
+            relu: self.activation,
+        }
+    }
 }
 
 impl GraphConv {

@@ -5,6 +5,7 @@ use burn::prelude::*;
 
 use crate::adjacency::{AdjacencyInit, NUM_NODES};
 use crate::graph_conv::{normalize_adjacency, GraphConv, GraphConvConfig};
+use crate::layers::GraphLayer;
 
 /// Features per node after the first and second convolution.
 pub const GRAPHNET_HIDDEN: [usize; 2] = [128, 16];
@@ -62,6 +63,15 @@ impl GraphNet {
         let h = self.gconv1.forward_normalized(x, l.clone());
         let h = self.gconv2.forward_normalized(h, l.clone());
         self.gconv3.forward_normalized(h, l)
+    }
+
+    /// The network as a layer list ([`crate::layers`]): its three graph convolutions over the
+    /// one normalised adjacency.
+    pub fn layers(&self) -> Vec<GraphLayer> {
+        let l = normalize_adjacency(self.a_hat.val());
+        [&self.gconv1, &self.gconv2, &self.gconv3]
+            .map(|c| c.layer(l.clone()))
+            .to_vec()
     }
 
     /// [`forward`](Self::forward) on inputs whose nodes end with the same `shared` features

@@ -10,7 +10,9 @@ use crate::gpool::{GPool, GPoolConfig};
 use crate::graph_conv::{
     normalize_adjacency, normalize_adjacency_batch, GraphConv, GraphConvConfig,
 };
+use crate::layers::{DenseLayer, GraphLayer};
 use crate::node_pool::{NodeLinear, NodeLinearConfig, Pooling};
+use crate::ModelError;
 
 /// Nodes at each level: 29 = 21 hand + 8 object, then 15, 7, 4, 2, 1.
 pub const LEVEL_NODES: [usize; 6] = [NUM_NODES, 15, 7, 4, 2, 1];
@@ -265,6 +267,60 @@ impl GraphUNet {
             &self.gconv7,
             &self.gconv6,
         ]
+    }
+
+    /// The network as a layer list ([`crate::layers`]) in [`GraphUNet::forward`]'s order: per
+    /// encoder level its graph convolution, [`GraphLayer::Save`] and pooling; the bottleneck's two
+    /// dense layers; per decoder level the unpooling, [`GraphLayer::ConcatSaved`] and its graph
+    /// convolution. gPool (a learned top-k selection) has no such list and is refused.
+    pub fn layers(&self) -> Result<Vec<GraphLayer>, ModelError> {
+        if !self.gpools.is_empty() {
+            return Err(ModelError::Config(
+                "the plain-Rust engine has no gPool; use GraphUNet::forward".into(),
+            ));
+        }
+        let node_map = |p: &Option<NodeLinear>| {
+            p.as_ref()
+                .map(|p| GraphLayer::NodeMap(DenseLayer::from_linear(&p.fc)))
+                .ok_or_else(|| ModelError::Config("a pooling layer is missing".into()))
+        };
+        let laplacians: Vec<Tensor<2>> = self.adjacency()[..5]
+            .iter()
+            .map(|a| normalize_adjacency(a.clone()))
+            .collect();
+        let pools = [
+            &self.pool1,
+            &self.pool2,
+            &self.pool3,
+            &self.pool4,
+            &self.pool5,
+        ];
+        let mut layers = Vec::new();
+        for (level, conv) in self.encoder().into_iter().enumerate() {
+            layers.push(conv.layer(laplacians[level].clone()));
+            layers.push(GraphLayer::Save);
+            layers.push(node_map(pools[level])?);
+        }
+        for fc in [&self.fc1, &self.fc2] {
+            layers.push(GraphLayer::Dense {
+                fc: DenseLayer::from_linear(fc),
+                relu: true,
+            });
+        }
+        let unpools = [
+            &self.unpool10,
+            &self.unpool9,
+            &self.unpool8,
+            &self.unpool7,
+            &self.unpool6,
+        ];
+        let decoder = self.decoder();
+        for level in (0..5).rev() {
+            layers.push(node_map(unpools[level])?);
+            layers.push(GraphLayer::ConcatSaved);
+            layers.push(decoder[level].layer(laplacians[level].clone()));
+        }
+        Ok(layers)
     }
 
     /// The learned adjacency matrices, level 0 first (one under gPool, six otherwise), e.g. for

@@ -8,21 +8,20 @@
 //!   gPool for the ablation.
 //! - [`graph_unet`], [`graph_net`], [`mlp`], [`lifter`]: the 2D → 3D networks of Tables 1–3.
 //! - [`resnet`], [`hopenet`]: the image encoders and the full cascade.
-//! - [`conv_train`], [`batch_norm_train`], [`max_pool_train`]: the encoder's training operations
-//!   with their own backward on flex; [`fused_adam`]: Burn's Adam in one pass per parameter.
+//! - [`ops`]: the encoder's convolutions, training-mode BatchNorm and max pool, on hope-kernels
+//!   (with their own backward) on flex and on Burn's ops elsewhere: the one place that chooses,
+//!   through Burn's backend extension ([`ops::HopeOps`]).
 //! - [`checkpoint`]: official PyTorch state_dicts in, Burnpack (+ config) out and in.
-//! - [`memory`]: keep the allocator's freed memory for the next training step.
+//! - [`inference`]: the plain-Rust engine (BatchNorm folded), built from the networks' layer
+//!   descriptions.
 //! - [`generator`]: the lock around Burn's process-wide random generator.
 //!
 //! Every network is built from a `…Config` (JSON-serialisable) with `init(&device)`; the default
 //! device is Burn's pure-Rust `flex` CPU backend.
 
 pub mod adjacency;
-pub mod batch_norm_train;
 pub mod checkpoint;
-pub mod conv_train;
 pub mod error;
-pub mod fused_adam;
 pub mod generator;
 pub mod gpool;
 pub mod graph_conv;
@@ -30,11 +29,11 @@ pub mod graph_net;
 pub mod graph_unet;
 pub mod hopenet;
 pub mod inference;
+pub mod layers;
 pub mod lifter;
-pub mod max_pool_train;
-pub mod memory;
 pub mod mlp;
 pub mod node_pool;
+pub mod ops;
 pub mod resnet;
 
 pub use burn;

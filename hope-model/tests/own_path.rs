@@ -1,4 +1,4 @@
-//! The flex training paths of `hope_model` (`conv_train`'s convolution with several images per
+//! The flex training paths of `hope_model` (`ops`' convolution with several images per
 //! GEMM, the fused BatchNorm, BatchNorm + residual + ReLU, and the stem's max pool) against
 //! Burn's own operations over whole networks: HOPE-Net-ResNet10's every parameter gradient of the
 //! three-part loss equal to 1e-4 relative, and HOPE-Net-ResNet50's (bottleneck) training-mode
@@ -11,8 +11,8 @@ use burn::module::{ModuleVisitor, Param};
 use burn::nn::loss::{MseLoss, Reduction};
 use burn::prelude::*;
 use burn::tensor::{Distribution, Gradients};
-use hope_model::conv_train::set_own_path;
 use hope_model::hopenet::{HopeNet, HopeNetConfig};
+use hope_model::ops::set_own_kernels as set_own_path;
 use hope_model::resnet::ResNetDepth;
 
 /// Held by each test for as long as it flips [`set_own_path`].

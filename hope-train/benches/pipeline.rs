@@ -14,7 +14,7 @@ const FRAMES: usize = hope_train::speed::PIPELINE_FRAMES;
 
 fn bench(c: &mut Criterion) {
     // Before any thread starts, as `cargo xtask` runs: freed buffers stay in the heap.
-    hope_model::memory::reuse_freed_memory();
+    hope_train::memory::reuse_freed_memory();
     let dir = std::env::temp_dir().join(format!("hope-train-bench-{}", std::process::id()));
     let paths = hope_train::speed::textured_jpegs(&dir.join("frames"), FRAMES).unwrap();
     let rows: Vec<usize> = (0..FRAMES).collect();

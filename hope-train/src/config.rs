@@ -7,13 +7,13 @@ use hope_model::burn::optim::decay::WeightDecayConfig;
 use hope_model::burn::optim::{AdamConfig, ModuleOptimizer};
 use hope_model::burn::prelude::*;
 use hope_model::checkpoint::ModelConfig;
-use hope_model::fused_adam::FusedAdam;
 use hope_model::graph_unet::GraphUNetConfig;
 use hope_model::hopenet::HopeNetConfig;
 use hope_model::lifter::LifterConfig;
 use hope_model::mlp::FullyConnectedConfig;
 use hope_model::resnet::ResNetDepth;
 
+use crate::fused_adam::FusedAdam;
 use crate::normalization::Normalization;
 use crate::schedule::{Anneal, StepLr};
 use crate::stage::Stage;

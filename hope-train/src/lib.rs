@@ -14,6 +14,8 @@
 //! - [`ablate`]: the paper's Tables 1–3 on any `.npy` folder.
 //! - [`predict`], [`eval`]: running a checkpoint over images or keypoints, and reports with the
 //!   noise-robustness experiment.
+//! - [`step`], [`fused_adam`]: the one optimizer step every stage takes, and Burn's Adam in one
+//!   pass per parameter; [`memory`]: the allocator setting a training process starts with.
 //! - [`speed`]: the image path's speed beside PyTorch's, in one run (`cargo xtask bench model`).
 
 pub mod ablate;
@@ -22,8 +24,10 @@ pub mod config;
 pub mod device;
 pub mod error;
 pub mod eval;
+pub mod fused_adam;
 pub mod interrupt;
 pub mod loss;
+pub mod memory;
 pub mod metrics;
 pub mod normalization;
 pub mod pipeline;
@@ -34,6 +38,7 @@ pub mod schedule;
 pub mod speed;
 pub mod stage;
 pub mod state;
+pub mod step;
 pub mod train;
 pub mod validate;
 

@@ -14,17 +14,14 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use hope_model::adjacency::NUM_NODES;
-use hope_model::burn::optim::{GradientsParams, ModuleOptimizer};
 use hope_model::burn::prelude::*;
 use hope_model::burn::tensor::Distribution;
 use hope_model::hopenet::{HopeNet, HopeNetConfig};
 use hope_model::inference::HopeNetInference;
 use hope_model::resnet::ResNetDepth;
 
-use crate::config::{AdamSettings, LossWeights};
-use crate::loss::Terms;
 use crate::pipeline::ImageSource;
+use crate::step::EndToEndStep;
 use crate::{Result, TrainError};
 
 mod frames;
@@ -295,11 +292,15 @@ fn model_rows(reps: usize, progress: &mut impl FnMut(&str)) -> Vec<SpeedRow> {
         });
     }
     progress("hopenet_resnet10 training step, batch 8");
-    let mut step = TrainStep::new(8);
-    let ours = median_ms(reps, || step.run());
-    hope_model::conv_train::set_own_path(false);
-    let burn = median_ms(reps.min(5), || step.run());
-    hope_model::conv_train::set_own_path(true);
+    let mut step = EndToEndStep::new(ResNetDepth::ResNet10, 8, IMAGE_SIDE);
+    let ours = median_ms(reps, || {
+        step.run();
+    });
+    hope_model::ops::set_own_kernels(false);
+    let burn = median_ms(reps.min(5), || {
+        step.run();
+    });
+    hope_model::ops::set_own_kernels(true);
     rows.push(SpeedRow {
         id: "hopenet_resnet10/train_step_b8".into(),
         pytorch_id: "hopenet_resnet10/train_step_b8".into(),
@@ -314,42 +315,6 @@ fn model_rows(reps: usize, progress: &mut impl FnMut(&str)) -> Vec<SpeedRow> {
         target: TARGET_TRAIN_STEP,
     });
     rows
-}
-
-/// One step of the end-to-end stage on random images and labels, as `hope_train::train` runs
-/// it: forward, the three MSE terms (weight 1 each), backward, Adam.
-struct TrainStep {
-    net: Option<HopeNet>,
-    optimizer: ModuleOptimizer,
-    images: Tensor<4>,
-    y2: Tensor<3>,
-    y3: Tensor<3>,
-}
-
-impl TrainStep {
-    fn new(batch: usize) -> Self {
-        let device = Device::flex().autodiff();
-        device.seed(3);
-        let points = NUM_NODES;
-        Self {
-            net: Some(HopeNetConfig::with_depth(ResNetDepth::ResNet10).init(&device)),
-            optimizer: AdamSettings::new(1e-3).init(),
-            images: images(batch, &device),
-            y2: Tensor::random([batch, points, 2], Distribution::Default, &device),
-            y3: Tensor::random([batch, points, 3], Distribution::Default, &device),
-        }
-    }
-
-    fn run(&mut self) {
-        let net = self.net.take().expect("held between steps");
-        let out = net.forward(self.images.clone());
-        let terms = Terms::end_to_end(out, self.y2.clone(), self.y3.clone());
-        let (loss, _) = terms.weighted(&LossWeights::new(1.0, 1.0, 1.0));
-        let grads = GradientsParams::from_grads(loss.backward(), &net);
-        let net = self.optimizer.step(1e-3, net, grads);
-        std::hint::black_box(net.graphunet.a_0.val().into_data());
-        self.net = Some(net);
-    }
 }
 
 /// The input pipeline on all threads and on one.

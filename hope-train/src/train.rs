@@ -14,7 +14,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use hope_model::burn::module::{ModuleVisitor, Param};
-use hope_model::burn::optim::{GradientsParams, ModuleOptimizer};
+use hope_model::burn::optim::ModuleOptimizer;
 use hope_model::burn::prelude::*;
 use hope_model::checkpoint::Model;
 
@@ -27,6 +27,7 @@ use crate::pipeline::{FrameCache, Prefetcher};
 use crate::rng::{permutation, Purpose, Stream};
 use crate::stage::{Stage, TRAIN_SPLIT, VAL_SPLIT};
 use crate::state::{self, Progress, BEST, CONFIG_FILE, LAST};
+use crate::step::{descend, end_to_end_terms};
 use crate::validate::{validate, Validation};
 use crate::{Result, TrainError};
 
@@ -81,7 +82,7 @@ pub struct TrainSummary {
 
 /// Runs (or, with [`TrainOptions::resume`], continues) a training run.
 ///
-/// On CPU, call [`hope_model::memory::reuse_freed_memory`] at the start of `main` first (as
+/// On CPU, call [`crate::memory::reuse_freed_memory`] at the start of `main` first (as
 /// `cargo xtask` does): with glibc's defaults every step faults its freed buffers back in.
 pub fn train(config: &TrainingConfig, options: &TrainOptions) -> Result<TrainSummary> {
     match options.threads {
@@ -366,9 +367,7 @@ impl<'a> Run<'a> {
                     ..Default::default()
                 }
             }
-            (Model::HopeNet(m), Stage::EndToEnd) => {
-                Terms::end_to_end(m.forward(images()), gt2d(), gt3d())
-            }
+            (Model::HopeNet(m), Stage::EndToEnd) => end_to_end_terms(m, images(), gt2d(), gt3d()),
         };
         let (loss, values) = terms.weighted(&sc.loss);
         if let Some((term, value)) = values.non_finite() {
@@ -383,11 +382,8 @@ impl<'a> Run<'a> {
                 kept: last.is_file().then_some(last),
             });
         }
-        // Parts of the network outside the graph (the frozen ones) get no gradient, so the
-        // optimizer leaves them as they are.
-        let grads = GradientsParams::from_grads(loss.backward(), self.model());
         let model = self.model.take().expect("held between steps");
-        self.model = Some(opt.step(lr, model, grads));
+        self.model = Some(descend(model, loss, opt, lr));
         Ok(values)
     }
 

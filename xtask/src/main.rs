@@ -23,7 +23,7 @@ use cli::{BenchTarget, Cli, Dataset, FphaOnly, FuzzTarget, Task};
 
 fn main() -> anyhow::Result<()> {
     // Before any thread starts: freed training buffers stay in the heap for the next step.
-    hope_model::memory::reuse_freed_memory();
+    hope_train::memory::reuse_freed_memory();
     match Cli::parse().task {
         Task::Demo { quick, out } => demo::run(quick, &out),
         Task::Synth(Dataset::Fpha(a)) => fpha::run_synth(&a),

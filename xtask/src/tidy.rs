@@ -8,11 +8,12 @@ mod tests {
     use std::path::{Path, PathBuf};
 
     /// The library crates of the workspace.
-    const LIBRARY_CRATES: [&str; 6] = [
+    const LIBRARY_CRATES: [&str; 7] = [
         "hope-geom",
         "hope-pickle",
         "hope-data",
         "hope-eval",
+        "hope-kernels",
         "hope-model",
         "hope-train",
     ];
@@ -74,14 +75,26 @@ mod tests {
                 "{krate} must not depend on Burn or hope-model: {deps:?}"
             );
         }
-        // hope-model stands alone but for the safe pickle reader it shares with hope-data.
+        // hope-model stands alone but for the safe pickle reader it shares with hope-data and
+        // its kernels.
         let model = dependencies(&read("hope-model/Cargo.toml"));
         assert!(
             !model
                 .iter()
-                .any(|d| d.starts_with("hope-") && d != "hope-pickle"),
+                .any(|d| d.starts_with("hope-") && d != "hope-pickle" && d != "hope-kernels"),
             "hope-model stands alone: {model:?}"
         );
+    }
+
+    /// The kernels are plain slices and threads: no Burn, no other hope crate.
+    #[test]
+    fn hope_kernels_has_no_burn() {
+        for dep in dependencies(&read("hope-kernels/Cargo.toml")) {
+            assert!(
+                ["rayon", "gemm", "libc"].contains(&dep.as_str()),
+                "hope-kernels must not depend on {dep}"
+            );
+        }
     }
 
     /// hope-model keeps its own copy of the skeleton (it does not depend on hope-geom).
@@ -361,11 +374,12 @@ mod tests {
     }
 
     /// The crates whose files are checked for circles.
-    const ALL_CRATES: [&str; 8] = [
+    const ALL_CRATES: [&str; 9] = [
         "hope-geom",
         "hope-pickle",
         "hope-data",
         "hope-eval",
+        "hope-kernels",
         "hope-model",
         "hope-train",
         "hope-py",
@@ -387,12 +401,12 @@ mod tests {
         assert!(found.is_empty(), "circles of files:\n{}", found.join("\n"));
     }
 
-    /// Inside hope-train no file uses what one of its ancestors defines: a floor never reaches
-    /// back up to the floor that contains it.
+    /// Inside hope-model and hope-train no file uses what one of its ancestors defines: a floor
+    /// never reaches back up to the floor that contains it.
     #[test]
     fn no_arrow_back_up_inside_the_model_and_training() {
         let mut found = Vec::new();
-        for krate in ["hope-train"] {
+        for krate in ["hope-model", "hope-train"] {
             let g = super::imports::graph(&root().join(krate).join("src"));
             for (from, to) in super::imports::upward(&g) {
                 found.push(format!(

@@ -10,7 +10,7 @@ use burn::store::burn_pack::{Header, Reader, HEADER_SIZE};
 use burn::store::ModuleSnapshot;
 
 use super::fit::{self, Expected, Found};
-use super::{check_applied, Model, ModelConfig, CONFIG_METADATA_KEY, LOAD_MARGIN_BYTES};
+use super::model::{check_applied, Model, ModelConfig, CONFIG_METADATA_KEY, LOAD_MARGIN_BYTES};
 use crate::ModelError;
 
 /// Opens a Burnpack file after checking its header against the file: `None` when `path` is not

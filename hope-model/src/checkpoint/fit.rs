@@ -6,7 +6,7 @@ use std::path::Path;
 use burn::store::{ModuleAdapter, ModuleSnapshot};
 use burn::tensor::DType;
 
-use super::ignorable;
+use super::model::ignorable;
 use crate::ModelError;
 
 /// A tensor of a checkpoint as its metadata declares it (after the key renames).

@@ -18,7 +18,7 @@ use hope_pickle::torch::{TensorRecord, TorchFile};
 use regex::Regex;
 
 use super::fit::{self, Expected, Found};
-use super::{check_applied, LoadReport, LOAD_MARGIN_BYTES, PYTORCH_KEY_REMAPS};
+use super::model::{check_applied, LoadReport, LOAD_MARGIN_BYTES, PYTORCH_KEY_REMAPS};
 use crate::ModelError;
 
 fn remaps() -> &'static [(Regex, &'static str)] {

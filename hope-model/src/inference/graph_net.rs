@@ -1,36 +1,29 @@
 //! GraphNet (three adaptive graph convolutions over one adjacency) as loops.
 
-use super::dense::{propagate, values, GraphConvOp};
-use crate::graph_conv::normalize_adjacency;
+use hope_kernels::dense::propagate;
+
+use super::graph::{GraphEngine, Step};
 use crate::graph_net::GraphNet;
+use crate::ModelError;
 
 /// [`GraphNet::forward`] for inference, on one sample at a time.
 #[derive(Debug, Clone)]
 pub struct GraphNetInference {
-    laplacian: Vec<f32>,
-    nodes: usize,
-    convs: [GraphConvOp; 3],
+    engine: GraphEngine,
 }
 
 impl GraphNetInference {
-    /// Copies `net`'s weights and its normalised adjacency.
-    pub fn new(net: &GraphNet) -> Self {
-        let a = net.a_hat.val();
-        let nodes = a.dims()[0];
-        Self {
-            laplacian: values(normalize_adjacency(a)),
-            nodes,
-            convs: [&net.gconv1, &net.gconv2, &net.gconv3].map(GraphConvOp::new),
-        }
+    /// Copies `net`'s weights and its normalised adjacency ([`GraphNet::layers`]).
+    pub fn new(net: &GraphNet) -> Result<Self, ModelError> {
+        Ok(Self {
+            engine: GraphEngine::new(&net.layers())?,
+        })
     }
 
     /// # Shapes
     /// - `x`: `[nodes, in_features]` row-major → `[nodes, out_features]`
     pub fn forward_one(&self, x: &[f32]) -> Vec<f32> {
-        let n = self.nodes;
-        let h = self.convs[0].apply(&self.laplacian, n, x);
-        let h = self.convs[1].apply(&self.laplacian, n, &h);
-        self.convs[2].apply(&self.laplacian, n, &h)
+        self.engine.forward_one(x)
     }
 
     /// [`forward_one`](Self::forward_one) when every node's input ends with the same `shared`
@@ -41,11 +34,18 @@ impl GraphNetInference {
     /// # Shapes
     /// - `own`: `[nodes, p]`, `shared`: `[in_features − p]` → `[nodes, out_features]`
     pub fn forward_shared(&self, own: &[f32], shared: &[f32]) -> Vec<f32> {
-        let n = self.nodes;
-        let first = &self.convs[0];
+        let Step::Conv {
+            laplacian: l,
+            nodes: n,
+            layer: first,
+        } = &self.engine.steps[0]
+        else {
+            unreachable!("GraphEngine::new checks the first layer")
+        };
+        let n = *n;
         let (fc, p) = (&first.fc, own.len() / n);
         assert_eq!(p + shared.len(), fc.input, "input width");
-        let (l, out) = (&self.laplacian, fc.output);
+        let out = fc.output;
         let lp = propagate(l, n, own);
         let mut g = vec![0.0f32; out];
         for (j, &v) in shared.iter().enumerate() {
@@ -61,8 +61,7 @@ impl GraphNetInference {
                 *y = if first.relu { v.max(0.0) } else { v };
             }
         }
-        let h = self.convs[1].apply(l, n, &h);
-        self.convs[2].apply(l, n, &h)
+        self.engine.forward_from(1, h, n)
     }
 }
 
@@ -70,6 +69,7 @@ impl GraphNetInference {
 mod tests {
     use super::*;
     use crate::graph_net::GraphNetConfig;
+    use crate::layers::values;
     use burn::prelude::*;
     use burn::tensor::Distribution;
 
@@ -81,7 +81,7 @@ mod tests {
         net.a_hat = net
             .a_hat
             .map(|a| a + Tensor::random([29, 29], Distribution::Default, &dev));
-        let engine = GraphNetInference::new(&net);
+        let engine = GraphNetInference::new(&net).unwrap();
         let own = values(Tensor::<2>::random(
             [29, 2],
             Distribution::Normal(0.0, 50.0),

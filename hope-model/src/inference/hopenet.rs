@@ -36,7 +36,7 @@ impl HopeNetInference {
     pub fn new(net: &HopeNet) -> Result<Self, ModelError> {
         Ok(Self {
             resnet: ResNetInference::new(&net.resnet)?,
-            graphnet: GraphNetInference::new(&net.graphnet),
+            graphnet: GraphNetInference::new(&net.graphnet)?,
             graphunet: GraphUNetInference::new(&net.graphunet)?,
         })
     }
@@ -69,6 +69,6 @@ impl HopeNetInference {
     /// - `images`: `[B, 3, H, W]` → [`HopeNetPrediction`]
     pub fn forward_tensor(&self, images: Tensor<4>) -> HopeNetPrediction {
         let [_, _, h, w] = images.dims();
-        self.forward(&super::dense::values(images), h, w)
+        self.forward(&crate::layers::values(images), h, w)
     }
 }

@@ -1,20 +1,19 @@
-//! Plain-Rust inference engines: the same functions as the Burn modules (to float rounding; see
-//! the tests), with the weights copied once into flat `f32` arrays. They cannot be trained.
+//! The plain-Rust inference engine: the networks' layer lists ([`crate::layers`], BatchNorm
+//! folded) run on hope-kernels, computing the same functions as the Burn modules (to float
+//! rounding; see the tests). It cannot be trained.
 //!
-//! - [`GraphUNetInference`]: the Graph U-Net as loops, samples in parallel (a tensor framework
-//!   spends far more time dispatching its ~200 small operations than computing them).
-//! - [`HopeNetInference`]: HOPE-Net with the ResNet's BatchNorms folded into its convolutions,
-//!   3×3 stride-1 convolutions by Winograd's F(2×2, 3×3), the others im2col + one matrix
-//!   product (`gemm`), then GraphNet and the Graph U-Net as loops.
+//! - [`GraphUNetInference`], [`GraphNetInference`]: the graph networks as loops, samples in
+//!   parallel (a tensor framework spends far more time dispatching their ~200 small operations
+//!   than computing them).
+//! - [`ResNetInference`], [`HopeNetInference`]: HOPE-Net with the ResNet's BatchNorms folded
+//!   into its convolutions (3×3 stride-1 ones by Winograd's F(2×2, 3×3), the others im2col +
+//!   GEMM), then GraphNet and the Graph U-Net, images side by side.
 
-pub(crate) mod conv2d;
-mod dense;
+mod graph;
 mod graph_net;
 mod graph_unet;
 mod hopenet;
-pub(crate) mod kernels;
 mod resnet;
-pub(crate) mod winograd;
 
 pub use graph_net::GraphNetInference;
 pub use graph_unet::GraphUNetInference;

@@ -1,69 +1,64 @@
-//! The ResNet encoder (with its HOPE head) as im2col + GEMM convolutions on BatchNorm-folded
-//! weights.
+//! The ResNet encoder (with its HOPE head) as hope-kernels' folded convolutions, run from the
+//! network's layer list ([`ResNet::layers`]).
 
 use std::sync::Mutex;
 
-use super::conv2d::{ConvLayer, MaxPool};
-use super::dense::Dense;
-use super::kernels::{Image, Workspace};
-use crate::resnet::{Block, ResNet};
+use hope_kernels::dense::Dense;
+use hope_kernels::folded::ConvLayer;
+use hope_kernels::image::Image;
+use hope_kernels::pool::{MaxPool, PoolWindow};
+use hope_kernels::scratch::Workspace;
+
+use crate::layers::{Conv2dLayer, EncoderLayer};
+use crate::resnet::ResNet;
 use crate::ModelError;
 
-/// A residual block: the convolutions in order, and the projection of the identity.
+/// A step with its weights in hope-kernels' types.
 #[derive(Debug, Clone)]
-struct BlockOps {
-    /// BasicBlock: two convolutions; Bottleneck: three. ReLU after each but the last, which
-    /// adds the identity first.
-    convs: Vec<ConvLayer>,
-    downsample: Option<ConvLayer>,
+enum Op {
+    Conv {
+        conv: ConvLayer,
+        relu: bool,
+    },
+    Pool(MaxPool),
+    Residual {
+        body: Vec<ConvLayer>,
+        shortcut: Option<ConvLayer>,
+    },
 }
 
-impl BlockOps {
-    fn new(block: &Block) -> Result<Self, ModelError> {
-        let (convs, downsample) = match block {
-            Block::Basic(b) => (vec![&b.conv1, &b.conv2], &b.downsample),
-            Block::Bottleneck(b) => (vec![&b.conv1, &b.conv2, &b.conv3], &b.downsample),
-        };
-        Ok(Self {
-            convs: convs
-                .into_iter()
-                .map(ConvLayer::new)
-                .collect::<Result<_, _>>()?,
-            downsample: downsample
-                .as_ref()
-                .map(|d| ConvLayer::new(&d.conv))
-                .transpose()?,
-        })
-    }
+fn conv(c: &Conv2dLayer) -> ConvLayer {
+    ConvLayer::new(c.weight.clone(), c.bias.clone(), c.dims, c.stride, c.pad)
+}
 
-    fn forward(&self, x: Image, ws: &mut Workspace) -> Image {
-        let identity = self
-            .downsample
-            .as_ref()
-            .map(|d| d.forward(&x, None, false, ws));
-        let last = self.convs.len() - 1;
-        let mut h = self.convs[0].forward(&x, None, true, ws);
-        for conv in &self.convs[1..last] {
-            let next = conv.forward(&h, None, true, ws);
-            ws.give(std::mem::replace(&mut h, next));
-        }
-        let out = self.convs[last].forward(&h, Some(identity.as_ref().unwrap_or(&x)), true, ws);
-        ws.give(h);
-        ws.give(x);
-        if let Some(i) = identity {
-            ws.give(i);
-        }
-        out
+/// A residual block: `relu(last(… first(x)) + shortcut(x))`, a ReLU after each convolution.
+fn residual(
+    body: &[ConvLayer],
+    shortcut: Option<&ConvLayer>,
+    x: Image,
+    ws: &mut Workspace,
+) -> Image {
+    let identity = shortcut.map(|d| d.forward(&x, None, false, ws));
+    let last = body.len() - 1;
+    let mut h = body[0].forward(&x, None, true, ws);
+    for conv in &body[1..last] {
+        let next = conv.forward(&h, None, true, ws);
+        ws.give(std::mem::replace(&mut h, next));
     }
+    let out = body[last].forward(&h, Some(identity.as_ref().unwrap_or(&x)), true, ws);
+    ws.give(h);
+    ws.give(x);
+    if let Some(i) = identity {
+        ws.give(i);
+    }
+    out
 }
 
 /// [`ResNet::forward`] for inference: the same function (to float rounding) with BatchNorm
-/// folded and each convolution one matrix product.
+/// folded and each convolution one of hope-kernels' paths.
 #[derive(Debug)]
 pub struct ResNetInference {
-    conv1: ConvLayer,
-    maxpool: MaxPool,
-    blocks: Vec<BlockOps>,
+    ops: Vec<Op>,
     fc: Dense,
     /// Buffers reused from call to call: one workspace per forward running at once.
     workspaces: Mutex<Vec<Workspace>>,
@@ -72,9 +67,7 @@ pub struct ResNetInference {
 impl Clone for ResNetInference {
     fn clone(&self) -> Self {
         Self {
-            conv1: self.conv1.clone(),
-            maxpool: self.maxpool.clone(),
-            blocks: self.blocks.clone(),
+            ops: self.ops.clone(),
             fc: self.fc.clone(),
             workspaces: Mutex::default(),
         }
@@ -84,16 +77,46 @@ impl Clone for ResNetInference {
 impl ResNetInference {
     /// Copies `net`'s weights, folding its BatchNorms (running statistics) into the convolutions.
     pub fn new(net: &ResNet) -> Result<Self, ModelError> {
-        let net = net.clone().fold_batch_norm();
+        Self::from_layers(&net.layers()?)
+    }
+
+    /// The engine of an encoder's layer list ([`ResNet::layers`]): convolutions, pools and
+    /// residual blocks, then the global average pool and the head, last.
+    pub fn from_layers(layers: &[EncoderLayer]) -> Result<Self, ModelError> {
+        let (head, body) = match layers {
+            [body @ .., EncoderLayer::GlobalAvgPool, EncoderLayer::Head(fc)] => (fc, body),
+            _ => {
+                return Err(ModelError::Config(
+                    "an encoder's layers end with the global average pool and the head".into(),
+                ))
+            }
+        };
+        let ops = body
+            .iter()
+            .map(|layer| match layer {
+                EncoderLayer::Conv { conv: c, relu } => Ok(Op::Conv {
+                    conv: conv(c),
+                    relu: *relu,
+                }),
+                EncoderLayer::MaxPool {
+                    kernel,
+                    stride,
+                    pad,
+                } => Ok(Op::Pool(MaxPool::new(PoolWindow::new(
+                    *kernel, *stride, *pad,
+                )))),
+                EncoderLayer::Residual { body, shortcut } if !body.is_empty() => Ok(Op::Residual {
+                    body: body.iter().map(conv).collect(),
+                    shortcut: shortcut.as_ref().map(conv),
+                }),
+                other => Err(ModelError::Config(format!(
+                    "the encoder engine cannot run {other:?} before the head"
+                ))),
+            })
+            .collect::<Result<_, _>>()?;
         Ok(Self {
-            conv1: ConvLayer::new(&net.conv1)?,
-            maxpool: MaxPool::new(&net.maxpool)?,
-            blocks: [&net.layer1, &net.layer2, &net.layer3, &net.layer4]
-                .into_iter()
-                .flatten()
-                .map(BlockOps::new)
-                .collect::<Result<_, _>>()?,
-            fc: Dense::from_linear(&net.fc),
+            ops,
+            fc: Dense::new(head.weight.clone(), Some(head.bias.clone()), head.dims),
             workspaces: Mutex::default(),
         })
     }
@@ -114,17 +137,29 @@ impl ResNetInference {
         let pool = || self.workspaces.lock().unwrap_or_else(|e| e.into_inner());
         let mut workspace = pool().pop().unwrap_or_default();
         let ws = &mut workspace;
-        let x = Image {
+        let mut x = Image {
             c: 3,
             h,
             w,
             data: image.to_vec(),
         };
-        let stem = self.conv1.forward(&x, None, true, ws);
-        let mut x = self.maxpool.forward(&stem, ws);
-        ws.give(stem);
-        for block in &self.blocks {
-            x = block.forward(x, ws);
+        // The input is the caller's copy, not a workspace buffer: it is not given back.
+        let mut owned = false;
+        for op in &self.ops {
+            let next = match op {
+                Op::Conv { conv, relu } => conv.forward(&x, None, *relu, ws),
+                Op::Pool(p) => p.forward(&x, ws),
+                Op::Residual { body, shortcut } => {
+                    x = residual(body, shortcut.as_ref(), x, ws);
+                    owned = true;
+                    continue;
+                }
+            };
+            let done = std::mem::replace(&mut x, next);
+            if owned {
+                ws.give(done);
+            }
+            owned = true;
         }
         let area = (x.h * x.w) as f32;
         let features: Vec<f32> = x

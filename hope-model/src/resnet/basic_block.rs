@@ -6,6 +6,8 @@ use burn::prelude::*;
 
 use super::conv::{batch_norm, conv, conv_bn_relu, fold_optional};
 use super::downsample::Downsample;
+use crate::layers::{Conv2dLayer, EncoderLayer};
+use crate::ModelError;
 
 /// Two 3×3 convolutions with a residual connection.
 #[derive(Module, Debug)]
@@ -45,6 +47,18 @@ impl BasicBlock {
         let identity = Downsample::identity(&self.downsample, x.clone());
         let out = conv_bn_relu(&self.conv1, &self.bn1, x, None);
         conv_bn_relu(&self.conv2, &self.bn2, out, Some(identity))
+    }
+
+    /// The block as a [`EncoderLayer::Residual`]: `conv1`, then `conv2` plus the identity. Of a
+    /// folded block ([`BasicBlock::fold_batch_norm`]): norms still present are not in it.
+    pub fn layer(&self) -> Result<EncoderLayer, ModelError> {
+        Ok(EncoderLayer::Residual {
+            body: vec![
+                Conv2dLayer::from_burn(&self.conv1)?,
+                Conv2dLayer::from_burn(&self.conv2)?,
+            ],
+            shortcut: Downsample::layer(&self.downsample)?,
+        })
     }
 
     /// Fold every BatchNorm into its convolution (inference only).

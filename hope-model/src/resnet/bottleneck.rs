@@ -6,6 +6,8 @@ use burn::prelude::*;
 
 use super::conv::{batch_norm, conv, conv_bn_relu, fold_optional};
 use super::downsample::Downsample;
+use crate::layers::{Conv2dLayer, EncoderLayer};
+use crate::ModelError;
 
 /// 1×1 reduce, 3×3 (stride here, as torchvision v1.5), 1×1 expand ×4, residual connection.
 #[derive(Module, Debug)]
@@ -53,6 +55,18 @@ impl Bottleneck {
         let out = conv_bn_relu(&self.conv1, &self.bn1, x, None);
         let out = conv_bn_relu(&self.conv2, &self.bn2, out, None);
         conv_bn_relu(&self.conv3, &self.bn3, out, Some(identity))
+    }
+
+    /// The block as a [`EncoderLayer::Residual`]: `conv1`, `conv2`, then `conv3` plus the
+    /// identity. Of a folded block ([`Bottleneck::fold_batch_norm`]).
+    pub fn layer(&self) -> Result<EncoderLayer, ModelError> {
+        Ok(EncoderLayer::Residual {
+            body: [&self.conv1, &self.conv2, &self.conv3]
+                .into_iter()
+                .map(Conv2dLayer::from_burn)
+                .collect::<Result<_, _>>()?,
+            shortcut: Downsample::layer(&self.downsample)?,
+        })
     }
 
     /// Fold every BatchNorm into its convolution (inference only).

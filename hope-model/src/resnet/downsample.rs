@@ -5,6 +5,8 @@ use burn::nn::BatchNorm;
 use burn::prelude::*;
 
 use super::conv::{batch_norm, conv, conv_bn, fold_optional};
+use crate::layers::Conv2dLayer;
+use crate::ModelError;
 
 /// 1×1 convolution with stride, then BatchNorm. PyTorch keys `downsample.0` / `downsample.1`
 /// are remapped to `downsample.conv` / `downsample.bn` when loading.
@@ -37,6 +39,15 @@ impl Downsample {
             conv: fold_optional(self.conv, self.bn),
             bn: None,
         }
+    }
+
+    /// A folded projection's convolution, if the block has one (a residual block's
+    /// [`crate::layers::EncoderLayer::Residual::shortcut`]).
+    pub fn layer(downsample: &Option<Self>) -> Result<Option<Conv2dLayer>, ModelError> {
+        downsample
+            .as_ref()
+            .map(|d| Conv2dLayer::from_burn(&d.conv))
+            .transpose()
     }
 
     /// The identity branch of a residual block: `x` itself, or its projection.

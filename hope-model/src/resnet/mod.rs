@@ -16,6 +16,8 @@ use burn::nn::{BatchNorm, Linear, LinearConfig, PaddingConfig2d};
 use burn::prelude::*;
 
 use crate::adjacency::NUM_NODES;
+use crate::layers::{symmetric_padding, Conv2dLayer, DenseLayer, EncoderLayer};
+use crate::ModelError;
 use conv::{batch_norm, conv_bn_relu};
 
 /// Channels of the stem and of the four stages' "planes".
@@ -144,6 +146,13 @@ impl Block {
             Self::Bottleneck(b) => Self::Bottleneck(b.fold_batch_norm()),
         }
     }
+
+    fn layer(&self) -> Result<EncoderLayer, ModelError> {
+        match self {
+            Self::Basic(b) => b.layer(),
+            Self::Bottleneck(b) => b.layer(),
+        }
+    }
 }
 
 /// The official ResNet: torchvision's network whose forward returns both the head's keypoints
@@ -183,7 +192,7 @@ impl ResNet {
     ///   `features`: `[B, feature_dim]`)
     pub fn forward(&self, images: Tensor<4>) -> (Tensor<3>, Tensor<2>) {
         let x = conv_bn_relu(&self.conv1, &self.bn1, images, None);
-        let mut x = crate::max_pool_train::max_pool2d(&self.maxpool, x);
+        let mut x = crate::ops::max_pool2d(&self.maxpool, x);
         for block in [&self.layer1, &self.layer2, &self.layer3, &self.layer4]
             .into_iter()
             .flatten()
@@ -197,6 +206,39 @@ impl ResNet {
             .forward(features.clone())
             .reshape([b, self.points, 2]);
         (points, features)
+    }
+
+    /// The encoder as a layer list ([`crate::layers`]), in [`ResNet::forward`]'s order, with every
+    /// BatchNorm folded (inference mode: running statistics): the stem convolution and ReLU, the
+    /// pool, the residual blocks, the global average pool and the head.
+    pub fn layers(&self) -> Result<Vec<EncoderLayer>, ModelError> {
+        let net = self.clone().fold_batch_norm();
+        let pool = &net.maxpool;
+        if pool.dilation != [1, 1] || pool.ceil_mode {
+            return Err(ModelError::Config(
+                "the plain-Rust engine has no dilated or ceil-mode pooling".into(),
+            ));
+        }
+        let mut layers = vec![
+            EncoderLayer::Conv {
+                conv: Conv2dLayer::from_burn(&net.conv1)?,
+                relu: true,
+            },
+            EncoderLayer::MaxPool {
+                kernel: pool.kernel_size,
+                stride: pool.stride,
+                pad: symmetric_padding(&pool.padding)?,
+            },
+        ];
+        for block in [&net.layer1, &net.layer2, &net.layer3, &net.layer4]
+            .into_iter()
+            .flatten()
+        {
+            layers.push(block.layer()?);
+        }
+        layers.push(EncoderLayer::GlobalAvgPool);
+        layers.push(EncoderLayer::Head(DenseLayer::from_linear(&net.fc)));
+        Ok(layers)
     }
 
     /// Fold every BatchNorm into the convolution before it, for faster inference. The result
