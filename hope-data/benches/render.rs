@@ -9,7 +9,7 @@ use hope_data::render::{
     encode_jpeg, frame_scene, hand_joints, object_color, object_in_hand, GraspPose, PosedObject,
     RenderCamera, SequenceLook, SubjectLook,
 };
-use hope_data::synth_rng::SynthRng;
+use hope_data::rng::SynthRng;
 use hope_geom::camera::FPHA_COLOR_INTRINSICS;
 
 fn render(c: &mut Criterion) {

@@ -11,6 +11,7 @@
 //! - [`frame`], [`resample`]: colour frames as network input, resized exactly as Pillow does.
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod error;
 pub mod fpha;
@@ -24,7 +25,7 @@ pub mod pickle;
 pub mod prepared;
 pub mod render;
 pub mod resample;
-pub mod synth_rng;
+pub mod rng;
 
 pub use crate::error::{DataError, Result};
 pub use crate::npy::HopeSplit;

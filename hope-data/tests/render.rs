@@ -13,7 +13,7 @@ use hope_data::render::{
     bone_lengths, frame_scene, hand_joints, Canvas, GraspPose, PosedObject, RenderCamera,
     SequenceLook, Shading, SubjectLook,
 };
-use hope_data::synth_rng::SynthRng;
+use hope_data::rng::SynthRng;
 use hope_data::Export;
 use hope_geom::camera::FPHA_COLOR_INTRINSICS;
 use hope_geom::nalgebra::{Point3, Vector3};

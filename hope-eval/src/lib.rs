@@ -18,6 +18,7 @@
 //! default PCK range, 0–50 mm in 100 steps, assumes mm). Keypoints in HOPE order unless said.
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod align;
 pub mod breakdown;

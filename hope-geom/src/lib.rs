@@ -15,6 +15,7 @@
 //! `nalgebra` is re-exported so users need not pin it themselves.
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod camera;
 pub mod error;

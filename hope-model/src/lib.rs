@@ -19,6 +19,9 @@
 //! Every network is built from a `…Config` (JSON-serialisable) with `init(&device)`; the default
 //! device is Burn's pure-Rust `flex` CPU backend.
 
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
 pub mod adjacency;
 pub mod checkpoint;
 pub mod error;

@@ -14,6 +14,7 @@
 //! persistent ids ([`Value::PersistentId`]): that is how [`torch`] (feature `torch`) reads
 //! PyTorch checkpoints.
 #![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
 
 mod dict;
 mod latin1;

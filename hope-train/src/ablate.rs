@@ -186,6 +186,38 @@ pub struct Ordering {
     pub ours_best_first: Vec<String>,
 }
 
+/// The recipe every row is trained with.
+pub const ABLATION_RECIPE: &str = "official (Adam 1e-3, StepLR 100/0.9, MSE on 3D), labels normalised on the train split, ground-truth 2D input";
+
+/// What [`ablate`] measured: the rows of Tables 1–3 and whether each table's order holds
+/// (`ablation.json` is its JSON).
+#[derive(Debug, Clone, Serialize)]
+pub struct AblationReport {
+    /// The `.npy` folder.
+    pub data: String,
+    /// Frames of its test split.
+    pub test_frames: usize,
+    /// Seeds per row.
+    pub seeds: u64,
+    /// Epochs per run.
+    pub epochs: usize,
+    /// Batch size.
+    pub batch: usize,
+    /// [`ABLATION_RECIPE`].
+    pub recipe: String,
+    /// Every row, Table 1 first.
+    pub rows: Vec<RowResult>,
+    /// Per table.
+    pub orderings: Vec<Ordering>,
+}
+
+impl AblationReport {
+    /// The report as JSON (what `ablation.json` holds and `cargo xtask ablate` prints).
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("a report serialises")
+    }
+}
+
 fn mean_std(v: &[f64]) -> (f64, f64) {
     let v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
     if v.is_empty() {
@@ -204,9 +236,8 @@ fn slug(s: &str) -> String {
         .collect()
 }
 
-/// Trains every variant with every seed and writes the report; returns the rows and orderings
-/// as JSON (what `ablation.json` holds).
-pub fn ablate(o: &AblateOptions) -> Result<serde_json::Value> {
+/// Trains every variant with every seed and writes the report; returns the rows and orderings.
+pub fn ablate(o: &AblateOptions) -> Result<AblationReport> {
     let test = HopeSplit::load(&o.data, "test")?;
     if test.is_empty() {
         return Err(TrainError::Config(format!(
@@ -243,16 +274,17 @@ pub fn ablate(o: &AblateOptions) -> Result<serde_json::Value> {
         rows.push(row);
     }
     let orderings: Vec<Ordering> = (1..=3).map(|t| ordering(&rows, t)).collect();
-    let json = serde_json::json!({
-        "data": o.data.display().to_string(),
-        "test_frames": test.len(),
-        "seeds": o.seeds,
-        "epochs": o.epochs,
-        "batch": o.batch,
-        "recipe": "official (Adam 1e-3, StepLR 100/0.9, MSE on 3D), labels normalised on the train split, ground-truth 2D input",
-        "rows": rows,
-        "orderings": orderings,
-    });
+    let report = AblationReport {
+        data: o.data.display().to_string(),
+        test_frames: test.len(),
+        seeds: o.seeds,
+        epochs: o.epochs,
+        batch: o.batch,
+        recipe: ABLATION_RECIPE.into(),
+        rows,
+        orderings,
+    };
+    let json = report.to_json();
     std::fs::create_dir_all(&o.out).map_err(TrainError::io(&o.out))?;
     hope_geom::io::write_atomic(
         &o.out.join("ablation.json"),
@@ -262,11 +294,11 @@ pub fn ablate(o: &AblateOptions) -> Result<serde_json::Value> {
     )?;
     hope_geom::io::write_atomic(
         &o.out.join("ablation.md"),
-        markdown(o, &rows, &orderings, test.len()).as_bytes(),
+        markdown(o, &report.rows, &report.orderings, test.len()).as_bytes(),
     )?;
     #[cfg(feature = "plots")]
-    charts(&o.out, &rows, &o.noise)?;
-    Ok(json)
+    charts(&o.out, &report.rows, &o.noise)?;
+    Ok(report)
 }
 
 /// Trains `variant` (row `k` of [`variants`]) once per seed and scores it on the test split

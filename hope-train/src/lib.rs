@@ -18,9 +18,13 @@
 //!   pass per parameter; [`memory`]: the allocator setting a training process starts with.
 //! - [`speed`]: the image path's speed beside PyTorch's, in one run (`cargo xtask bench model`).
 
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
 pub mod ablate;
 pub mod batcher;
 pub mod config;
+pub mod demo;
 pub mod device;
 pub mod error;
 pub mod eval;
@@ -33,6 +37,7 @@ pub mod normalization;
 pub mod pipeline;
 pub mod predict;
 pub mod preset;
+pub mod resolve;
 pub mod rng;
 pub mod schedule;
 pub mod speed;

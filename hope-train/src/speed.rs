@@ -105,6 +105,7 @@ pub struct SpeedRow {
     pub pytorch_id: String,
     /// What it times, in words.
     pub what: String,
+    /// The unit of the numbers (ms, or frames per second).
     pub unit: Unit,
     /// Our number.
     pub ours: f64,
@@ -132,6 +133,7 @@ pub struct SpeedTable {
     pub pytorch_versions: Option<String>,
     /// Rounds each number is the median of ([`SpeedOptions::rounds`]).
     pub rounds: usize,
+    /// The rows, in the order they were timed.
     pub rows: Vec<SpeedRow>,
 }
 

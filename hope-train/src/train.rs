@@ -24,7 +24,7 @@ use crate::device::DeviceKind;
 use crate::loss::{mse, TermValues, Terms};
 use crate::metrics::MetricsRow;
 use crate::pipeline::{FrameCache, Prefetcher};
-use crate::rng::{permutation, Purpose, Stream};
+use crate::rng::{permutation, Purpose};
 use crate::stage::{Stage, TRAIN_SPLIT, VAL_SPLIT};
 use crate::state::{self, Progress, BEST, CONFIG_FILE, LAST};
 use crate::step::{descend, end_to_end_terms};
@@ -399,20 +399,53 @@ impl<'a> Run<'a> {
             .normalization
             .as_ref()
             .map_or(1.0, |n| n.scale2d);
-        let mut s = Stream::new(
-            self.config.seed,
-            Purpose::Noise,
-            &[self.progress.global_step as u64],
-        );
+        let mut s = Purpose::Noise.stream(self.config.seed, &[self.progress.global_step as u64]);
         for v in values {
             *v += (sc.noise_px / px * s.normal()) as f32;
         }
     }
 
-    /// Validation, metrics, `best.bpk` and `last.bpk` after an epoch.
-    ///
-    /// Over 100 lines: the steps share the epoch's state and must run in this order for an
-    /// interrupted run to resume exactly (metrics row, best, then last).
+    /// An error if a parameter turned non-finite during the epoch (the last checkpoint is kept).
+    fn check_finite(&self, sc: &StageConfig) -> Result<()> {
+        let bad = non_finite_parameters(self.model());
+        if bad == 0 {
+            return Ok(());
+        }
+        let last = self.options.out.join(LAST);
+        Err(TrainError::NonFiniteWeights {
+            stage: sc.stage.name().into(),
+            epoch: self.progress.epoch + 1,
+            global_step: self.progress.global_step,
+            tensors: bad,
+            kept: last.is_file().then_some(last),
+        })
+    }
+
+    /// The epoch's validation, when it is due (every `val_every` epochs and at a stage's end).
+    fn validation(&self, sc: &StageConfig, stage_done: bool) -> Result<Validation> {
+        let every = self.config.val_every;
+        let due = self.val.frames > 0
+            && every > 0
+            && (self.progress.epoch.is_multiple_of(every) || stage_done);
+        if !due {
+            return Ok(Validation::default());
+        }
+        let (px, mm) = match &self.config.normalization {
+            Some(n) => (n.scale2d, n.scale3d * self.config.mm_per_unit),
+            None => (1.0, self.config.mm_per_unit),
+        };
+        validate(
+            self.model(),
+            &self.val,
+            sc.stage,
+            self.config.image_size,
+            px,
+            mm,
+        )
+    }
+
+    /// Validation, metrics, `best.bpk` and `last.bpk` after an epoch, in this order (metrics
+    /// row, best, then last) so that an interrupted run resumes exactly.
     fn end_epoch(
         &mut self,
         sc: &StageConfig,
@@ -420,40 +453,13 @@ impl<'a> Run<'a> {
         lr: f64,
         started: Instant,
     ) -> Result<()> {
-        let bad = non_finite_parameters(self.model());
-        if bad > 0 {
-            let last = self.options.out.join(LAST);
-            return Err(TrainError::NonFiniteWeights {
-                stage: sc.stage.name().into(),
-                epoch: self.progress.epoch + 1,
-                global_step: self.progress.global_step,
-                tensors: bad,
-                kept: last.is_file().then_some(last),
-            });
-        }
+        self.check_finite(sc)?;
         let p = &mut self.progress;
         p.epoch += 1;
         p.step_in_epoch = 0;
         p.global_epoch += 1;
         let stage_done = p.epoch == sc.epochs;
-        let every = self.config.val_every;
-        let validation =
-            if self.val.frames > 0 && every > 0 && (p.epoch.is_multiple_of(every) || stage_done) {
-                let (px, mm) = match &self.config.normalization {
-                    Some(n) => (n.scale2d, n.scale3d * self.config.mm_per_unit),
-                    None => (1.0, self.config.mm_per_unit),
-                };
-                validate(
-                    self.model(),
-                    &self.val,
-                    sc.stage,
-                    self.config.image_size,
-                    px,
-                    mm,
-                )?
-            } else {
-                Validation::default()
-            };
+        let validation = self.validation(sc, stage_done)?;
         let p = &mut self.progress;
         let sums = std::mem::take(&mut p.epoch_sums);
         let row = MetricsRow {
@@ -491,6 +497,17 @@ impl<'a> Run<'a> {
             p.stage += 1;
             p.epoch = 0;
         }
+        self.save_checkpoints(opt, improved, stage_done)
+    }
+
+    /// `best.bpk` when the epoch improved, `last.bpk` (with the optimizer inside a stage) every
+    /// `checkpoint_every` epochs and at a stage's end, the numbered copies, `metrics.csv`.
+    fn save_checkpoints(
+        &self,
+        opt: &ModuleOptimizer,
+        improved: bool,
+        stage_done: bool,
+    ) -> Result<()> {
         let out = &self.options.out;
         if improved {
             state::save(

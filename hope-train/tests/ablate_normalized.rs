@@ -86,7 +86,8 @@ fn ablate_writes_every_table_with_the_papers_numbers() {
         mm_per_unit: 1.0,
         verbose: false,
     })
-    .unwrap();
+    .unwrap()
+    .to_json();
     let rows = json["rows"].as_array().unwrap();
     assert_eq!(rows.len(), variants().len());
     for r in rows {

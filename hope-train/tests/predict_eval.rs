@@ -56,17 +56,23 @@ fn graph_unet_eval_scores_its_own_pytorch_outputs_as_exact() {
     let p3 = npy_f32("graphunet_out.npy");
     let images: Vec<String> = (0..4).map(|i| format!("f{i}.png")).collect();
     write_split(&dir, &images, &p2, &p3);
-    let json = evaluate_checkpoint(&options(
+    let report = evaluate_checkpoint(&options(
         &dir,
         "graphunet.pt",
         ModelKind::GraphUNet,
         vec![50.0],
     ))
     .unwrap();
+    let json = report.to_json();
     let methods = json["methods"].as_array().unwrap();
     assert_eq!(methods.len(), 2);
     let clean = methods[0]["mpjpe_mm"].as_f64().unwrap();
     let noisy = methods[1]["mpjpe_mm"].as_f64().unwrap();
+    assert_eq!(
+        clean,
+        report.mpjpe_mm(),
+        "the typed report and its JSON agree"
+    );
     assert!(
         clean < 1e-3,
         "the official outputs are the ground truth: {clean}"
@@ -114,7 +120,8 @@ fn hopenet_eval_reads_images_and_reports_2d_errors() {
         ModelKind::HopeNet,
         vec![20.0],
     ))
-    .unwrap();
+    .unwrap()
+    .to_json();
     assert!(json["points2d_epe_px"].as_f64().unwrap() > 0.0);
     assert_eq!(json["methods"].as_array().unwrap().len(), 2);
     // The overlay is named after the split it draws a frame of.
@@ -128,7 +135,7 @@ fn hopenet_eval_reads_images_and_reports_2d_errors() {
     }
     let mut train = options(&dir, "hopenet10.pt", ModelKind::HopeNet, vec![]);
     train.split = "train".into();
-    let json = evaluate_checkpoint(&train).unwrap();
+    let json = evaluate_checkpoint(&train).unwrap().to_json();
     let overlay = dir.join("report/overlay-train.png");
     assert_eq!(json["overlay"].as_str(), Some(overlay.to_str().unwrap()));
     assert!(overlay.is_file());

@@ -33,7 +33,7 @@ pub struct AblateArgs {
 
 /// Runs `ablate` and prints each table's verdict.
 pub fn run(a: &AblateArgs) -> anyhow::Result<()> {
-    let json = ablate(&AblateOptions {
+    let report = ablate(&AblateOptions {
         data: a.data.clone(),
         out: a.out.clone(),
         seeds: a.seeds,
@@ -43,27 +43,23 @@ pub fn run(a: &AblateArgs) -> anyhow::Result<()> {
         mm_per_unit: a.mm_per_unit,
         verbose: true,
     })?;
-    for row in json["rows"].as_array().into_iter().flatten() {
+    for row in &report.rows {
         println!(
             "table {} {:<28} {:9.2} ± {:6.2} mm   (paper {:.2})",
-            row["table"],
-            row["name"].as_str().unwrap_or("?"),
-            row["mean_mm"].as_f64().unwrap_or(f64::NAN),
-            row["std_mm"].as_f64().unwrap_or(f64::NAN),
-            row["paper_mm"].as_f64().unwrap_or(f64::NAN)
+            row.table, row.name, row.mean_mm, row.std_mm, row.paper_mm
         );
     }
-    for o in json["orderings"].as_array().into_iter().flatten() {
-        let t = o["table"].as_u64().unwrap_or(1) as usize;
+    for o in &report.orderings {
+        let t = usize::from(o.table);
         println!(
             "{}: the paper's best row {}; its full order {}",
             TABLE_TITLES[t.clamp(1, 3) - 1],
-            if o["best_holds"] == true {
+            if o.best_holds {
                 "is best here too"
             } else {
                 "is NOT best here"
             },
-            if o["full_order_holds"] == true {
+            if o.full_order_holds {
                 "holds"
             } else {
                 "does not hold"

@@ -72,8 +72,8 @@ impl EvalArgs {
 
 /// Runs `eval` and prints the JSON summary.
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
-    let json = evaluate_checkpoint(&args.options())?;
-    println!("{}", serde_json::to_string_pretty(&json)?);
+    let report = evaluate_checkpoint(&args.options())?;
+    println!("{}", serde_json::to_string_pretty(&report.to_json())?);
     eprintln!("eval: report in {}", args.report.display());
     Ok(())
 }

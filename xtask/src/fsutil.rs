@@ -1,5 +1,5 @@
-//! Small pieces the commands share: progress bars, the end of every `prepare`, and the demo's
-//! deterministic noise. (Atomic writes are hope-data's `npy::write_atomic`.)
+//! Small pieces the commands share: progress bars and the end of every `prepare`. (Atomic
+//! writes are hope-data's `npy::write_atomic`, random numbers its `rng`.)
 
 use std::path::Path;
 
@@ -72,25 +72,4 @@ pub fn finish_prepare(prepared: &impl hope_data::Export, out: &Path) -> anyhow::
     println!("wrote {}", out.display());
     prepared.check_refusals()?;
     Ok(())
-}
-
-/// A deterministic xorshift64 stream seeded by `seed` (any non-zero value).
-pub fn xorshift(seed: u64) -> impl FnMut() -> u64 {
-    let mut state = seed.max(1);
-    move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state
-    }
-}
-
-/// A deterministic standard-normal generator: Box–Muller on a [`xorshift`] stream.
-pub fn gaussian(seed: u64) -> impl FnMut() -> f64 {
-    let mut next = xorshift(seed);
-    move || {
-        let mut u = || ((next() >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
-        let (a, b) = (u(), u());
-        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-    }
 }

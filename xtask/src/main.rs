@@ -1,5 +1,6 @@
 //! `cargo xtask <task>`: the hope-rs pipelines. One file per task; [`cli`] holds the flags and
 //! this file only dispatches.
+#![forbid(unsafe_code)]
 
 mod ablate;
 mod bench;

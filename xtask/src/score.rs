@@ -2,12 +2,10 @@
 //! prints a JSON object (`mpjpe_mm`, `auc`, `pck`, `per_joint_mm`, breakdowns, PCP), optionally
 //! writing a report folder with plots.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{bail, Context};
-use hope_eval::report::{score as score_keypoints, write_report, ReportInfo, Scored};
-use hope_eval::{Alignment, Keypoints};
-use hope_geom::skeleton::{HO3D_TO_HOPE, NUM_HAND_JOINTS};
+use hope_eval::report::{score_arrays, ScoreRequest, StoredOrder, Units as StoredUnits};
+use hope_eval::Alignment;
 
 use crate::npy::read_keypoints;
 
@@ -61,86 +59,42 @@ pub fn run(args: &ScoreArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Scores and, with `--report`, writes the report folder; returns the JSON summary.
+/// Scores and, with `--report`, writes the report folder
+/// ([`hope_eval::report::score_arrays`]); returns the JSON summary.
 pub fn score(args: &ScoreArgs) -> anyhow::Result<serde_json::Value> {
-    let load = |p: &Path| -> anyhow::Result<Keypoints> {
-        let kp = read_keypoints(p)?;
-        if kp.d() != 3 {
-            bail!(
-                "{}: score needs N×K×3 arrays, got {:?}",
-                p.display(),
-                kp.shape()
-            );
-        }
-        if ![NUM_HAND_JOINTS, NUM_HAND_JOINTS + 8].contains(&kp.k()) {
-            bail!(
-                "{}: expected K = 21 or 29 keypoints, got {}",
-                p.display(),
-                kp.k()
-            );
-        }
-        let kp = if args.units == Units::M {
-            kp.scaled(1000.0)
-        } else {
-            kp
-        };
-        Ok(match args.order {
-            Order::Hope => kp,
-            Order::Ho3dNative => {
-                let index: Vec<usize> = HO3D_TO_HOPE
-                    .iter()
-                    .copied()
-                    .chain(NUM_HAND_JOINTS..kp.k())
-                    .collect();
-                kp.reordered(&index)?
-            }
-        })
+    let request = ScoreRequest {
+        units: match args.units {
+            Units::M => StoredUnits::M,
+            Units::Mm => StoredUnits::Mm,
+        },
+        order: match args.order {
+            Order::Hope => StoredOrder::Hope,
+            Order::Ho3dNative => StoredOrder::Ho3dNative,
+        },
+        alignment: args.align,
+        wrist_only: args.wrist_only,
+        labels: [&args.pred, &args.gt].map(|p| p.display().to_string()),
+        name: args
+            .pred
+            .file_stem()
+            .map_or("prediction".into(), |s| s.to_string_lossy().into_owned()),
+        report: args.report.clone(),
     };
-    let (pred, gt) = (load(&args.pred)?, load(&args.gt)?);
-    pred.check_same_shape(&gt)
-        .context("prediction and ground truth")?;
-    let name = args
-        .pred
-        .file_stem()
-        .map_or("prediction".into(), |s| s.to_string_lossy().into_owned());
-    let Scored {
-        result,
-        aligned,
-        json,
-    } = score_keypoints(&pred, &gt, args.align, args.wrist_only, &name)?;
-
+    let scored = score_arrays(
+        read_keypoints(&args.pred)?,
+        read_keypoints(&args.gt)?,
+        &request,
+    )?;
     if let Some(dir) = &args.report {
-        let info = ReportInfo {
-            fields: vec![
-                ("prediction".into(), args.pred.display().to_string()),
-                ("ground truth".into(), args.gt.display().to_string()),
-                (
-                    "frames × keypoints".into(),
-                    format!("{} × {}", gt.n(), gt.k()),
-                ),
-                ("alignment".into(), args.align.name().into()),
-                (
-                    "units".into(),
-                    "mm (inputs in metres were multiplied by 1000)".into(),
-                ),
-                ("wrist only".into(), args.wrist_only.to_string()),
-            ],
-        };
-        let mut files = write_report(dir, &info, std::slice::from_ref(&result))?;
-        files.extend(hope_eval::report::figures(
-            dir,
-            std::slice::from_ref(&result),
-            aligned.as_ref().unwrap_or(&pred),
-            &gt,
-        )?);
-        eprintln!("report: {} files in {}", files.len(), dir.display());
+        eprintln!("report: {} files in {}", scored.files.len(), dir.display());
     }
-    Ok(json)
+    Ok(scored.scored.json)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     fn write_npy(path: &Path, shape: &[usize], data: &[f32]) {
         let values: Vec<f64> = data.iter().map(|&v| f64::from(v)).collect();

@@ -252,6 +252,26 @@ mod tests {
         );
     }
 
+    /// The README's two commands share one build: `cargo xtask demo` (which builds xtask alone)
+    /// enables the same features on every shared dependency as `cargo test --workspace`, so the
+    /// second command compiles no Burn or cubecl crate again. xtask/Cargo.toml pins what
+    /// differs.
+    #[test]
+    fn xtask_builds_on_the_test_build() {
+        let xtask = tree_features(&["-p", "xtask", "-e", "normal,build"]);
+        let ws = tree_features(&["--workspace", "-e", "normal,build,dev"]);
+        let differ: Vec<String> = xtask
+            .iter()
+            .filter(|(p, f)| ws.get(*p).is_some_and(|w| w != *f))
+            .map(|(p, f)| format!("{p}: xtask [{f}], workspace [{}]", ws[p]))
+            .collect();
+        assert!(
+            differ.is_empty(),
+            "pin these in xtask/Cargo.toml:\n{}",
+            differ.join("\n")
+        );
+    }
+
     /// xtask is a thin command-line layer: `main.rs` only dispatches.
     #[test]
     fn xtask_main_stays_small() {
@@ -339,27 +359,67 @@ mod tests {
         out
     }
 
-    #[test]
-    fn long_functions_say_why_they_are_long() {
+    /// Non-test functions over [`LONG_FUNCTION_LINES`] in the library crates, hope-py and
+    /// xtask: `path:line name (lines)` and whether the doc comment says why.
+    fn long_functions() -> Vec<(String, bool)> {
         let mut files = Vec::new();
         for krate in LIBRARY_CRATES.iter().chain(&["hope-py", "xtask"]) {
             rust_files(&root().join(krate).join("src"), &mut files);
         }
-        let mut unexplained = Vec::new();
+        let mut long = Vec::new();
         for f in &files {
             let text = std::fs::read_to_string(f).unwrap();
             for (name, line, len, doc) in functions(&text) {
-                if len > LONG_FUNCTION_LINES && !doc.contains(LONG_REASON) {
+                if len > LONG_FUNCTION_LINES {
                     let rel = f.strip_prefix(root()).unwrap_or(f).display().to_string();
-                    unexplained.push(format!("{rel}:{line} {name} ({len} lines)"));
+                    long.push((
+                        format!("{rel}:{line} {name} ({len} lines)"),
+                        doc.contains(LONG_REASON),
+                    ));
                 }
             }
         }
+        long
+    }
+
+    #[test]
+    fn long_functions_say_why_they_are_long() {
+        let unexplained: Vec<String> = long_functions()
+            .into_iter()
+            .filter(|(_, why)| !why)
+            .map(|(f, _)| f)
+            .collect();
         assert!(
             unexplained.is_empty(),
             "functions over {LONG_FUNCTION_LINES} lines without '{LONG_REASON} …' in their doc \
              comment (split them, or say why not):\n{}",
             unexplained.join("\n")
+        );
+    }
+
+    /// The most functions over [`LONG_FUNCTION_LINES`] there may be: lower it when one is split,
+    /// never raise it (15 before the redesign of issue #44).
+    const MAX_LONG_FUNCTIONS: usize = 10;
+
+    /// The count of long functions can only fall.
+    #[test]
+    fn long_functions_only_fall() {
+        let long = long_functions();
+        assert!(
+            long.len() <= MAX_LONG_FUNCTIONS,
+            "{} functions over {LONG_FUNCTION_LINES} lines, at most {MAX_LONG_FUNCTIONS} allowed \
+             (split the new ones):\n{}",
+            long.len(),
+            long.iter()
+                .map(|(f, _)| f.as_str())
+                .collect::<Vec<_>>()
+                .join("\n")
+        );
+        assert!(
+            long.len() == MAX_LONG_FUNCTIONS,
+            "{} long functions now: lower MAX_LONG_FUNCTIONS to {} so that it can only fall",
+            long.len(),
+            long.len()
         );
     }
 

@@ -1,14 +1,13 @@
 //! `cargo xtask train`: parses the flags into a [`TrainingConfig`] and [`TrainOptions`] and calls
 //! [`hope_train::train`].
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use hope_train::config::parse_encoder;
-use hope_train::state::{CONFIG_FILE, LAST};
+use hope_train::resolve::ConfigRequest;
 use hope_train::{
-    DeviceKind, ModelKind, Overrides, Preset, StageSelection, TrainError, TrainOptions,
-    TrainingConfig,
+    DeviceKind, ModelKind, Overrides, StageSelection, TrainError, TrainOptions, TrainingConfig,
 };
 
 /// The flags of `train`.
@@ -20,7 +19,8 @@ pub struct TrainArgs {
     /// The run folder (config.json, metrics.csv, curves.png, last.bpk, best.bpk).
     #[arg(long)]
     pub out: PathBuf,
-    /// official | paper | FILE.json (a full TrainingConfig, e.g. a run's config.json).
+    /// official | paper | demo | demo-quick | FILE.json (a full TrainingConfig, e.g. a run's
+    /// config.json).
     #[arg(long, default_value = "official")]
     pub config: String,
     /// all (the preset's sequence) | encoder | graphunet | graphnet | end-to-end.
@@ -98,52 +98,20 @@ impl TrainArgs {
         }
     }
 
-    /// The config the flags describe; `--resume` with no config flag takes the run's own.
+    /// The config the flags describe ([`ConfigRequest::resolve`]); `--resume` with no config
+    /// flag takes the run's own.
     pub fn training_config(&self) -> anyhow::Result<TrainingConfig> {
-        let overrides = self.overrides();
-        let shape_flags = self.stage.is_some() || self.model.is_some() || self.encoder.is_some();
-        if self.resume
-            && overrides.is_empty()
-            && !shape_flags
-            && !self.normalize
-            && self.config == "official"
-        {
-            let stored = self.out.join(CONFIG_FILE);
-            if !self.out.join(LAST).is_file() {
-                return Err(TrainError::NothingToResume(self.out.clone()).into());
-            }
-            return Ok(TrainingConfig::from_file(&stored)?);
-        }
-        let config = match self.config.parse::<Preset>() {
-            Ok(preset) => {
-                let model = self
-                    .model
-                    .unwrap_or(ModelKind::HopeNet)
-                    .config(self.encoder.unwrap_or(preset.default_encoder()));
-                preset.config(model, self.stage.unwrap_or(StageSelection::All))?
-            }
-            Err(_) => {
-                let path = Path::new(&self.config);
-                if !path.is_file() {
-                    bail!(
-                        "--config {}: neither official, paper nor a JSON file",
-                        self.config
-                    );
-                }
-                if shape_flags {
-                    bail!(
-                        "--stage, --model and --encoder shape a preset; {} sets them itself",
-                        self.config
-                    );
-                }
-                TrainingConfig::from_file(path)?
-            }
+        let request = ConfigRequest {
+            config: self.config.clone(),
+            stage: self.stage,
+            model: self.model,
+            encoder: self.encoder,
+            overrides: self.overrides(),
+            normalize: self.normalize,
+            data: self.data.clone(),
+            resume: self.resume.then(|| self.out.clone()),
         };
-        let mut config = config.with_overrides(&overrides)?;
-        if self.normalize {
-            config.normalization = Some(hope_train::Normalization::fit_dir(&self.data)?);
-        }
-        Ok(config)
+        Ok(request.resolve()?)
     }
 }
 

@@ -27,7 +27,7 @@ use crate::fpha::index::{
 use crate::render::{
     hand_joints, object_in_hand, GraspPose, RenderCamera, SequenceLook, SubjectLook,
 };
-use crate::synth_rng::SynthRng;
+use crate::rng::{Lcg64, SynthRng};
 
 mod batch;
 use batch::{render_frames, RenderJob, RenderSequence, RENDER_BATCH_FRAMES};
@@ -170,19 +170,6 @@ pub fn bottle(radius: f64, ellipticity: f64, height: f64) -> Mesh {
         faces.push([top, idx(rings - 1, s), idx(rings - 1, s + 1)]);
     }
     Mesh::new(vertices, faces).expect("generated mesh is valid")
-}
-
-/// Deterministic pseudo-random numbers in [-1, 1).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    }
 }
 
 /// Fixed per-subject bone lengths (mm) of [wrist→MCP, MCP→PIP, PIP→DIP, DIP→TIP] per finger.
@@ -341,187 +328,134 @@ impl Motion {
     }
 }
 
-/// Writes the tree under `root` (created if needed).
-///
-/// Over 100 lines: one pass over subjects, actions, sequences and frames; a sequence's skeleton,
-/// object pose and colour frames come from one motion and one random stream, written together.
-pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
-    let mut report = SynthReport::default();
-    let jpeg = match config.images {
-        SynthImages::Jpeg => Some(gray_jpeg()?),
-        SynthImages::Placeholder | SynthImages::Render => None,
-    };
-    let mut rng = Rng(config.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
-    let mut split_train = Vec::new();
-    let mut split_test = Vec::new();
-    let mut objects_written = Vec::new();
+/// One sequence's skeleton and object-pose lines, and its colour frames' render jobs (empty
+/// when the frames were written as placeholders or one JPEG).
+struct SequenceText {
+    skel: String,
+    poses: String,
+    jobs: Vec<RenderJob>,
+}
+
+/// The frames of one sequence (colour frames under `color_dir`): each frame's pose from
+/// `motion`, its skeleton line (FPHA's joint order), its pose line (the column-major 4×4) and
+/// its colour frame; `quirk(n)` is whether the sequence carries quirk `n` (1: frame 2's pose
+/// line missing, 2: CRLF line ends).
+fn sequence_frames(
+    color_dir: &Path,
+    config: &SynthConfig,
+    (subject, has_object): (u32, bool),
+    (motion, seq_rng): (&mut Motion, &mut SynthRng),
+    quirk: &dyn Fn(u32) -> bool,
+    jpeg: Option<&[u8]>,
+) -> Result<SequenceText> {
     let render = config.images == SynthImages::Render;
-    if render && (config.size.0 == 0 || config.size.1 == 0) {
-        return Err(DataError::invalid(
-            root,
-            format!(
-                "rendered frames need a non-empty size, got {}×{}",
-                config.size.0, config.size.1
-            ),
+    let mut text = SequenceText {
+        skel: String::new(),
+        poses: String::new(),
+        jobs: Vec::new(),
+    };
+    for frame in 0..config.frames {
+        let FramePose {
+            world: joints,
+            camera: joints_camera,
+            object: pose,
+        } = motion.pose(subject, frame, config.frames);
+        let mut native = [[0.0; 3]; NUM_HAND_JOINTS];
+        for (k, &n) in FPHA_TO_HOPE.iter().enumerate() {
+            native[n] = joints[k];
+        }
+        let _ = write!(text.skel, "{frame:04}");
+        for v in native.iter().flatten() {
+            let _ = write!(text.skel, " {v:.6}");
+        }
+        text.skel.push_str(if quirk(2) { "\r\n" } else { "\n" });
+        let pose_matrix = pose.to_matrix();
+        // A missing pose line (frame 2 of sequence 1).
+        if !(quirk(1) && frame == 2) {
+            let _ = write!(text.poses, "{frame:04}");
+            for c in 0..4 {
+                for r in 0..4 {
+                    let _ = write!(text.poses, " {:.7e}", pose_matrix[(r, c)]);
+                }
+            }
+            text.poses.push('\n');
+        }
+        let color = color_dir
+            .join("color")
+            .join(format!("color_{frame:04}.jpeg"));
+        if render {
+            text.jobs.push(RenderJob {
+                path: color,
+                joints: joints_camera,
+                object: has_object.then(|| fpha_color_extrinsic().compose(&pose)),
+                noise_seed: seq_rng.next_u64() ^ u64::from(frame),
+            });
+        } else {
+            write(&color, jpeg.unwrap_or(&[]))?;
+        }
+    }
+    Ok(text)
+}
+
+/// A sequence's `skeleton.txt` and (with an object) `object_pose.txt`, with quirks 2 (CRLF,
+/// the last two lines missing) and 3 (an empty skeleton file) applied and every quirk and
+/// missing annotation counted in `report`.
+fn write_annotations(
+    root: &Path,
+    rel: &Path,
+    config: &SynthConfig,
+    (mut skel, poses): (String, String),
+    has_object: bool,
+    quirk: &dyn Fn(u32) -> bool,
+    report: &mut SynthReport,
+) -> Result<()> {
+    let skel_path = root
+        .join(HAND_ANNOTATION_DIRS[0])
+        .join(rel)
+        .join("skeleton.txt");
+    if quirk(3) && config.sequences >= 3 {
+        // Empty skeleton file (as three real ones are).
+        skel.clear();
+        report.frames_missing_annotation += config.frames as usize;
+        report
+            .quirks
+            .push((skel_path.clone(), "empty skeleton.txt"));
+    } else if quirk(2) {
+        // CRLF endings, and the last two skeleton lines missing.
+        let keep: Vec<&str> = skel.split_inclusive("\r\n").collect();
+        skel = keep[..keep.len().saturating_sub(2)].concat();
+        report.frames_missing_annotation += 2.min(config.frames as usize);
+        report.quirks.push((
+            skel_path.clone(),
+            "CRLF, skeleton shorter than the image list",
         ));
     }
-    let camera = RenderCamera::scaled(&FPHA_COLOR_INTRINSICS, COLOR_SIZE, config.size);
-    // Which sequence carries which quirk (the first posed-object action of the first subject).
-    let posed: Vec<&String> = config
-        .actions
-        .iter()
-        .filter(|a| crate::fpha::index::POSED_OBJECTS.contains(&object_of_action(a)))
-        .collect();
-    for &subject in &config.subjects {
-        let mut info = format!(
-            "Subject {subject}\nsynthetic, written by hope-data\naction sequence  frames\n"
-        );
-        let subject_look = SubjectLook::of_subject(subject, config.seed);
-        // Sequences whose frames are still to be rendered (all of this subject's).
-        let (mut pending, mut pending_frames) = (Vec::new(), 0);
-        for (a, action) in config.actions.iter().enumerate() {
-            let object = object_of_action(action);
-            let has_object = posed.contains(&action);
-            for seq in 1..=config.sequences {
-                let rel = PathBuf::from(format!("Subject_{subject}"))
-                    .join(action)
-                    .join(seq.to_string());
-                let phase = rng.next() * 3.0;
-                let mut seq_rng =
-                    SynthRng::new(config.seed, &[u64::from(subject), a as u64, u64::from(seq)]);
-                let model = (render && has_object).then(|| object_model(object).0);
-                let look = render.then(|| SequenceLook::sample(&mut seq_rng, config.size));
-                let mut motion = if render {
-                    let from = GraspPose::sample(&mut seq_rng);
-                    let to = GraspPose::sample(&mut seq_rng);
-                    let object_in_hand = model.as_ref().map(|m| object_in_hand(m, &mut seq_rng));
-                    Motion::Grasp {
-                        from,
-                        to,
-                        object_in_hand,
-                        rng: seq_rng.clone(),
-                    }
-                } else {
-                    Motion::Scripted { phase }
-                };
-                let mut jobs = Vec::new();
-                let first_posed =
-                    has_object && subject == config.subjects[0] && posed.first() == Some(&action);
-                let quirk = |n: u32| config.quirks && first_posed && seq == n;
-                let mut skel = String::new();
-                let mut poses = String::new();
-                for frame in 0..config.frames {
-                    let FramePose {
-                        world: joints,
-                        camera: joints_camera,
-                        object: pose,
-                    } = motion.pose(subject, frame, config.frames);
-                    let mut native = [[0.0; 3]; NUM_HAND_JOINTS];
-                    for (k, &n) in FPHA_TO_HOPE.iter().enumerate() {
-                        native[n] = joints[k];
-                    }
-                    let _ = write!(skel, "{frame:04}");
-                    for v in native.iter().flatten() {
-                        let _ = write!(skel, " {v:.6}");
-                    }
-                    skel.push_str(if quirk(2) { "\r\n" } else { "\n" });
-                    let pose_matrix = pose.to_matrix();
-                    // A missing pose line (frame 2 of sequence 1).
-                    if !(quirk(1) && frame == 2) {
-                        let _ = write!(poses, "{frame:04}");
-                        for c in 0..4 {
-                            for r in 0..4 {
-                                let _ = write!(poses, " {:.7e}", pose_matrix[(r, c)]);
-                            }
-                        }
-                        poses.push('\n');
-                    }
-                    let color = root
-                        .join(VIDEO_DIR)
-                        .join(&rel)
-                        .join("color")
-                        .join(format!("color_{frame:04}.jpeg"));
-                    if render {
-                        jobs.push(RenderJob {
-                            path: color,
-                            joints: joints_camera,
-                            object: has_object.then(|| fpha_color_extrinsic().compose(&pose)),
-                            noise_seed: seq_rng.next_u64() ^ u64::from(frame),
-                        });
-                    } else {
-                        write(&color, jpeg.as_deref().unwrap_or(&[]))?;
-                    }
-                }
-                if let Some(look) = look {
-                    pending_frames += jobs.len();
-                    pending.push(RenderSequence {
-                        look,
-                        object: model.map(|m| (m, crate::render::object_color(object))),
-                        jobs,
-                    });
-                    if pending_frames >= RENDER_BATCH_FRAMES {
-                        render_frames(&pending, &subject_look, &camera)?;
-                        (pending, pending_frames) = (Vec::new(), 0);
-                    }
-                }
-                report.frames += config.frames as usize;
-                let skel_path = root
-                    .join(HAND_ANNOTATION_DIRS[0])
-                    .join(&rel)
-                    .join("skeleton.txt");
-                if quirk(3) && config.sequences >= 3 {
-                    // Empty skeleton file (as three real ones are).
-                    skel.clear();
-                    report.frames_missing_annotation += config.frames as usize;
-                    report
-                        .quirks
-                        .push((skel_path.clone(), "empty skeleton.txt"));
-                } else if quirk(2) {
-                    // CRLF endings, and the last two skeleton lines missing.
-                    let keep: Vec<&str> = skel.split_inclusive("\r\n").collect();
-                    skel = keep[..keep.len().saturating_sub(2)].concat();
-                    report.frames_missing_annotation += 2.min(config.frames as usize);
-                    report.quirks.push((
-                        skel_path.clone(),
-                        "CRLF, skeleton shorter than the image list",
-                    ));
-                }
-                write(&skel_path, skel.as_bytes())?;
-                if has_object {
-                    let pose_path = root
-                        .join(OBJECT_ANNOTATION_DIRS[0])
-                        .join(&rel)
-                        .join("object_pose.txt");
-                    if quirk(1) && config.frames > 2 {
-                        report.frames_missing_annotation += 1;
-                        report
-                            .quirks
-                            .push((pose_path.clone(), "missing pose line for frame 2"));
-                    }
-                    write(&pose_path, poses.as_bytes())?;
-                    report.object_frames += config.frames as usize;
-                    if !objects_written.contains(&object) {
-                        objects_written.push(object);
-                    }
-                }
-                let entry = format!("{} {a}", rel.display());
-                if seq % 2 == 1 {
-                    split_train.push(entry)
-                } else {
-                    split_test.push(entry)
-                }
-                let _ = writeln!(info, "{action} {seq}  {}", config.frames);
-            }
+    write(&skel_path, skel.as_bytes())?;
+    if has_object {
+        let pose_path = root
+            .join(OBJECT_ANNOTATION_DIRS[0])
+            .join(rel)
+            .join("object_pose.txt");
+        if quirk(1) && config.frames > 2 {
+            report.frames_missing_annotation += 1;
+            report
+                .quirks
+                .push((pose_path.clone(), "missing pose line for frame 2"));
         }
-        render_frames(&pending, &subject_look, &camera)?;
-        write(
-            &root
-                .join(SUBJECTS_INFO_DIR)
-                .join(format!("Subject_{subject}_info.txt")),
-            info.as_bytes(),
-        )?;
+        write(&pose_path, poses.as_bytes())?;
+        report.object_frames += config.frames as usize;
     }
-    for object in objects_written {
+    Ok(())
+}
+
+/// The object models of `objects`, the action split file and the action/object info file.
+fn write_models_and_lists(
+    root: &Path,
+    config: &SynthConfig,
+    objects: &[&str],
+    [split_train, split_test]: [&[String]; 2],
+) -> Result<()> {
+    for &object in objects {
         let (mesh, ascii) = object_model(object);
         let dir = root.join(MODELS_DIR).join(format!("{object}_model"));
         let bytes = if ascii {
@@ -552,6 +486,133 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
             object_of_action(action)
         );
     }
-    write(&root.join(ACTION_OBJECT_INFO_FILE), info.as_bytes())?;
+    write(&root.join(ACTION_OBJECT_INFO_FILE), info.as_bytes())
+}
+
+/// A sequence's motion: with rendered frames the object model (if the action has a posed
+/// `object`), the sequence's look and a grasp between two sampled poses, drawn from `seq_rng`;
+/// else the scripted hand of `phase`.
+fn sequence_motion(
+    config: &SynthConfig,
+    object: Option<&str>,
+    phase: f64,
+    seq_rng: &mut SynthRng,
+) -> (Option<Mesh>, Option<SequenceLook>, Motion) {
+    if config.images != SynthImages::Render {
+        return (None, None, Motion::Scripted { phase });
+    }
+    let model = object.map(|o| object_model(o).0);
+    let look = SequenceLook::sample(seq_rng, config.size);
+    let from = GraspPose::sample(seq_rng);
+    let to = GraspPose::sample(seq_rng);
+    let object_in_hand = model.as_ref().map(|m| object_in_hand(m, seq_rng));
+    let motion = Motion::Grasp {
+        from,
+        to,
+        object_in_hand,
+        rng: seq_rng.clone(),
+    };
+    (model, Some(look), motion)
+}
+
+/// Writes the tree under `root` (created if needed): one pass over subjects, actions and
+/// sequences; a sequence's skeleton, object pose and colour frames come from one motion and one
+/// random stream, written together.
+pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
+    let mut report = SynthReport::default();
+    let jpeg = match config.images {
+        SynthImages::Jpeg => Some(gray_jpeg()?),
+        SynthImages::Placeholder | SynthImages::Render => None,
+    };
+    let mut rng = Lcg64::new(config.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut split_train = Vec::new();
+    let mut split_test = Vec::new();
+    let mut objects_written = Vec::new();
+    let render = config.images == SynthImages::Render;
+    if render && (config.size.0 == 0 || config.size.1 == 0) {
+        let (w, h) = config.size;
+        let message = format!("rendered frames need a non-empty size, got {w}×{h}");
+        return Err(DataError::invalid(root, message));
+    }
+    let camera = RenderCamera::scaled(&FPHA_COLOR_INTRINSICS, COLOR_SIZE, config.size);
+    // Which sequence carries which quirk (the first posed-object action of the first subject).
+    let posed: Vec<&String> = config
+        .actions
+        .iter()
+        .filter(|a| crate::fpha::index::POSED_OBJECTS.contains(&object_of_action(a)))
+        .collect();
+    for &subject in &config.subjects {
+        let mut info = format!(
+            "Subject {subject}\nsynthetic, written by hope-data\naction sequence  frames\n"
+        );
+        let subject_look = SubjectLook::of_subject(subject, config.seed);
+        // Sequences whose frames are still to be rendered (all of this subject's).
+        let (mut pending, mut pending_frames) = (Vec::new(), 0);
+        for (a, action) in config.actions.iter().enumerate() {
+            let object = object_of_action(action);
+            let has_object = posed.contains(&action);
+            for seq in 1..=config.sequences {
+                let rel = PathBuf::from(format!("Subject_{subject}"))
+                    .join(action)
+                    .join(seq.to_string());
+                let phase = rng.next_signed() * 3.0;
+                let mut seq_rng =
+                    SynthRng::new(config.seed, &[u64::from(subject), a as u64, u64::from(seq)]);
+                let (model, look, mut motion) =
+                    sequence_motion(config, has_object.then_some(object), phase, &mut seq_rng);
+                let first_posed =
+                    has_object && subject == config.subjects[0] && posed.first() == Some(&action);
+                let quirk = |n: u32| config.quirks && first_posed && seq == n;
+                let SequenceText { skel, poses, jobs } = sequence_frames(
+                    &root.join(VIDEO_DIR).join(&rel),
+                    config,
+                    (subject, has_object),
+                    (&mut motion, &mut seq_rng),
+                    &quirk,
+                    jpeg.as_deref(),
+                )?;
+                if let Some(look) = look {
+                    pending_frames += jobs.len();
+                    pending.push(RenderSequence {
+                        look,
+                        object: model.map(|m| (m, crate::render::object_color(object))),
+                        jobs,
+                    });
+                    if pending_frames >= RENDER_BATCH_FRAMES {
+                        render_frames(&pending, &subject_look, &camera)?;
+                        (pending, pending_frames) = (Vec::new(), 0);
+                    }
+                }
+                report.frames += config.frames as usize;
+                write_annotations(
+                    root,
+                    &rel,
+                    config,
+                    (skel, poses),
+                    has_object,
+                    &quirk,
+                    &mut report,
+                )?;
+                if has_object && !objects_written.contains(&object) {
+                    objects_written.push(object);
+                }
+                let entry = format!("{} {a}", rel.display());
+                if seq % 2 == 1 {
+                    split_train.push(entry)
+                } else {
+                    split_test.push(entry)
+                }
+                let _ = writeln!(info, "{action} {seq}  {}", config.frames);
+            }
+        }
+        render_frames(&pending, &subject_look, &camera)?;
+        write(
+            &root
+                .join(SUBJECTS_INFO_DIR)
+                .join(format!("Subject_{subject}_info.txt")),
+            info.as_bytes(),
+        )?;
+    }
+    write_models_and_lists(root, config, &objects_written, [&split_train, &split_test])?;
     Ok(report)
 }

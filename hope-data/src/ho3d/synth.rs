@@ -13,7 +13,7 @@ use crate::pickle::{to_pickle, Dtype, NdArray, Value};
 use crate::render::{
     frame_scene, object_color, PosedObject, RenderCamera, SequenceLook, SubjectLook,
 };
-use crate::synth_rng::SynthRng;
+use crate::rng::SynthRng;
 
 /// What tree to write.
 #[derive(Debug, Clone, PartialEq)]

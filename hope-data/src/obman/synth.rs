@@ -46,7 +46,7 @@ fn render_frame(
         model.faces.clone(),
     )
     .map_err(|e| DataError::invalid("synthetic ObMan frame", e.to_string()))?;
-    let mut rng = crate::synth_rng::SynthRng::new(seed, &[0x004f_424d_414e]);
+    let mut rng = crate::rng::SynthRng::new(seed, &[0x004f_424d_414e]);
     let look = SequenceLook::sample(&mut rng, OBMAN_IMAGE_SIZE);
     let camera = RenderCamera::scaled(&OBMAN_INTRINSICS, OBMAN_IMAGE_SIZE, OBMAN_IMAGE_SIZE);
     let identity = hope_geom::RigidTransform::identity();

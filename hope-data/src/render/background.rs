@@ -2,7 +2,7 @@
 //! more random colours. They are cheap (a few ns a pixel) so 1920×1080 frames stay fast.
 
 use crate::render::raster::Canvas;
-use crate::synth_rng::SynthRng;
+use crate::rng::SynthRng;
 
 /// A background texture.
 #[derive(Debug, Clone, PartialEq)]

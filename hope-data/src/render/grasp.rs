@@ -15,7 +15,7 @@ use crate::render::hand_stats::{
     BEND_DEG, BONE_MM, BONE_STD_MAX_MM, HAND_DEPTH_P1_P99_MM, PERCENTILES, SPREAD_DEG,
     WRIST_MEAN_MM, WRIST_STD_MM,
 };
-use crate::synth_rng::SynthRng;
+use crate::rng::SynthRng;
 
 /// Joints of the hand in HOPE order: wrist, then thumb … little, each MCP, PIP, DIP, TIP.
 pub type HandJoints = [[f64; 3]; NUM_HAND_JOINTS];

@@ -84,7 +84,7 @@ mod tests {
             frame_scene, hand_joints, object_color, GraspPose, PosedObject, RenderCamera,
             SequenceLook, SubjectLook,
         };
-        use crate::synth_rng::SynthRng;
+        use crate::rng::SynthRng;
         use hope_geom::camera::FPHA_COLOR_INTRINSICS;
         use hope_geom::nalgebra::{Matrix3, Rotation3, Vector3};
         use hope_geom::RigidTransform;

@@ -6,7 +6,7 @@ use crate::render::background::Background;
 use crate::render::camera::RenderCamera;
 use crate::render::mesh::TriMesh;
 use crate::render::raster::{Canvas, Shading};
-use crate::synth_rng::SynthRng;
+use crate::rng::SynthRng;
 
 /// What a frame shows.
 #[derive(Debug, Clone)]

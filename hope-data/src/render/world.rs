@@ -10,7 +10,7 @@ use crate::render::label::{label_color, split_label_faces};
 use crate::render::mesh::TriMesh;
 use crate::render::raster::Shading;
 use crate::render::scene::Scene;
-use crate::synth_rng::SynthRng;
+use crate::rng::SynthRng;
 
 /// Skin tones (RGB in [0, 1]), light to dark; a subject gets one, varied a little.
 pub const SKIN_TONES: [[f32; 3]; 6] = [

@@ -3,6 +3,7 @@
 
 #[cfg(feature = "plots")]
 mod figures;
+mod request;
 mod score;
 
 use std::path::{Path, PathBuf};
@@ -19,6 +20,7 @@ use crate::pcp::PcpCurve;
 
 #[cfg(feature = "plots")]
 pub use figures::figures;
+pub use request::{score_arrays, ScoreRequest, ScoredArrays, StoredOrder, Units};
 pub use score::{score, Scored};
 
 /// The name of keypoint `j` in HOPE order (`corner_0` … for object corners, `kp_j` beyond).

@@ -78,11 +78,34 @@ pub fn trimesh_oriented_own_hull(points: &[Point3<f64>]) -> Result<Obb> {
     trimesh_oriented_with_hull(points, &order)
 }
 
-/// trimesh's `bounding_box_oriented` given qhull's hull (see [`QhullOrder`]).
-///
-/// Over 100 lines: it follows trimesh's function step by step, so that the two can be read
-/// side by side when their boxes differ.
+/// trimesh's `bounding_box_oriented` given qhull's hull (see [`QhullOrder`]), step by step as
+/// trimesh runs it (so that the two read side by side where their boxes differ): the hull's
+/// faces and the grid of their normals' directions ([`faces_and_cells`]), trimesh's approximate
+/// volume per direction ([`best_direction`]), then the exact rectangle in the winning plane
+/// ([`plane_rectangle`]).
 pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> Result<Obb> {
+    let hv = hull_vertices(points, hull)?;
+    let faces = faces_and_cells(hull, &hv)?;
+    let m = best_direction(&hv, &faces)?;
+    let projected: Vec<Vector3<f64>> = hv.iter().map(|p| blas_mat_vec(&m, &p.coords)).collect();
+    let height = projected
+        .iter()
+        .map(|p| p.z)
+        .fold(f64::NEG_INFINITY, f64::max)
+        - projected.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+    let (a, b, ext) = plane_rectangle(&projected, &hull.edges_2d)?;
+    let (e1, e2, n) = (
+        m.row(0).transpose(),
+        m.row(1).transpose(),
+        m.row(2).transpose(),
+    );
+    let axes = Matrix3::from_columns(&[e1 * a.x + e2 * a.y, e1 * b.x + e2 * b.y, n]);
+    let sorted = ordered(axes, Vector3::new(ext.x, ext.y, height));
+    Ok(fit_to_axes(points, sorted))
+}
+
+/// The hull's vertices, with every index of `hull` checked against the points and the hull.
+fn hull_vertices(points: &[Point3<f64>], hull: &QhullOrder) -> Result<Vec<Point3<f64>>> {
     check_points(points, 4)?;
     let bad = |m: String| GeomError::Shape {
         what: "qhull hull",
@@ -104,8 +127,20 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
     if !hull.faces.iter().all(|f| in_range(f)) || !given_ok {
         return Err(bad("a face or edge index beyond the hull vertices".into()));
     }
+    Ok(hv)
+}
 
-    // Step 1: face normals and grid cells.
+/// Step 1 of trimesh's search: the hull's faces of positive area with their unit normals, the
+/// grid cells of the normals' directions (one direction per cell, the first), and the edges
+/// shared by two faces.
+struct HullFaces {
+    normals: Vec<Vector3<f64>>,
+    cells: BTreeMap<(i64, i64), (f64, f64)>,
+    /// `((lo, hi), [face, face])`.
+    shared: Vec<((usize, usize), [usize; 2])>,
+}
+
+fn faces_and_cells(hull: &QhullOrder, hv: &[Point3<f64>]) -> Result<HullFaces> {
     let mut faces: Vec<[usize; 3]> = Vec::new();
     let mut normals: Vec<Vector3<f64>> = Vec::new();
     for f in &hull.faces {
@@ -129,7 +164,6 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
             .entry((grid_key(phi), grid_key(theta)))
             .or_insert((theta, phi));
     }
-
     // Shared edges (lo < hi) with their two faces.
     let mut by_edge: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
     for (k, f) in faces.iter().enumerate() {
@@ -143,18 +177,31 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
         .filter(|(_, fs)| fs.len() == 2)
         .map(|(e, fs)| (e, [fs[0], fs[1]]))
         .collect();
+    Ok(HullFaces {
+        normals,
+        cells,
+        shared,
+    })
+}
 
-    // Step 2: trimesh's approximate score per cell.
+/// Step 2: trimesh's approximate score per cell (the silhouette's best rectangle area times the
+/// depth range); the frame of the smallest.
+fn best_direction(hv: &[Point3<f64>], faces: &HullFaces) -> Result<Matrix3<f64>> {
     let mut best: Option<(f64, Matrix3<f64>)> = None;
-    for &(theta, phi) in cells.values() {
+    for &(theta, phi) in faces.cells.values() {
         let m = spherical_frame(theta, phi);
         let n = m.row(2).transpose();
-        let front: Vec<bool> = normals.iter().map(|fnorm| fnorm.dot(&n) > -1e-10).collect();
+        let front: Vec<bool> = faces
+            .normals
+            .iter()
+            .map(|fnorm| fnorm.dot(&n) > -1e-10)
+            .collect();
         if !front.iter().any(|&f| f) {
             continue;
         }
         let projected: Vec<Vector3<f64>> = hv.iter().map(|p| blas_mat_vec(&m, &p.coords)).collect();
-        let silhouette: Vec<(usize, usize)> = shared
+        let silhouette: Vec<(usize, usize)> = faces
+            .shared
             .iter()
             .filter(|(_, [f, g])| front[*f] != front[*g])
             .map(|(e, _)| *e)
@@ -187,17 +234,18 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
             best = Some((volume, m));
         }
     }
-    let (_, m) = best.ok_or_else(|| GeomError::Degenerate("no candidate direction".into()))?;
+    best.map(|(_, m)| m)
+        .ok_or_else(|| GeomError::Degenerate("no candidate direction".into()))
+}
 
-    // Step 3: exact rectangle in the winning plane.
-    let projected: Vec<Vector3<f64>> = hv.iter().map(|p| blas_mat_vec(&m, &p.coords)).collect();
+/// Step 3: the smallest rectangle of the projected hull over its 2D hull edges (`edges_2d`):
+/// its in-plane axes `(a, b)`, the longer first, and its extents.
+fn plane_rectangle(
+    projected: &[Vector3<f64>],
+    edges_2d: &Edges2d,
+) -> Result<(Vector2<f64>, Vector2<f64>, Vector2<f64>)> {
     let q: Vec<Vector2<f64>> = projected.iter().map(|p| p.xy()).collect();
-    let height = projected
-        .iter()
-        .map(|p| p.z)
-        .fold(f64::NEG_INFINITY, f64::max)
-        - projected.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
-    let edges: Vec<(Vector2<f64>, Vector2<f64>)> = match &hull.edges_2d {
+    let edges: Vec<(Vector2<f64>, Vector2<f64>)> = match edges_2d {
         Edges2d::Given(edges) => edges.iter().map(|&[a, b]| (q[a], q[b])).collect(),
         Edges2d::CounterClockwise => {
             let pts: Vec<Point2<f64>> = q.iter().map(|v| Point2::from(*v)).collect();
@@ -237,14 +285,7 @@ pub fn trimesh_oriented_with_hull(points: &[Point3<f64>], hull: &QhullOrder) -> 
         (a, b) = (b, -a);
         ext = Vector2::new(ext.y, ext.x);
     }
-    let (e1, e2, n) = (
-        m.row(0).transpose(),
-        m.row(1).transpose(),
-        m.row(2).transpose(),
-    );
-    let axes = Matrix3::from_columns(&[e1 * a.x + e2 * a.y, e1 * b.x + e2 * b.y, n]);
-    let sorted = ordered(axes, Vector3::new(ext.x, ext.y, height));
-    Ok(fit_to_axes(points, sorted))
+    Ok((a, b, ext))
 }
 
 /// `m · v` rounded as numpy's `np.dot` (OpenBLAS' AVX2/AVX-512 kernels) rounds it: each row a
