@@ -182,13 +182,7 @@ impl GraphUNet {
             .iter()
             .map(|a| normalize_adjacency(a.clone()))
             .collect();
-        let pools = [
-            &self.pool1,
-            &self.pool2,
-            &self.pool3,
-            &self.pool4,
-            &self.pool5,
-        ];
+        let pools = self.pools();
         // Node-major ([N, B, F]) between layers: every graph convolution and (un)pooling is then
         // one GEMM with no transposed copy.
         let mut skips = Vec::with_capacity(5);
@@ -202,13 +196,7 @@ impl GraphUNet {
                 .forward_node_major(h);
         }
         h = self.bottleneck(h);
-        let unpools = [
-            &self.unpool10,
-            &self.unpool9,
-            &self.unpool8,
-            &self.unpool7,
-            &self.unpool6,
-        ];
+        let unpools = self.unpools();
         let decoder = self.decoder();
         for level in (0..5).rev() {
             h = unpools[level]
@@ -258,6 +246,28 @@ impl GraphUNet {
         ]
     }
 
+    /// The encoder's pooling layers, level 0 first.
+    fn pools(&self) -> [&Option<NodeLinear>; 5] {
+        [
+            &self.pool1,
+            &self.pool2,
+            &self.pool3,
+            &self.pool4,
+            &self.pool5,
+        ]
+    }
+
+    /// Unpooling layers indexed by the level they lead to (`unpool10` to level 0).
+    fn unpools(&self) -> [&Option<NodeLinear>; 5] {
+        [
+            &self.unpool10,
+            &self.unpool9,
+            &self.unpool8,
+            &self.unpool7,
+            &self.unpool6,
+        ]
+    }
+
     /// Decoder convolutions indexed by the level they run on (`gconv10` on level 0).
     fn decoder(&self) -> [&GraphConv; 5] {
         [
@@ -288,13 +298,7 @@ impl GraphUNet {
             .iter()
             .map(|a| normalize_adjacency(a.clone()))
             .collect();
-        let pools = [
-            &self.pool1,
-            &self.pool2,
-            &self.pool3,
-            &self.pool4,
-            &self.pool5,
-        ];
+        let pools = self.pools();
         let mut layers = Vec::new();
         for (level, conv) in self.encoder().into_iter().enumerate() {
             layers.push(conv.layer(laplacians[level].clone()));
@@ -307,13 +311,7 @@ impl GraphUNet {
                 relu: true,
             });
         }
-        let unpools = [
-            &self.unpool10,
-            &self.unpool9,
-            &self.unpool8,
-            &self.unpool7,
-            &self.unpool6,
-        ];
+        let unpools = self.unpools();
         let decoder = self.decoder();
         for level in (0..5).rev() {
             layers.push(node_map(unpools[level])?);

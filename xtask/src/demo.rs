@@ -20,16 +20,13 @@
 use std::path::Path;
 
 use anyhow::{ensure, Context};
-use hope_data::fpha::overlay::frame_points;
 use hope_data::fpha::synth::{write_tree, SynthConfig, SynthImages};
 use hope_data::fpha::{check, prepare_tree, Part, PrepareOptions, Prepared};
 use hope_data::npy::{f64_npy, write_atomic};
 use hope_data::rng::XorShift64;
 use hope_data::Export;
-use hope_eval::plots::{overlay_2d, Overlay2d};
 use hope_eval::report::{score_arrays, ScoreRequest, StoredOrder, Units};
 use hope_eval::{Alignment, Keypoints};
-use hope_geom::camera::rescale_pixel;
 use hope_geom::ObbMethod;
 
 mod datasets;
@@ -152,26 +149,12 @@ fn fpha_steps(config: &SynthConfig, out: &Path, npy: &Path) -> anyhow::Result<Pr
     prepared.check_refusals()?;
 
     println!("\n== 4. overlay fpha --frame {OVERLAY_FRAME}");
-    let points = frame_points(&tree, OVERLAY_FRAME, ObbMethod::MinVolume)?;
-    let img = image::open(&points.color)
-        .with_context(|| format!("decoding {}", points.color.display()))?
-        .to_rgb8();
-    let size = img.dimensions();
-    let overlay = Overlay2d {
-        size,
-        gt: points
-            .points2d
-            .iter()
-            .map(|&p| rescale_pixel(p, hope_data::fpha::index::COLOR_SIZE, size))
-            .collect(),
-        pred: Vec::new(),
-    };
-    let files = overlay_2d(Some(&img), &overlay, &out.join("overlay"))?;
-    println!(
-        "wrote {} files: {}",
-        files.len(),
-        out.join("overlay.png").display()
-    );
+    crate::fpha::run_overlay(
+        &tree,
+        OVERLAY_FRAME,
+        ObbMethod::MinVolume,
+        &out.join("overlay.png"),
+    )?;
     Ok(prepared)
 }
 

@@ -232,44 +232,33 @@ mod tests {
             .collect()
     }
 
-    /// `pip install ./hope-py` (maturin: `cargo build -p hope-py`) builds on the artifacts of
-    /// `cargo test --workspace` only if every shared dependency has the same features in both;
-    /// one differing feature deep in Burn's tree rebuilds Burn (~8 min on 2 cores, in CI too).
-    /// hope-py/Cargo.toml pins what differs.
-    #[test]
-    fn hope_py_builds_on_the_test_build() {
-        let py = tree_features(&["-p", "hope-py", "-e", "normal,build"]);
+    /// The packages whose features differ between `cargo build -p package` and
+    /// `cargo test --workspace`, as lines for an assertion's message.
+    fn features_apart_from_the_test_build(package: &str) -> Vec<String> {
+        let alone = tree_features(&["-p", package, "-e", "normal,build"]);
         let ws = tree_features(&["--workspace", "-e", "normal,build,dev"]);
-        let differ: Vec<String> = py
+        alone
             .iter()
             .filter(|(p, f)| ws.get(*p).is_some_and(|w| w != *f))
-            .map(|(p, f)| format!("{p}: hope-py [{f}], workspace [{}]", ws[p]))
-            .collect();
-        assert!(
-            differ.is_empty(),
-            "pin these in hope-py/Cargo.toml:\n{}",
-            differ.join("\n")
-        );
+            .map(|(p, f)| format!("{p}: {package} [{f}], workspace [{}]", ws[p]))
+            .collect()
     }
 
-    /// The README's two commands share one build: `cargo xtask demo` (which builds xtask alone)
-    /// enables the same features on every shared dependency as `cargo test --workspace`, so the
-    /// second command compiles no Burn or cubecl crate again. xtask/Cargo.toml pins what
-    /// differs.
+    /// `pip install ./hope-py` (maturin: `cargo build -p hope-py`) and `cargo xtask demo` (which
+    /// builds xtask alone) build on the artifacts of `cargo test --workspace` only if every
+    /// shared dependency has the same features in both; one differing feature deep in Burn's
+    /// tree rebuilds Burn (~8 min on 2 cores, in CI too), and the README's two commands would
+    /// build it twice. hope-py/Cargo.toml and xtask/Cargo.toml pin what differs.
     #[test]
-    fn xtask_builds_on_the_test_build() {
-        let xtask = tree_features(&["-p", "xtask", "-e", "normal,build"]);
-        let ws = tree_features(&["--workspace", "-e", "normal,build,dev"]);
-        let differ: Vec<String> = xtask
-            .iter()
-            .filter(|(p, f)| ws.get(*p).is_some_and(|w| w != *f))
-            .map(|(p, f)| format!("{p}: xtask [{f}], workspace [{}]", ws[p]))
-            .collect();
-        assert!(
-            differ.is_empty(),
-            "pin these in xtask/Cargo.toml:\n{}",
-            differ.join("\n")
-        );
+    fn hope_py_and_xtask_build_on_the_test_build() {
+        for package in ["hope-py", "xtask"] {
+            let differ = features_apart_from_the_test_build(package);
+            assert!(
+                differ.is_empty(),
+                "pin these in {package}/Cargo.toml:\n{}",
+                differ.join("\n")
+            );
+        }
     }
 
     /// xtask is a thin command-line layer: `main.rs` only dispatches.

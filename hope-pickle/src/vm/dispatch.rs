@@ -239,7 +239,7 @@ impl<'a> Vm<'a> {
                 }
                 SETITEMS => {
                     let (mark, d) = self.pop_mark_target()?;
-                    if (self.t.stack.len() - mark) % 2 != 0 {
+                    if !(self.t.stack.len() - mark).is_multiple_of(2) {
                         return Err(self.err("SETITEMS with an odd number of items"));
                     }
                     self.set_items_from(d, mark)?;
