@@ -17,7 +17,8 @@ pub const MMAP_THRESHOLD: i32 = 1 << 30;
 /// (`false` off glibc, where it does nothing).
 ///
 /// Measured on this project's 2-core machine, criterion `hopenet_resnet10/train_step_b8`
-/// (`benches/model.rs` calls this first), alternating runs: 502/480/482 ms without it,
+/// (`benches/model.rs` then; now hope-train's `benches/train_step.rs`, which calls this first),
+/// alternating runs: 502/480/482 ms without it,
 /// 441/467/450 ms with it.
 ///
 /// glibc documents `mallopt` as unsafe to call while other threads allocate: call this at the

@@ -1,6 +1,6 @@
 //! The inference engine's convolution: BatchNorm already folded into its weights and bias, the
 //! epilogue (bias, residual, ReLU) fused, on one image at a time with every rayon thread. 3×3
-//! stride-1 layers run Winograd's F(2×2, 3×3) ([`crate::winograd`]), 1×1 stride-1 layers one
+//! stride-1 layers run Winograd's F(2×2, 3×3) (`winograd`), 1×1 stride-1 layers one
 //! matrix product, the others im2col + GEMM in blocks of output positions that stay in cache.
 
 use rayon::prelude::*;

@@ -39,7 +39,7 @@ impl ColumnPhases {
 
     /// Splits `image` into `buffer` (any old contents; every value is written). With
     /// `parallel`, its planes on all threads when the image has at least
-    /// [`PARALLEL_PHASE_VALUES`] values (the engine's batch-1 forward, which split its stem's
+    /// `PARALLEL_PHASE_VALUES` (64 Ki) values (the engine's batch-1 forward, which split its stem's
     /// and strided layers' inputs on the calling thread alone); without, on this thread (the
     /// training step's im2col, already one group of images per thread).
     pub fn new(

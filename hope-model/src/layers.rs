@@ -30,6 +30,23 @@ pub struct Conv2dLayer {
 }
 
 impl Conv2dLayer {
+    /// An error unless the weight is `dims` long, the bias has one value per output channel,
+    /// and the strides are positive.
+    pub fn check(&self) -> Result<(), ModelError> {
+        let [o, i, kh, kw] = self.dims;
+        if self.weight.len() != o * i * kh * kw || self.bias.len() != o || self.stride.contains(&0)
+        {
+            return Err(ModelError::Config(format!(
+                "a convolution layer of {:?} with {} weights, {} biases and stride {:?}",
+                self.dims,
+                self.weight.len(),
+                self.bias.len(),
+                self.stride
+            )));
+        }
+        Ok(())
+    }
+
     /// A Burn convolution's weights (fold its BatchNorm first); grouped, dilated and
     /// asymmetrically padded convolutions are refused.
     pub fn from_burn(conv: &Conv2d) -> Result<Self, ModelError> {
@@ -64,6 +81,20 @@ pub struct DenseLayer {
 }
 
 impl DenseLayer {
+    /// An error unless the weight is `dims` long and the bias has one value per output.
+    pub fn check(&self) -> Result<(), ModelError> {
+        let [i, o] = self.dims;
+        if self.weight.len() != i * o || self.bias.len() != o {
+            return Err(ModelError::Config(format!(
+                "a dense layer of {:?} with {} weights and {} biases",
+                self.dims,
+                self.weight.len(),
+                self.bias.len()
+            )));
+        }
+        Ok(())
+    }
+
     /// A Burn `Linear`'s weights.
     pub fn from_linear(fc: &Linear) -> Self {
         let dims = fc.weight.dims();

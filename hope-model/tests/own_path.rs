@@ -2,7 +2,7 @@
 //! GEMM, the fused BatchNorm, BatchNorm + residual + ReLU, and the stem's max pool) against
 //! Burn's own operations over whole networks: HOPE-Net-ResNet10's every parameter gradient of the
 //! three-part loss equal to 1e-4 relative, and HOPE-Net-ResNet50's (bottleneck) training-mode
-//! outputs to 1e-3. Its own test binary, because `set_own_path` switches the whole process; the
+//! outputs to 1e-3. Its own test binary, because `set_own_kernels` switches the whole process; the
 //! tests take [`SWITCH`] so that they do not switch it under each other.
 
 use std::sync::Mutex;
@@ -12,10 +12,10 @@ use burn::nn::loss::{MseLoss, Reduction};
 use burn::prelude::*;
 use burn::tensor::{Distribution, Gradients};
 use hope_model::hopenet::{HopeNet, HopeNetConfig};
-use hope_model::ops::set_own_kernels as set_own_path;
+use hope_model::ops::set_own_kernels;
 use hope_model::resnet::ResNetDepth;
 
-/// Held by each test for as long as it flips [`set_own_path`].
+/// Held by each test for as long as it flips [`set_own_kernels`].
 static SWITCH: Mutex<()> = Mutex::new(());
 
 /// Every float parameter's gradient, in visiting order.
@@ -40,7 +40,7 @@ fn gradients(
     y3: &Tensor<3>,
     own: bool,
 ) -> Vec<Vec<f32>> {
-    set_own_path(own);
+    set_own_kernels(own);
     let out = net.forward(images.clone());
     let mse = MseLoss::new();
     let loss = mse.forward(out.points2d_init, y2.clone(), Reduction::Mean)
@@ -52,7 +52,7 @@ fn gradients(
         out: Vec::new(),
     };
     net.visit(&mut collect);
-    set_own_path(true);
+    set_own_kernels(true);
     collect.out
 }
 
@@ -101,9 +101,9 @@ fn resnet50_training_outputs_equal_burns() {
     let net = HopeNetConfig::with_depth(ResNetDepth::ResNet50).init(&ad);
     let images = Tensor::<4>::random([4, 3, 64, 64], Distribution::Default, &ad);
     let outputs = |own: bool| {
-        set_own_path(own);
+        set_own_kernels(own);
         let out = net.forward(images.clone());
-        set_own_path(true);
+        set_own_kernels(true);
         [
             out.points2d_init.flatten::<1>(0, 2),
             out.points2d.flatten(0, 2),

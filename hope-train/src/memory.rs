@@ -1,5 +1,5 @@
 //! The training process's allocator setting: call [`reuse_freed_memory`] at the start of `main`,
-//! before any thread starts (`cargo xtask`, the benches and hope-py's module do).
+//! before any thread starts (`cargo xtask` and the benches do).
 //!
 //! A choice for a whole training process, so it is made here and by the binaries, not by the
 //! model; the one `unsafe` call behind it (glibc's `mallopt`) lives in hope-kernels with the

@@ -1,5 +1,5 @@
 //! The in-order sum and tiled transpose of a weight gradient computed as dWᵀ (the strided GEMM
-//! operands and the single-threaded gemm call are [`crate::inference::kernels::gemm_into`]'s).
+//! operands and the single-threaded gemm call are [`crate::gemm::gemm_into`]'s).
 
 use crate::parallel::par_chunks_zeroed;
 use crate::scratch::give_scratch;

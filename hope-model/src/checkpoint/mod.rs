@@ -53,10 +53,14 @@ pub fn save_burnpack<M: ModuleSnapshot>(
         .auto_extension(false)
         .overwrite(true)
         .metadata(CONFIG_METADATA_KEY, json);
-    model
+    let saved = model
         .save_into(&mut store)
-        .map_err(|e| write_err(e.to_string()))?;
-    std::fs::rename(&tmp, path).map_err(|e| write_err(e.to_string()))
+        .map_err(|e| write_err(e.to_string()))
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| write_err(e.to_string())));
+    if saved.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    saved
 }
 
 /// A temporary name beside `path`, unique to the call (process id and a counter, the rule of

@@ -51,6 +51,37 @@ impl GraphEngine {
         };
         let (nodes, [in_features, _]) = conv_of(layers.first())?;
         let (_, [_, out_features]) = conv_of(layers.last())?;
+        // Every layer's weights fit its sizes, and every concatenation has a saved activation
+        // (right after a save none is made: the next step reads the saved one in place).
+        let mut saved = 0usize;
+        for (l, next) in layers
+            .iter()
+            .zip(layers.iter().skip(1).map(Some).chain([None]))
+        {
+            match l {
+                GraphLayer::GraphConv {
+                    laplacian, nodes, ..
+                } if laplacian.len() != nodes * nodes => {
+                    return Err(ModelError::Config(format!(
+                        "a graph convolution over {nodes} nodes with a {}-value adjacency",
+                        laplacian.len()
+                    )))
+                }
+                GraphLayer::GraphConv { fc, .. } | GraphLayer::Dense { fc, .. } => fc.check()?,
+                GraphLayer::NodeMap(m) => m.check()?,
+                GraphLayer::Save if matches!(next, Some(GraphLayer::ConcatSaved)) => {
+                    return Err(ModelError::Config(
+                        "a concatenation right after its save".into(),
+                    ))
+                }
+                GraphLayer::Save => saved += 1,
+                GraphLayer::ConcatSaved => {
+                    saved = saved.checked_sub(1).ok_or_else(|| {
+                        ModelError::Config("a concatenation without a saved activation".into())
+                    })?
+                }
+            }
+        }
         let steps = layers
             .iter()
             .map(|l| match l {

@@ -104,5 +104,16 @@ mod tests {
             .with_pooling(Pooling::GPool)
             .init(&dev);
         assert!(GraphUNetInference::new(&gpool).is_err());
+        // A layer list that does not fit together is an error, not a panic at run time.
+        let mut layers = GraphUNetConfig::new().init(&dev).layers().unwrap();
+        let save = layers.iter().position(|l| *l == GraphLayer::Save).unwrap();
+        let mut unbalanced = layers.clone();
+        unbalanced.remove(save);
+        let err = GraphUNetInference::from_layers(&unbalanced).unwrap_err();
+        assert!(err.to_string().contains("without a saved"), "{err}");
+        if let GraphLayer::GraphConv { fc, .. } = &mut layers[0] {
+            fc.bias.pop();
+        }
+        assert!(GraphUNetInference::from_layers(&layers).is_err());
     }
 }

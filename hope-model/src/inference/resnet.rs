@@ -91,6 +91,17 @@ impl ResNetInference {
                 ))
             }
         };
+        head.check()?;
+        for layer in body {
+            match layer {
+                EncoderLayer::Conv { conv, .. } => conv.check()?,
+                EncoderLayer::Residual { body, shortcut } => body
+                    .iter()
+                    .chain(shortcut)
+                    .try_for_each(Conv2dLayer::check)?,
+                _ => {}
+            }
+        }
         let ops = body
             .iter()
             .map(|layer| match layer {

@@ -336,6 +336,7 @@ fn held_out(
     };
     let prepared = prepare_tree(&tree, &npy, &options, |_, _| {})?;
     print!("{}", hope_data::Export::skip_report(&prepared));
+    hope_data::Export::check_refusals(&prepared)?;
     let report = evaluate(
         checkpoint.to_path_buf(),
         config,
