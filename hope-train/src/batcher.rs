@@ -83,7 +83,11 @@ impl SplitData {
 
     /// The labels in network units ([`Normalization`]'s forward map), in place.
     pub fn normalize(&mut self, n: &Normalization) {
-        debug_assert_eq!(self.points2d.len(), self.frames * NUM_NODES * 2);
+        assert_eq!(
+            self.points2d.len(),
+            self.frames * NUM_NODES * 2,
+            "labels of every frame"
+        );
         n.normalize2d(&mut self.points2d);
         n.normalize3d(&mut self.points3d);
     }
