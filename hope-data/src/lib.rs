@@ -17,6 +17,7 @@ pub mod error;
 pub mod fpha;
 pub mod frame;
 pub mod ho3d;
+pub mod image_roots;
 pub mod listing;
 pub mod npy;
 pub mod obman;

@@ -12,6 +12,10 @@ use crate::part::Part;
 /// The name of the summary each `prepare` writes beside its `.npy` files.
 pub const SUMMARY_FILE: &str = "summary.json";
 
+/// The key of [`SUMMARY_FILE`] holding the absolute directory `prepare` ran in, where the
+/// relative image paths of `images-*.npy` start ([`crate::image_roots`] reads it).
+pub const WORKING_DIR_KEY: &str = "working_dir";
+
 /// How many skip reasons a terminal report shows ([`Export::skip_report`]); all of them are in
 /// [`SUMMARY_FILE`].
 pub const SKIPS_PRINTED: usize = 5;
@@ -61,11 +65,15 @@ pub trait Export {
         Part::ALL.iter().map(|&p| self.kept(p)).sum()
     }
 
-    /// The whole summary: `root`, `frames` per part, `skipped_frames`, `skipped` (every frame
+    /// The whole summary: `root`, `working_dir` (the absolute directory `prepare` ran in, where
+    /// relative image paths start), `frames` per part, `skipped_frames`, `skipped` (every frame
     /// left out as `{part, image, reason}`), `refused_parts`, then the dataset's fields.
     fn summary(&self) -> serde_json::Value {
         let mut m = serde_json::Map::new();
         m.insert("root".into(), self.root().display().to_string().into());
+        if let Ok(dir) = std::env::current_dir() {
+            m.insert(WORKING_DIR_KEY.into(), dir.display().to_string().into());
+        }
         m.insert(
             "frames".into(),
             Part::ALL

@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use hope_data::image_roots::ImageRoots;
 use hope_data::HopeSplit;
 use hope_model::adjacency::NUM_NODES;
 use hope_model::burn::prelude::*;
@@ -31,8 +32,9 @@ pub struct SplitData {
 
 impl SplitData {
     /// Reads split `split` of the HOPE `.npy` folder `dir` (what `cargo xtask prepare` writes).
-    /// Relative image paths are resolved against `image_root` (default: the current directory,
-    /// as the official loader does). With `image_size`, the images are read at that size through
+    /// Relative image paths are resolved against `image_root`, or else the current directory
+    /// (as the official loader does) and then the directory `prepare` ran in
+    /// ([`ImageRoots`]). With `image_size`, the images are read at that size through
     /// `cache` (if any); without, only the labels are kept.
     pub fn load(
         dir: &Path,
@@ -55,7 +57,10 @@ impl SplitData {
                 s.keypoints
             )));
         }
-        let image_paths = resolve_images(&s.images, image_root);
+        // Relative paths under `image_root`, else the current directory or the one `prepare`
+        // ran in; every frame must be found when the run reads images.
+        let image_paths =
+            ImageRoots::for_folder(dir, image_root).resolve(&s.images, image_size.is_some())?;
         let images =
             image_size.map(|size| Arc::new(ImageSource::new(image_paths.clone(), size, cache)));
         Ok(Self {
@@ -117,18 +122,6 @@ pub fn points_tensor(values: Vec<f32>, dim: usize, device: &Device) -> Tensor<3>
 pub fn images_tensor(pixels: Vec<f32>, size: usize, device: &Device) -> Tensor<4> {
     let b = pixels.len() / (3 * size * size);
     Tensor::from_data(TensorData::new(pixels, [b, 3, size, size]), device)
-}
-
-/// `paths` resolved against `root` (relative ones only).
-pub fn resolve_images(paths: &[String], root: Option<&Path>) -> Vec<PathBuf> {
-    paths
-        .iter()
-        .map(PathBuf::from)
-        .map(|p| match root {
-            Some(r) if p.is_relative() => r.join(p),
-            _ => p,
-        })
-        .collect()
 }
 
 /// An epoch's rows cut into batches of `batch` (the last one possibly smaller).

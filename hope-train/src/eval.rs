@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use hope_data::image_roots::ImageRoots;
 use hope_data::HopeSplit;
 use hope_eval::pcp::{pcp, PcpConfig};
 use hope_eval::report::{method_json, write_report, MethodResult, ReportInfo};
@@ -12,7 +13,6 @@ use serde::Serialize;
 
 use hope_model::adjacency::NUM_NODES;
 
-use crate::batcher::resolve_images;
 use crate::device::DeviceKind;
 use crate::predict::Runner;
 use crate::rng::Purpose;
@@ -240,7 +240,8 @@ fn predictions(
     let mut predictions: Vec<(String, Vec<f32>)> = Vec::new();
     let gt2d = Keypoints::new(split.points2d.clone(), [n, NUM_NODES, 2])?;
     if runner.is_hopenet() {
-        let paths = resolve_images(&split.images, o.image_root.as_deref());
+        let roots = ImageRoots::for_folder(&o.data, o.image_root.as_deref());
+        let paths = roots.resolve(&split.images, true)?;
         let out = runner.images(&paths, |_| {})?;
         report.points2d = Some(Points2dErrors {
             init: epe_parts(&out.points2d_init, &gt2d)?,

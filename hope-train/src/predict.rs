@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use hope_data::image_roots::ImageRoots;
 use hope_data::npy::{f64_npy, read_strings, write_atomic};
 use hope_model::burn::prelude::*;
 use hope_model::checkpoint::{load_checkpoint, Model, ModelConfig};
@@ -13,7 +14,7 @@ use rayon::prelude::*;
 
 use hope_model::adjacency::NUM_NODES;
 
-use crate::batcher::{points_tensor, resolve_images, values};
+use crate::batcher::{points_tensor, values};
 use crate::config::DEFAULT_IMAGE_SIZE;
 use crate::device::DeviceKind;
 use crate::normalization::Normalization;
@@ -263,9 +264,12 @@ impl Runner {
     }
 }
 
-/// Image paths of an `images-*.npy` list, resolved against `root`.
+/// Image paths of an `images-*.npy` list, relative ones resolved against `root`, or else the
+/// current directory and the directory the list's folder was prepared in ([`ImageRoots`]);
+/// every frame must exist.
 pub fn image_paths(list: &Path, root: Option<&Path>) -> Result<Vec<PathBuf>> {
-    Ok(resolve_images(&read_strings(list)?, root))
+    let dir = list.parent().unwrap_or(Path::new("."));
+    Ok(ImageRoots::for_folder(dir, root).resolve(&read_strings(list)?, true)?)
 }
 
 /// Writes `values` (`frames × 29 × dim`) as float64 `.npy`, atomically.
