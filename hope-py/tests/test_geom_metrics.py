@@ -11,28 +11,19 @@ import hope_rs
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
-def test_min_volume_boxes_equal_the_trimesh_fixture_as_in_rust():
-    """trimesh 5.2.4's `bounding_box_oriented` corners (hope-geom's fixture): the same boxes
-    (volume to 1e-9, or 1e-15 m³ for flat ones) on at least half the cases, as hope-geom's own
-    test asserts for its own hull (the default build; with its `qhull` feature every case
-    matches); the exact search is never larger."""
+def test_min_volume_boxes_are_trimeshs_corner_for_corner():
+    """trimesh 5.2.4's `bounding_box_oriented` corners (hope-geom's fixture) on every case, as
+    hope-geom's own test asserts: the default build runs qhull's own hull (hope-qhull), so the
+    faces and axis signs are trimesh's; the exact search is never larger."""
     cases = json.loads((ROOT / "hope-geom/tests/fixtures/trimesh_obb.json").read_text())["cases"]
-    same_box = 0
     for case in cases:
         points = np.asarray(case["points"])
-        flat = case["volume"] < 1e-15
-        try:
-            got = hope_rs.geom.obb(points, method="min-volume")
-        except ValueError as e:
-            # Our own hull refuses coplanar points (qhull joggles them, as trimesh does).
-            assert flat and "coplanar" in str(e), case["name"]
-        else:
-            volume = np.prod([np.linalg.norm(got[i] - got[0]) for i in (4, 2, 1)])
-            same_box += abs(volume - case["volume"]) <= 1e-9 * case["volume"] + 1e-15
+        got = hope_rs.geom.obb(points, method="min-volume")
+        worst = np.linalg.norm(got - np.asarray(case["vertices"]), axis=1).max()
+        assert worst < 1e-9, (case["name"], worst)
         exact = hope_rs.geom.obb(points, method="min-volume-exact")
         extents = [np.linalg.norm(exact[i] - exact[0]) for i in (4, 2, 1)]
         assert np.prod(extents) <= case["volume"] * (1 + 1e-9) + 1e-15, case["name"]
-    assert same_box >= len(cases) // 2, same_box
 
 
 def test_boxes_contain_their_points_and_methods_are_checked():

@@ -46,8 +46,9 @@ mod tests {
     #[test]
     fn hope_geom_stays_small_and_burn_free() {
         let allowed = ["nalgebra", "thiserror", "ply-rs-bw"];
-        // The real qhull, for trimesh's hull order: opt-in only (it needs libclang to build).
-        let optional = ["qhull"];
+        // The real qhull, for trimesh's hull order: a feature (on by default), so that a build
+        // without a C compiler can leave it out.
+        let optional = ["hope-qhull"];
         let manifest = read("hope-geom/Cargo.toml");
         for dep in dependencies(&manifest) {
             assert!(

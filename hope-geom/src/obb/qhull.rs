@@ -1,5 +1,5 @@
 //! qhull's hulls as trimesh 5.2.4 receives them through `scipy.spatial.ConvexHull` (feature
-//! `qhull`): the two inputs of [`super::trimesh_oriented`] that only qhull's internal order
+//! `qhull`, on by default): the two inputs of [`super::trimesh_oriented`] that only qhull's internal order
 //! decides.
 //!
 //! - 3D: `ConvexHull(mesh.vertices, qhull_options="QbB Pp Qt")` (trimesh's `QHULL_DEFAULT`),
@@ -11,11 +11,11 @@
 //! - 2D (the in-plane step of `bounds.oriented_bounds_2D`): `ConvexHull(points, "QbB")`, run as
 //!   `qhull i QbB Qt`; its edges in facet order and vertex order.
 //!
-//! The C library is the `qhull` crate's (Qhull 2020.2.r, `qhull_r 8.1-alpha3`); scipy 1.17 ships
+//! The C library is hope-qhull's (Qhull 2020.2.r, `qhull_r 8.1-alpha3`, built from its sources by
+//! `cc`), run the way scipy runs it (`qh_new_qhull`, no output file); scipy 1.17 ships
 //! `qhull_r 8.0.2` of the same 2020.2 release.
 
 use nalgebra::{Point3, Vector2, Vector3};
-use qhull::Qh;
 
 use super::hull_order::{Edges2d, QhullOrder};
 use crate::error::{GeomError, Result};
@@ -38,44 +38,16 @@ const OPTIONS_2D: [&str; 3] = ["i", "QbB", "Qt"];
 /// Runs qhull on `coords` (`dim` values per point) and returns each facet's vertices as input
 /// point indices, in qhull's facet and vertex order.
 fn facets(coords: &[f64], dim: usize, options: &[&str]) -> Result<Vec<Vec<usize>>> {
-    // qhull's message is a page long: its first line with the error code is enough here.
-    let failed = |m: String| {
-        let line = m
-            .lines()
-            .find(|l| l.starts_with("QH"))
-            .unwrap_or(m.lines().next().unwrap_or(""));
-        GeomError::Degenerate(format!("qhull {}: {line}", options.join(" ")))
-    };
-    // qhull scales the points in place (QbB): give it a copy.
-    let mut scaled = coords.to_vec();
-    let qh = Qh::builder()
-        .qhull_args(options)
-        .map_err(|e| failed(e.to_string()))?
-        .build(dim, &mut scaled)
-        .map_err(|e| failed(e.to_string()))?;
-    let n = coords.len() / dim;
-    let mut out = Vec::new();
-    for facet in qh.facets() {
-        let vertices = facet
-            .vertices()
-            .ok_or_else(|| failed("a facet without vertices".into()))?;
-        let mut ids = Vec::with_capacity(dim);
-        for v in vertices.iter() {
-            let i = v
-                .index(&qh)
-                .filter(|&i| i < n)
-                .ok_or_else(|| failed("a vertex that is not an input point".into()))?;
-            ids.push(i);
-        }
-        if ids.len() != dim {
-            return Err(failed(format!(
-                "a facet with {} vertices (triangulated {dim}D facets have {dim})",
-                ids.len()
-            )));
-        }
-        out.push(ids);
+    let facets = hope_qhull::facets(coords, dim, &options.join(" "))
+        .map_err(|e| GeomError::Degenerate(e.to_string()))?;
+    if let Some(f) = facets.iter().find(|f| f.len() != dim) {
+        return Err(GeomError::Degenerate(format!(
+            "qhull {}: a facet with {} vertices (triangulated {dim}D facets have {dim})",
+            options.join(" "),
+            f.len()
+        )));
     }
-    Ok(out)
+    Ok(facets)
 }
 
 /// trimesh's convex hull of `points` (its `mesh.convex_hull`): qhull's facets, re-indexed to the
