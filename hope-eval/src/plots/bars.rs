@@ -3,6 +3,7 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use super::ticks::{format_tick, linear_axis};
 use super::{draw_legend, text, Figure, FONT, PALETTE};
 
 /// Bars for categories × methods; `None` values are left out. Labels are drawn horizontally:
@@ -42,7 +43,7 @@ impl Figure for BarChart {
             .margin(16)
             .x_label_area_size(40)
             .y_label_area_size(60)
-            .build_cartesian_2d(0.0..n_cat as f64, 0.0..top)
+            .build_cartesian_2d(0.0..n_cat as f64, linear_axis(0.0..top))
             .map_err(text)?;
         let cats = self.categories.clone();
         chart
@@ -59,6 +60,7 @@ impl Figure for BarChart {
             })
             .x_label_style((FONT, if n_cat > 12 { 12 } else { 14 }))
             .y_desc(&self.y_label)
+            .y_label_formatter(&|v| format_tick(*v))
             .label_style((FONT, 14))
             .axis_desc_style((FONT, 16))
             .draw()

@@ -3,6 +3,7 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use super::ticks::{format_tick, linear_axis};
 use super::{draw_legend, text, Figure, FONT, PALETTE};
 
 /// One curve.
@@ -51,12 +52,14 @@ impl Figure for CurvePlot {
             .margin(16)
             .x_label_area_size(48)
             .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, 0.0..100.0)
+            .build_cartesian_2d(linear_axis(x0..x1), linear_axis(0.0..100.0))
             .map_err(text)?;
         chart
             .configure_mesh()
             .x_desc(&self.x_label)
             .y_desc(&self.y_label)
+            .x_label_formatter(&|v| format_tick(*v))
+            .y_label_formatter(&|v| format_tick(*v))
             .label_style((FONT, 14))
             .axis_desc_style((FONT, 16))
             .draw()

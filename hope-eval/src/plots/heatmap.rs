@@ -3,6 +3,7 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use super::ticks::{format_tick, linear_axis};
 use super::{text, Figure, FONT};
 
 /// An `n × n` matrix, row-major, drawn with a blue (low) → white → red (high) scale.
@@ -96,11 +97,12 @@ impl Figure for HeatMap {
             .margin_top(60)
             .margin_bottom(48)
             .y_label_area_size(50)
-            .build_cartesian_2d(0.0..1.0, lo..hi.max(lo + 1e-12))
+            .build_cartesian_2d(0.0..1.0, linear_axis(lo..hi.max(lo + 1e-12)))
             .map_err(text)?;
         bar.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
+            .y_label_formatter(&|v| format_tick(*v))
             .label_style((FONT, 12))
             .draw()
             .map_err(text)?;

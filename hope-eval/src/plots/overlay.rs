@@ -46,31 +46,76 @@ impl Figure for Overlay2d {
     }
 
     fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        for (pose, color, label) in [
+        let style = OverlayStyle::for_height(self.size.1);
+        for (row, (pose, color, label)) in [
             (&self.gt, PALETTE[2], "ground truth"),
             (&self.pred, PALETTE[1], "prediction"),
-        ] {
+        ]
+        .into_iter()
+        .enumerate()
+        {
             if pose.is_empty() {
                 continue;
             }
             let px = |j: usize| (pose[j][0].round() as i32, pose[j][1].round() as i32);
             for [a, b] in segments(pose.len()) {
-                area.draw(&PathElement::new(vec![px(a), px(b)], color.stroke_width(3)))
-                    .map_err(text)?;
+                area.draw(&PathElement::new(
+                    vec![px(a), px(b)],
+                    color.stroke_width(style.line),
+                ))
+                .map_err(text)?;
             }
             for j in 0..pose.len() {
-                area.draw(&Circle::new(px(j), 4, color.filled()))
+                area.draw(&Circle::new(px(j), style.radius, color.filled()))
                     .map_err(text)?;
             }
-            let row = if label == "ground truth" { 10 } else { 34 };
+            let y = style.margin + row as i32 * style.row;
             area.draw(&Text::new(
                 label,
-                (10, row),
-                (FONT, 20).into_font().color(&color),
+                (style.margin, y),
+                (FONT, style.font).into_font().color(&color),
             ))
             .map_err(text)?;
         }
         Ok(())
+    }
+}
+
+/// The legend's font size as a fraction of the frame height: the same share of a 1920×1080
+/// frame (45 px) as of a 640×480 one (20 px).
+pub const LEGEND_FONT_FRACTION: f64 = 1.0 / 24.0;
+
+/// The frame height the overlay's line widths and dot sizes are given for (they scale with it).
+const STYLE_HEIGHT: f64 = 480.0;
+
+/// Sizes in pixels of an overlay on a frame of a given height: fonts, lines and dots scale with
+/// the frame, so a 1920×1080 frame looks as a 640×480 one does.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct OverlayStyle {
+    /// Legend font size.
+    font: f64,
+    /// Bone and box edge width.
+    line: u32,
+    /// Keypoint dot radius.
+    radius: i32,
+    /// Legend distance from the top-left corner.
+    margin: i32,
+    /// Distance between the legend's rows.
+    row: i32,
+}
+
+impl OverlayStyle {
+    fn for_height(height: u32) -> Self {
+        let h = f64::from(height.max(1));
+        let unit = h / STYLE_HEIGHT;
+        let font = h * LEGEND_FONT_FRACTION;
+        Self {
+            font,
+            line: (3.0 * unit).round().max(1.0) as u32,
+            radius: (4.0 * unit).round().max(2.0) as i32,
+            margin: (10.0 * unit).round() as i32,
+            row: (1.2 * font).round() as i32,
+        }
     }
 }
 

@@ -4,7 +4,16 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use super::ticks::{
+    format_log_tick, format_tick, label_area_width, linear_axis, linear_ticks, log_axis, log_ticks,
+    LINEAR_TICKS,
+};
 use super::{draw_legend, text, Figure, FONT, PALETTE};
+
+/// Font sizes (px) of the panel title, the tick labels and the axis descriptions.
+const TITLE_PX: u32 = 22;
+const LABEL_PX: u32 = 13;
+const DESC_PX: u32 = 15;
 
 /// One line: `(x, y)` points in order; non-finite values are left out.
 #[derive(Debug, Clone)]
@@ -87,46 +96,61 @@ fn draw_panel<DB: DrawingBackend>(
     } else {
         (y0 * 0.5, y0 * 1.5 + 1e-9)
     };
-    let mut builder = ChartBuilder::on(area);
-    builder
-        .caption(&panel.title, (FONT, 22))
-        .margin(14)
-        .x_label_area_size(44)
-        .y_label_area_size(70);
-    let series_colors = PALETTE.iter().cycle();
-    macro_rules! lines {
-        ($chart:expr) => {{
-            let mut chart = $chart;
-            chart
-                .configure_mesh()
-                .x_desc(x_label)
-                .y_desc(&panel.y_label)
-                .label_style((FONT, 13))
-                .axis_desc_style((FONT, 15))
-                .draw()
-                .map_err(text)?;
-            for ((s, pts), &color) in panel.series.iter().zip(&points).zip(series_colors) {
-                chart
-                    .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
-                    .map_err(text)?
-                    .label(s.label.clone())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                    });
-            }
-            draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
-        }};
-    }
-    if panel.log_y {
-        lines!(builder
-            .build_cartesian_2d(x0..x1, (y0 * 0.9..y1 * 1.1).log_scale())
-            .map_err(text)?);
+    // Log panels are drawn on log10 of the values, with our ticks (plotters' own log axis
+    // labels narrow ranges badly or not at all).
+    let (y_range, y_ticks) = if panel.log_y {
+        let r = y0 * 0.9..y1 * 1.1;
+        (r.clone(), log_ticks(r.start, r.end))
     } else {
         let pad = 0.05 * (y1 - y0);
-        lines!(builder
-            .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
-            .map_err(text)?);
+        let r = (y0 - pad)..(y1 + pad);
+        (r.clone(), linear_ticks(r.start, r.end, LINEAR_TICKS))
+    };
+    let y_labels: Vec<String> = y_ticks.iter().map(|&t| format_tick(t)).collect();
+    let y_axis = if panel.log_y {
+        log_axis(y_range)
+    } else {
+        linear_axis(y_range)
+    };
+    let y_format = |v: &f64| {
+        if panel.log_y {
+            format_log_tick(*v)
+        } else {
+            format_tick(*v)
+        }
+    };
+    let y_of = |y: f64| if panel.log_y { y.log10() } else { y };
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, (FONT, TITLE_PX))
+        .margin(14)
+        .x_label_area_size(44)
+        // Room for the widest tick label and the axis description beside it.
+        .y_label_area_size(label_area_width(&y_labels, LABEL_PX) + DESC_PX + 8)
+        .build_cartesian_2d(linear_axis(x0..x1), y_axis)
+        .map_err(text)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(&panel.y_label)
+        .x_label_formatter(&|v| format_tick(*v))
+        .y_label_formatter(&y_format)
+        .label_style((FONT, LABEL_PX))
+        .axis_desc_style((FONT, DESC_PX))
+        .draw()
+        .map_err(text)?;
+    for ((s, pts), &color) in panel.series.iter().zip(&points).zip(PALETTE.iter().cycle()) {
+        chart
+            .draw_series(LineSeries::new(
+                pts.iter().map(|&(x, y)| (x, y_of(y))),
+                color.stroke_width(2),
+            ))
+            .map_err(text)?
+            .label(s.label.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
     }
+    draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     Ok(())
 }
 

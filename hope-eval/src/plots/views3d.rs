@@ -4,6 +4,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::overlay::segments;
+use super::ticks::{format_tick, linear_axis};
 use super::{text, Figure, FONT, PALETTE};
 
 /// Ground truth and prediction, 21 or 29 HOPE-order camera-frame points (mm).
@@ -58,10 +59,15 @@ impl Figure for TwoViews3d {
                 .margin(12)
                 .x_label_area_size(32)
                 .y_label_area_size(52)
-                .build_cartesian_2d((c[0] - half)..(c[0] + half), y_range)
+                .build_cartesian_2d(
+                    linear_axis((c[0] - half)..(c[0] + half)),
+                    linear_axis(y_range),
+                )
                 .map_err(text)?;
             chart
                 .configure_mesh()
+                .x_label_formatter(&|v| format_tick(*v))
+                .y_label_formatter(&|v| format_tick(*v))
                 .label_style((FONT, 12))
                 .draw()
                 .map_err(text)?;
