@@ -2,8 +2,10 @@
 
 use std::path::Path;
 
+use crate::decode::decode_rgb;
+pub use crate::decode::JpegDecode;
 use crate::resample::resize_bilinear;
-use crate::{DataError, Result};
+use crate::Result;
 
 /// Side of the square image HOPE-Net takes, in pixels.
 pub const NETWORK_IMAGE_SIZE: u32 = 224;
@@ -12,7 +14,8 @@ pub const NETWORK_IMAGE_SIZE: u32 = 224;
 /// `[0, 1]` — what torchvision's `Resize((size, size))` followed by `ToTensor()` gives. No
 /// mean/std normalisation (the official code has none).
 ///
-/// The resize is Pillow's bilinear resampling, byte for byte ([`crate::resample`]): what
+/// JPEGs are decoded by libjpeg-turbo, Pillow's decoder ([`crate::decode`]), and the resize is
+/// Pillow's bilinear resampling, byte for byte ([`crate::resample`]): what
 /// torchvision's `Resize` does to the PIL image the official loader opens (skipped when the
 /// image already has the size).
 pub fn network_input(path: &Path, size: u32) -> Result<Vec<f32>> {
@@ -23,16 +26,18 @@ pub fn network_input(path: &Path, size: u32) -> Result<Vec<f32>> {
 /// returning interleaved RGB bytes, row-major (`size · size · 3`). What training pipelines
 /// cache: [`chw_from_rgb`] turns it into the network input exactly.
 pub fn resized_rgb(path: &Path, size: u32) -> Result<Vec<u8>> {
-    let img = image::open(path)
-        .map_err(|e| DataError::invalid(path, format!("cannot decode image: {e}")))?
-        // A colour JPEG decodes to RGB already: no copy then (`to_rgb8` copied every frame).
-        .into_rgb8();
-    let (w, h) = img.dimensions();
+    resized_rgb_with(path, size, JpegDecode::Exact)
+}
+
+/// [`resized_rgb`] with JPEGs decoded as `decode` says: [`JpegDecode::Draft`] decodes them
+/// downscaled in the DCT domain first (faster; not the official preprocessing).
+pub fn resized_rgb_with(path: &Path, size: u32, decode: JpegDecode) -> Result<Vec<u8>> {
+    let img = decode_rgb(path, decode, (size, size))?;
     let s = size as usize;
     Ok(resize_bilinear(
-        &img.into_raw(),
-        w as usize,
-        h as usize,
+        &img.rgb,
+        img.width as usize,
+        img.height as usize,
         s,
         s,
     ))

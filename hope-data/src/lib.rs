@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod decode;
 pub mod error;
 pub mod fpha;
 pub mod frame;

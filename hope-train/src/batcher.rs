@@ -73,6 +73,15 @@ impl SplitData {
         })
     }
 
+    /// The same split with its JPEG frames decoded as `decode` says (the run's
+    /// [`crate::config::TrainingConfig::jpeg_draft`]).
+    pub fn with_jpeg_decode(mut self, decode: hope_data::frame::JpegDecode) -> Self {
+        self.images = self
+            .images
+            .map(|s| Arc::new(ImageSource::clone(&s).with_decode(decode)));
+        self
+    }
+
     /// The `dim`-D labels of `rows`, row-major.
     pub fn rows(&self, rows: &[usize], dim: usize) -> Vec<f32> {
         let values = if dim == 2 {

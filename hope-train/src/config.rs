@@ -1,6 +1,7 @@
 //! [`TrainingConfig`]: everything a run depends on, with the `official` and `paper` presets
 //! ([`Preset`](crate::Preset), in `preset.rs`).
 
+use hope_data::frame::JpegDecode;
 use std::path::Path;
 
 use hope_model::burn::optim::decay::WeightDecayConfig;
@@ -114,6 +115,11 @@ pub struct TrainingConfig {
     /// Side of the square network input in pixels (ResNet's adaptive pooling accepts any).
     #[config(default = 224)]
     pub image_size: usize,
+    /// JPEG frames decoded downscaled in the DCT domain first (1/2, 1/4 or 1/8 of each side,
+    /// the smallest still at least `image_size`: Pillow's `draft`), then resized as usual:
+    /// faster on large frames, but **not** the official preprocessing (its pixels differ).
+    #[config(default = false)]
+    pub jpeg_draft: bool,
     /// Seeds the initial weights, the data order and the noise.
     #[config(default = 2020)]
     pub seed: u64,
@@ -201,6 +207,8 @@ pub struct Overrides {
     pub lr: Option<f64>,
     /// Image side.
     pub image_size: Option<usize>,
+    /// DCT-domain downscaled JPEG decoding.
+    pub jpeg_draft: Option<bool>,
     /// Seed.
     pub seed: Option<u64>,
     /// Validation cadence (epochs).
@@ -235,6 +243,15 @@ impl TrainingConfig {
         serde_json::to_string_pretty(self).expect("a config serialises")
     }
 
+    /// How the run decodes JPEG frames ([`Self::jpeg_draft`]).
+    pub fn jpeg_decode(&self) -> JpegDecode {
+        if self.jpeg_draft {
+            JpegDecode::Draft
+        } else {
+            JpegDecode::Exact
+        }
+    }
+
     /// Applies command-line overrides.
     pub fn with_overrides(mut self, o: &Overrides) -> Result<Self> {
         for s in &mut self.stages {
@@ -253,6 +270,7 @@ impl TrainingConfig {
         }
         set!(
             image_size,
+            jpeg_draft,
             seed,
             val_every,
             checkpoint_every,

@@ -12,7 +12,7 @@ use std::sync::mpsc::{sync_channel, Receiver};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
-use hope_data::frame::{chw_from_rgb, resized_rgb};
+use hope_data::frame::{chw_from_rgb, resized_rgb_with, JpegDecode};
 use rayon::prelude::*;
 
 use crate::{Result, TrainError};
@@ -23,8 +23,8 @@ const CACHE_MAGIC: &[u8; 8] = b"HOPEFRM1";
 /// Batches decoded ahead of the one being trained on.
 pub const PREFETCH_DEPTH: usize = 2;
 
-/// Resized frames on disk, keyed by the image's path, the size and the file's modification time
-/// (an edited image is decoded again).
+/// Resized frames on disk, keyed by the image's path, the size, how JPEGs are decoded and the
+/// file's modification time (an edited image is decoded again).
 #[derive(Debug, Clone)]
 pub struct FrameCache {
     dir: PathBuf,
@@ -43,7 +43,7 @@ impl FrameCache {
         &self.dir
     }
 
-    fn entry(&self, image: &Path, size: u32) -> Result<PathBuf> {
+    fn entry(&self, image: &Path, size: u32, decode: JpegDecode) -> Result<PathBuf> {
         let meta = std::fs::metadata(image).map_err(TrainError::io(image))?;
         let mtime = meta
             .modified()
@@ -53,12 +53,17 @@ impl FrameCache {
         let absolute = std::path::absolute(image).unwrap_or_else(|_| image.to_path_buf());
         let mut h = DefaultHasher::new();
         (absolute, size, mtime, meta.len()).hash(&mut h);
+        // Exact entries keep the keys they always had; draft ones get their own.
+        if decode == JpegDecode::Draft {
+            "draft".hash(&mut h);
+        }
         Ok(self.dir.join(format!("{:016x}-{size}.rgb", h.finish())))
     }
 
-    /// The resized RGB bytes of `image`, from the cache or decoded (and then stored).
-    pub fn rgb(&self, image: &Path, size: u32) -> Result<Vec<u8>> {
-        let entry = self.entry(image, size)?;
+    /// The resized RGB bytes of `image`, from the cache or decoded as `decode` says (and then
+    /// stored).
+    pub fn rgb(&self, image: &Path, size: u32, decode: JpegDecode) -> Result<Vec<u8>> {
+        let entry = self.entry(image, size, decode)?;
         let expected = 3 * (size as usize) * (size as usize);
         if let Ok(bytes) = std::fs::read(&entry) {
             if bytes.len() == CACHE_MAGIC.len() + expected && bytes.starts_with(CACHE_MAGIC) {
@@ -67,7 +72,7 @@ impl FrameCache {
             // A damaged entry (an interrupted write cannot leave one: entries are renamed into
             // place) is decoded again and replaced.
         }
-        let rgb = resized_rgb(image, size)?;
+        let rgb = resized_rgb_with(image, size, decode)?;
         let mut bytes = Vec::with_capacity(CACHE_MAGIC.len() + rgb.len());
         bytes.extend_from_slice(CACHE_MAGIC);
         bytes.extend_from_slice(&rgb);
@@ -82,12 +87,25 @@ pub struct ImageSource {
     paths: Vec<PathBuf>,
     size: u32,
     cache: Option<FrameCache>,
+    decode: JpegDecode,
 }
 
 impl ImageSource {
-    /// Frames `paths` at `size × size`, cached in `cache` if given.
+    /// Frames `paths` at `size × size`, cached in `cache` if given, JPEGs decoded in full
+    /// (the official preprocessing; [`Self::with_decode`] changes it).
     pub fn new(paths: Vec<PathBuf>, size: u32, cache: Option<FrameCache>) -> Self {
-        Self { paths, size, cache }
+        Self {
+            paths,
+            size,
+            cache,
+            decode: JpegDecode::Exact,
+        }
+    }
+
+    /// The same frames with JPEGs decoded as `decode` says.
+    pub fn with_decode(mut self, decode: JpegDecode) -> Self {
+        self.decode = decode;
+        self
     }
 
     /// Frames.
@@ -109,8 +127,8 @@ impl ImageSource {
     pub fn rgb(&self, row: usize) -> Result<Vec<u8>> {
         let path = &self.paths[row];
         match &self.cache {
-            Some(c) => c.rgb(path, self.size),
-            None => Ok(resized_rgb(path, self.size)?),
+            Some(c) => c.rgb(path, self.size, self.decode),
+            None => Ok(resized_rgb_with(path, self.size, self.decode)?),
         }
     }
 

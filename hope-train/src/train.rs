@@ -176,7 +176,9 @@ impl<'a> Run<'a> {
             None => None,
         };
         let root = options.image_root.as_deref();
-        let train = SplitData::load(&options.data, TRAIN_SPLIT, root, size, cache.clone())?;
+        let decode = config.jpeg_decode();
+        let train = SplitData::load(&options.data, TRAIN_SPLIT, root, size, cache.clone())?
+            .with_jpeg_decode(decode);
         if train.frames == 0 {
             return Err(TrainError::Config(format!(
                 "{}: the train split has no frame",
@@ -184,7 +186,8 @@ impl<'a> Run<'a> {
             )));
         }
         let mut train = train;
-        let mut val = SplitData::load(&options.data, VAL_SPLIT, root, size, cache)?;
+        let mut val =
+            SplitData::load(&options.data, VAL_SPLIT, root, size, cache)?.with_jpeg_decode(decode);
         if val.frames == 0 && options.verbose {
             eprintln!("note: the val split is empty: no validation, no best.bpk");
         }

@@ -135,6 +135,8 @@ mod tests {
             "thiserror",
             "image",
             "jpeg-encoder",
+            // libjpeg-turbo's decoder (Pillow's), behind the default `libjpeg-turbo` feature
+            "hope-jpeg",
             // summary.json
             "serde_json",
             // run-time dispatch to AVX2 for the Pillow-exact resize (a SIMD crate, no

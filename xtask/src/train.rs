@@ -44,6 +44,11 @@ pub struct TrainArgs {
     /// Side of the network's square input in pixels.
     #[arg(long)]
     pub image_size: Option<usize>,
+    /// Decode JPEG frames downscaled in the DCT domain first (Pillow's `draft`: 1/2, 1/4 or
+    /// 1/8, still at least the image size), then resize: faster on large frames, not the
+    /// official preprocessing.
+    #[arg(long)]
+    pub jpeg_draft: bool,
     /// What relative image paths are relative to (default: the current directory).
     #[arg(long)]
     pub image_root: Option<PathBuf>,
@@ -90,6 +95,7 @@ impl TrainArgs {
             batch: self.batch,
             lr: self.lr,
             image_size: self.image_size,
+            jpeg_draft: self.jpeg_draft.then_some(true),
             seed: self.seed,
             val_every: self.val_every,
             checkpoint_every: self.checkpoint_every,
