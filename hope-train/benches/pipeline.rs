@@ -1,5 +1,6 @@
 //! The input pipeline alone (1920×1080 JPEG → 224×224 network input, decoded in parallel;
-//! frames/s), with a cold and a warm frame cache, and one HOPE-Net-ResNet10 training epoch as
+//! frames/s), with a cold and a warm frame cache and from a packed split file (the per-frame
+//! cache's same bytes in one file: `hope_train::packed`), and one HOPE-Net-ResNet10 training epoch as
 //! `hope_train::train` runs it (32 frames, batch 8, 224², end to end, images from the cache).
 //!
 //! `cargo bench -p hope-train --bench pipeline`
@@ -31,6 +32,24 @@ fn bench(c: &mut Criterion) {
     cached.batch(&rows).unwrap();
     g.bench_function("jpeg1080_to_224_cached", |b| {
         b.iter(|| cached.batch(&rows).unwrap())
+    });
+    let packed = hope_train::packed::PackedFrames::open_or_build(
+        &dir.join("packed"),
+        &paths,
+        224,
+        hope_data::frame::JpegDecode::Exact,
+        |_, _| {},
+    )
+    .unwrap();
+    let from_pack = ImageSource::new(paths.clone(), 224, None)
+        .with_packed(std::sync::Arc::new(packed))
+        .unwrap();
+    assert_eq!(
+        from_pack.batch(&rows).unwrap(),
+        cached.batch(&rows).unwrap()
+    );
+    g.bench_function("jpeg1080_to_224_packed", |b| {
+        b.iter(|| from_pack.batch(&rows).unwrap())
     });
     g.finish();
 

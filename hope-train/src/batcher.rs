@@ -9,6 +9,7 @@ use hope_model::adjacency::NUM_NODES;
 use hope_model::burn::prelude::*;
 
 use crate::normalization::Normalization;
+use crate::packed::PackedFrames;
 use crate::pipeline::{FrameCache, ImageSource};
 use crate::stage::TRAIN_SPLIT;
 use crate::{Result, TrainError};
@@ -71,6 +72,23 @@ impl SplitData {
             image_paths,
             images,
         })
+    }
+
+    /// The same split with its frames read from one packed file in `dir`, built on first use
+    /// (`progress(done, total)` while building; [`PackedFrames`]). Without images, as it is.
+    pub fn with_packed_frames(
+        mut self,
+        dir: &Path,
+        progress: impl FnMut(usize, usize),
+    ) -> Result<Self> {
+        if let Some(src) = &self.images {
+            let packed =
+                PackedFrames::open_or_build(dir, src.paths(), src.size(), src.decode(), progress)?;
+            self.images = Some(Arc::new(
+                ImageSource::clone(src).with_packed(Arc::new(packed))?,
+            ));
+        }
+        Ok(self)
     }
 
     /// The same split with its JPEG frames decoded as `decode` says (the run's

@@ -34,6 +34,7 @@ pub mod loss;
 pub mod memory;
 pub mod metrics;
 pub mod normalization;
+pub mod packed;
 pub mod pipeline;
 pub mod predict;
 pub mod preset;

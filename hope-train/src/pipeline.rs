@@ -15,6 +15,7 @@ use std::thread::JoinHandle;
 use hope_data::frame::{chw_from_rgb, resized_rgb_with, JpegDecode};
 use rayon::prelude::*;
 
+use crate::packed::PackedFrames;
 use crate::{Result, TrainError};
 
 /// First bytes of a cache entry.
@@ -88,6 +89,7 @@ pub struct ImageSource {
     size: u32,
     cache: Option<FrameCache>,
     decode: JpegDecode,
+    packed: Option<Arc<PackedFrames>>,
 }
 
 impl ImageSource {
@@ -99,7 +101,36 @@ impl ImageSource {
             size,
             cache,
             decode: JpegDecode::Exact,
+            packed: None,
         }
+    }
+
+    /// The same frames read from `packed` (built from these paths at this size: see
+    /// [`PackedFrames::open_or_build`]).
+    ///
+    /// # Errors
+    /// `packed` holding another number of frames.
+    pub fn with_packed(mut self, packed: Arc<PackedFrames>) -> Result<Self> {
+        if packed.len() != self.paths.len() {
+            return Err(TrainError::Config(format!(
+                "{}: {} packed frames for {} images",
+                packed.path().display(),
+                packed.len(),
+                self.paths.len()
+            )));
+        }
+        self.packed = Some(packed);
+        Ok(self)
+    }
+
+    /// The frames' paths.
+    pub fn paths(&self) -> &[PathBuf] {
+        &self.paths
+    }
+
+    /// How JPEGs are decoded.
+    pub fn decode(&self) -> JpegDecode {
+        self.decode
     }
 
     /// The same frames with JPEGs decoded as `decode` says.
@@ -125,6 +156,9 @@ impl ImageSource {
 
     /// One frame's resized RGB bytes.
     pub fn rgb(&self, row: usize) -> Result<Vec<u8>> {
+        if let Some(p) = &self.packed {
+            return p.rgb(row);
+        }
         let path = &self.paths[row];
         match &self.cache {
             Some(c) => c.rgb(path, self.size, self.decode),

@@ -42,6 +42,10 @@ pub struct TrainOptions {
     pub image_root: Option<PathBuf>,
     /// The resized-frame cache (default `RUN/cache`).
     pub cache: Option<PathBuf>,
+    /// Pack each split's resized frames in one file in the cache folder (`packed/`, written
+    /// once, checked by size and content hash: [`crate::packed`]), instead of a file per
+    /// frame: an epoch's input is then one read per frame and no decoding.
+    pub packed_cache: bool,
     /// Initial weights: a Burnpack model or checkpoint, a run folder, or a PyTorch state_dict.
     pub init: Option<PathBuf>,
     /// Continue the run in `out` from its `last.bpk`.
@@ -108,6 +112,56 @@ struct Run<'a> {
     val: SplitData,
 }
 
+/// The run's train and val splits: images at the config's size through the frame cache (or
+/// packed, with [`TrainOptions::packed_cache`]), JPEGs decoded as the config says, labels
+/// normalised when it says so.
+fn load_splits(config: &TrainingConfig, options: &TrainOptions) -> Result<(SplitData, SplitData)> {
+    let size = config.needs_images().then_some(config.image_size as u32);
+    let cache_dir = options
+        .cache
+        .clone()
+        .unwrap_or_else(|| options.out.join("cache"));
+    let cache = match size {
+        Some(_) => Some(FrameCache::new(cache_dir.clone())?),
+        None => None,
+    };
+    let root = options.image_root.as_deref();
+    let decode = config.jpeg_decode();
+    let mut train = SplitData::load(&options.data, TRAIN_SPLIT, root, size, cache.clone())?
+        .with_jpeg_decode(decode);
+    if train.frames == 0 {
+        return Err(TrainError::Config(format!(
+            "{}: the train split has no frame",
+            options.data.display()
+        )));
+    }
+    let mut val =
+        SplitData::load(&options.data, VAL_SPLIT, root, size, cache)?.with_jpeg_decode(decode);
+    if val.frames == 0 && options.verbose {
+        eprintln!("note: the val split is empty: no validation, no best.bpk");
+    }
+    if options.packed_cache {
+        let packed = cache_dir.join("packed");
+        let say = |split: &'static str| {
+            move |done: usize, total: usize| {
+                if options.verbose {
+                    eprint!("\rpacking the {split} frames: {done}/{total}");
+                    if done == total {
+                        eprintln!();
+                    }
+                }
+            }
+        };
+        train = train.with_packed_frames(&packed, say(TRAIN_SPLIT))?;
+        val = val.with_packed_frames(&packed, say(VAL_SPLIT))?;
+    }
+    if let Some(n) = &config.normalization {
+        train.normalize(n);
+        val.normalize(n);
+    }
+    Ok((train, val))
+}
+
 impl<'a> Run<'a> {
     fn start(config: &'a TrainingConfig, options: &'a TrainOptions) -> Result<Self> {
         config.validate()?;
@@ -168,33 +222,7 @@ impl<'a> Run<'a> {
             );
         }
 
-        let size = config.needs_images().then_some(config.image_size as u32);
-        let cache = match size {
-            Some(_) => Some(FrameCache::new(
-                options.cache.clone().unwrap_or_else(|| out.join("cache")),
-            )?),
-            None => None,
-        };
-        let root = options.image_root.as_deref();
-        let decode = config.jpeg_decode();
-        let train = SplitData::load(&options.data, TRAIN_SPLIT, root, size, cache.clone())?
-            .with_jpeg_decode(decode);
-        if train.frames == 0 {
-            return Err(TrainError::Config(format!(
-                "{}: the train split has no frame",
-                options.data.display()
-            )));
-        }
-        let mut train = train;
-        let mut val =
-            SplitData::load(&options.data, VAL_SPLIT, root, size, cache)?.with_jpeg_decode(decode);
-        if val.frames == 0 && options.verbose {
-            eprintln!("note: the val split is empty: no validation, no best.bpk");
-        }
-        if let Some(n) = &config.normalization {
-            train.normalize(n);
-            val.normalize(n);
-        }
+        let (train, val) = load_splits(config, options)?;
         // Rows written after the checkpoint (by a run that was then killed) are dropped.
         crate::metrics::write(out, &progress.metrics)?;
         Ok(Self {

@@ -55,6 +55,10 @@ pub struct TrainArgs {
     /// The resized-frame cache (default RUN/cache).
     #[arg(long)]
     pub cache: Option<PathBuf>,
+    /// Pack each split's resized frames in one file (CACHE/packed/, written once, checked by
+    /// size and content hash) instead of a file per frame.
+    #[arg(long)]
+    pub packed_cache: bool,
     /// Initial weights: a Burnpack file, a run folder (its best.bpk) or a PyTorch state_dict.
     #[arg(long)]
     pub init: Option<PathBuf>,
@@ -129,6 +133,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         out: args.out.clone(),
         image_root: args.image_root.clone(),
         cache: args.cache.clone(),
+        packed_cache: args.packed_cache,
         init: args.init.clone(),
         resume: args.resume,
         device: args.device,
