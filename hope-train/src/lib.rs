@@ -43,6 +43,7 @@ pub mod rng;
 pub mod schedule;
 pub mod speed;
 pub mod stage;
+pub mod stamp;
 pub mod state;
 pub mod step;
 pub mod train;

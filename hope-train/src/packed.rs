@@ -23,6 +23,7 @@ use std::path::{Path, PathBuf};
 use hope_data::frame::{resized_rgb_with, JpegDecode};
 use rayon::prelude::*;
 
+use crate::stamp::FileStamp;
 use crate::{Result, TrainError};
 
 /// First bytes of a packed file.
@@ -120,14 +121,7 @@ fn key(paths: &[PathBuf], side: u32, decode: JpegDecode) -> Result<u64> {
     )
         .hash(&mut h);
     for p in paths {
-        let meta = std::fs::metadata(p).map_err(TrainError::io(p))?;
-        let mtime = meta
-            .modified()
-            .ok()
-            .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
-            .map_or(0, |d| d.as_nanos());
-        let absolute = std::path::absolute(p).unwrap_or_else(|_| p.clone());
-        (absolute, meta.len(), mtime).hash(&mut h);
+        FileStamp::of(p)?.hash(&mut h);
     }
     Ok(h.finish())
 }

@@ -16,6 +16,7 @@ use hope_data::frame::{chw_from_rgb, resized_rgb_with, JpegDecode};
 use rayon::prelude::*;
 
 use crate::packed::PackedFrames;
+use crate::stamp::FileStamp;
 use crate::{Result, TrainError};
 
 /// First bytes of a cache entry.
@@ -45,15 +46,9 @@ impl FrameCache {
     }
 
     fn entry(&self, image: &Path, size: u32, decode: JpegDecode) -> Result<PathBuf> {
-        let meta = std::fs::metadata(image).map_err(TrainError::io(image))?;
-        let mtime = meta
-            .modified()
-            .ok()
-            .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
-            .map_or(0, |d| d.as_nanos());
-        let absolute = std::path::absolute(image).unwrap_or_else(|_| image.to_path_buf());
+        let stamp = FileStamp::of(image)?;
         let mut h = DefaultHasher::new();
-        (absolute, size, mtime, meta.len()).hash(&mut h);
+        (stamp.absolute, size, stamp.mtime_ns, stamp.len).hash(&mut h);
         // Exact entries keep the keys they always had; draft ones get their own.
         if decode == JpegDecode::Draft {
             "draft".hash(&mut h);
