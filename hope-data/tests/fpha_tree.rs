@@ -199,3 +199,49 @@ fn partial_trees_are_checked() {
     assert!(!report.has_errors());
     assert!(check(&root.join("nope")).is_err());
 }
+
+/// `prepare` on several threads writes the files a one-thread pass writes, byte for byte, with
+/// the same skips in the same order (quirks on, more sequences than one parallel round).
+#[test]
+fn prepare_on_many_threads_equals_one_thread() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path().join("threads");
+    let config = SynthConfig {
+        subjects: vec![1, 2, 3, 4],
+        frames: 4,
+        ..SynthConfig::tiny()
+    };
+    write_tree(&root, &config).unwrap();
+    let index = Index::build(&root).unwrap();
+    assert!(index.sequences.len() > 32, "{}", index.sequences.len());
+    let options = PrepareOptions {
+        obb: ObbMethod::MinVolume,
+        ..Default::default()
+    };
+    let run = |threads: usize, out: &str| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let prepared = pool.install(|| prepare(&index, &options, |_| {}).unwrap());
+        let dir = tmp.path().join(out);
+        prepared.write(&dir).unwrap();
+        (prepared, dir)
+    };
+    let (one, one_dir) = run(1, "one");
+    let (many, many_dir) = run(4, "many");
+    assert!(!one.skipped.is_empty());
+    assert_eq!(one.skipped, many.skipped);
+    assert_eq!(one.models, many.models);
+    let mut files: Vec<_> = std::fs::read_dir(&one_dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    files.sort();
+    assert!(files.len() >= 9, "{files:?}");
+    for f in files {
+        let a = std::fs::read(one_dir.join(&f)).unwrap();
+        let b = std::fs::read(many_dir.join(&f)).unwrap();
+        assert!(a == b, "{f:?} differs between 1 and 4 threads");
+    }
+}

@@ -142,6 +142,8 @@ mod tests {
             // run-time dispatch to AVX2 for the Pillow-exact resize (a SIMD crate, no
             // numerics; already in the tree through gemm)
             "pulp",
+            // prepare on all cores
+            "rayon",
         ];
         for dep in dependencies(&read("hope-data/Cargo.toml")) {
             assert!(
@@ -391,7 +393,7 @@ mod tests {
 
     /// The most functions over [`LONG_FUNCTION_LINES`] there may be: lower it when one is split,
     /// never raise it (15 before the redesign of issue #44).
-    const MAX_LONG_FUNCTIONS: usize = 10;
+    const MAX_LONG_FUNCTIONS: usize = 9;
 
     /// The count of long functions can only fall.
     #[test]

@@ -13,6 +13,8 @@ use hope_geom::camera::FPHA_COLOR_SIZE;
 use hope_geom::nalgebra::Point3;
 use hope_geom::ObbMethod;
 
+use rayon::prelude::*;
+
 use crate::error::{DataError, Result};
 use crate::fpha::annotate::{annotate_frame, object_corners_mm, Arithmetic};
 use crate::fpha::index::{model_candidates, Index, ACTION_SPLIT_FILE};
@@ -66,11 +68,38 @@ pub struct Prepared {
     pub models: BTreeMap<String, (PathBuf, [Point3<f64>; 8])>,
 }
 
-/// Computes the annotations of every frame.
-///
-/// Over 100 lines: the loop over sequences (split part, the object's model boxed once, the
-/// sequence's files loaded) around the loop over its frames (both lines found, or the frame
-/// reported with the file that lacks one), which reads the sequence's state throughout.
+/// An object's model file and its box corners in the model frame (mm).
+type ModelBox = (PathBuf, [Point3<f64>; 8]);
+
+/// What [`prepare`] does with one sequence, decided before any file of it is read.
+enum Plan<'a> {
+    /// Not a posed-object sequence, or no frames: nothing.
+    Nothing,
+    /// An object action without `object_pose.txt`.
+    WithoutPose,
+    /// Frames the split leaves out.
+    NotInSplit(usize),
+    /// Frames to annotate, in `part`, boxing `object`.
+    Frames { part: Part, object: &'a str },
+}
+
+/// One sequence's annotated frames and skips.
+#[derive(Default)]
+struct SequenceOut {
+    part: Option<Part>,
+    data: PartData,
+    skipped: Vec<Skipped>,
+    frames: usize,
+}
+
+/// Sequences annotated in parallel between two progress reports.
+const SEQUENCES_PER_ROUND: usize = 32;
+
+/// Computes the annotations of every frame, on all of rayon's threads, with the output (and
+/// the first error, when there is one) that a sequence-by-sequence pass gives: sequences are
+/// planned in order, each object model is boxed once (in parallel over the objects), the
+/// sequences' files are parsed and annotated in parallel rounds, and the results are merged
+/// in sequence order.
 pub fn prepare(
     index: &Index,
     options: &PrepareOptions,
@@ -83,6 +112,22 @@ pub fn prepare(
         _ => None,
     };
     let split = Split::new(options.split, action_file.as_ref())?;
+    let plans = plan(index, &split);
+    // Each object's model and box, once; an error surfaces at the first sequence needing it.
+    let mut objects: Vec<&str> = Vec::new();
+    for plan in &plans {
+        if let Plan::Frames { object, .. } = plan {
+            if !objects.contains(object) {
+                objects.push(object);
+            }
+        }
+    }
+    let boxed: Vec<Result<ModelBox>> = objects
+        .par_iter()
+        .map(|object| model_box(index, object, options.obb))
+        .collect();
+    let mut models: BTreeMap<&str, Result<ModelBox>> = objects.iter().copied().zip(boxed).collect();
+
     let mut out = Prepared {
         root: index.root.root.clone(),
         options: *options,
@@ -91,99 +136,171 @@ pub fn prepare(
     for part in Part::ALL {
         out.parts.insert(part, PartData::default());
     }
-    for (s, seq) in index.sequences.iter().enumerate() {
-        let Some(object) = &seq.object else { continue };
-        let frames = index.frames_of(s);
-        if seq.object_pose.is_none() {
-            out.sequences_without_pose.push(seq.key.rel_path());
-            continue;
+    let work: Vec<usize> = (0..plans.len()).collect();
+    for round in work.chunks(SEQUENCES_PER_ROUND) {
+        let results: Vec<Option<Result<SequenceOut>>> = round
+            .par_iter()
+            .map(|&s| match plans[s] {
+                Plan::Frames { part, object } => match &models[object] {
+                    Ok((_, corners)) => Some(annotate_sequence(index, s, part, corners, options)),
+                    // The merge below returns the model's error.
+                    Err(_) => None,
+                },
+                _ => None,
+            })
+            .collect();
+        for (&s, result) in round.iter().zip(results) {
+            match plans[s] {
+                Plan::Nothing => {}
+                Plan::WithoutPose => out
+                    .sequences_without_pose
+                    .push(index.sequences[s].key.rel_path()),
+                Plan::NotInSplit(n) => out.frames_not_in_split += n,
+                Plan::Frames { object, .. } => {
+                    if !out.models.contains_key(object) {
+                        // The first sequence of an object whose model failed: its error.
+                        if models[object].is_err() {
+                            if let Some(Err(e)) = models.remove(object) {
+                                return Err(e);
+                            }
+                        }
+                        if let Ok(model) = &models[object] {
+                            out.models.insert(object.to_string(), model.clone());
+                        }
+                    }
+                    let seq = result.expect("a sequence with a model was annotated")?;
+                    let part = seq.part.expect("annotated sequences have a part");
+                    let data = out.parts.get_mut(&part).expect("every part is present");
+                    data.images.extend(seq.data.images);
+                    data.points2d.extend(seq.data.points2d);
+                    data.points3d.extend(seq.data.points3d);
+                    data.outside_image += seq.data.outside_image;
+                    out.skipped.extend(seq.skipped);
+                    progress(seq.frames);
+                }
+            }
         }
-        let Some(part) = split.part(&seq.key) else {
-            out.frames_not_in_split += frames.len();
-            continue;
-        };
-        if frames.is_empty() {
-            continue;
-        }
-        if !out.models.contains_key(object) {
-            let models =
-                index.root.models.as_ref().ok_or_else(|| {
-                    DataError::invalid(&index.root.root, "no Object_models folder")
-                })?;
-            let candidates = model_candidates(models, object);
-            let path = candidates.iter().find(|p| p.is_file()).ok_or_else(|| {
-                DataError::invalid(
-                    &candidates[0],
-                    format!(
-                        "model of '{object}' not found (also tried {})",
-                        candidates[1..]
-                            .iter()
-                            .map(|p| p.display().to_string())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                )
-            })?;
-            out.models.insert(
-                object.clone(),
-                (path.clone(), object_corners_mm(path, options.obb)?),
-            );
-        }
-        let corners = out.models[object].1;
-        let data = index.load(s)?;
-        let pose_file = data.object_pose.expect("the pose file exists");
-        let data_out = out.parts.get_mut(&part).expect("every part is present");
-        for f in frames {
-            let skeleton = data.skeleton.as_ref().and_then(|sk| {
-                sk.frames
-                    .binary_search_by_key(&f.frame, |x| x.frame)
-                    .ok()
-                    .map(|i| &sk.frames[i])
-            });
-            let pose = pose_file
-                .frames
+    }
+    Ok(out)
+}
+
+/// What [`prepare`] does with each sequence of `index`, in order.
+fn plan<'a>(index: &'a Index, split: &Split) -> Vec<Plan<'a>> {
+    index
+        .sequences
+        .iter()
+        .enumerate()
+        .map(|(s, seq)| {
+            let Some(object) = &seq.object else {
+                return Plan::Nothing;
+            };
+            let frames = index.frames_of(s).len();
+            if seq.object_pose.is_none() {
+                Plan::WithoutPose
+            } else if let Some(part) = split.part(&seq.key) {
+                if frames == 0 {
+                    Plan::Nothing
+                } else {
+                    Plan::Frames { part, object }
+                }
+            } else {
+                Plan::NotInSplit(frames)
+            }
+        })
+        .collect()
+}
+
+/// The model file of `object` (the first of its candidate names that exists) and its box.
+fn model_box(index: &Index, object: &str, obb: ObbMethod) -> Result<ModelBox> {
+    let models = index
+        .root
+        .models
+        .as_ref()
+        .ok_or_else(|| DataError::invalid(&index.root.root, "no Object_models folder"))?;
+    let candidates = model_candidates(models, object);
+    let path = candidates.iter().find(|p| p.is_file()).ok_or_else(|| {
+        DataError::invalid(
+            &candidates[0],
+            format!(
+                "model of '{object}' not found (also tried {})",
+                candidates[1..]
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )
+    })?;
+    Ok((path.clone(), object_corners_mm(path, obb)?))
+}
+
+/// Sequence `s`'s frames annotated with the object's `corners` (frames whose skeleton or pose
+/// line is missing reported with the file that lacks it, or an error with `strict`).
+fn annotate_sequence(
+    index: &Index,
+    s: usize,
+    part: Part,
+    corners: &[Point3<f64>; 8],
+    options: &PrepareOptions,
+) -> Result<SequenceOut> {
+    let seq = &index.sequences[s];
+    let frames = index.frames_of(s);
+    let data = index.load(s)?;
+    let pose_file = data.object_pose.expect("the pose file exists");
+    let mut out = SequenceOut {
+        part: Some(part),
+        frames: frames.len(),
+        ..SequenceOut::default()
+    };
+    for f in frames {
+        let skeleton = data.skeleton.as_ref().and_then(|sk| {
+            sk.frames
                 .binary_search_by_key(&f.frame, |x| x.frame)
                 .ok()
-                .map(|i| &pose_file.frames[i]);
-            let (skeleton, pose) = match (skeleton, pose) {
-                (Some(sk), Some(p)) => (sk, p),
-                (sk, _) => {
-                    let reason = if sk.is_none() {
-                        match &seq.skeleton {
-                            None => "no skeleton.txt".to_string(),
-                            Some(p) => format!("no line for frame {} in {}", f.frame, p.display()),
-                        }
-                    } else {
-                        format!(
-                            "no line for frame {} in {}",
-                            f.frame,
-                            pose_file.path.display()
-                        )
-                    };
-                    if options.strict {
-                        return Err(DataError::invalid(&f.color, format!("{reason} (--strict)")));
+                .map(|i| &sk.frames[i])
+        });
+        let pose = pose_file
+            .frames
+            .binary_search_by_key(&f.frame, |x| x.frame)
+            .ok()
+            .map(|i| &pose_file.frames[i]);
+        let (skeleton, pose) = match (skeleton, pose) {
+            (Some(sk), Some(p)) => (sk, p),
+            (sk, _) => {
+                let reason = if sk.is_none() {
+                    match &seq.skeleton {
+                        None => "no skeleton.txt".to_string(),
+                        Some(p) => format!("no line for frame {} in {}", f.frame, p.display()),
                     }
-                    out.skipped.push(Skipped {
-                        part,
-                        image: f.color.clone(),
-                        reason,
-                    });
-                    continue;
+                } else {
+                    format!(
+                        "no line for frame {} in {}",
+                        f.frame,
+                        pose_file.path.display()
+                    )
+                };
+                if options.strict {
+                    return Err(DataError::invalid(&f.color, format!("{reason} (--strict)")));
                 }
-            };
-            let a = annotate_frame(skeleton, pose, &corners, options.arithmetic);
-            data_out.images.push(f.color.to_string_lossy().into_owned());
-            data_out.points3d.extend(a.points3d.iter().flatten());
-            data_out.points2d.extend(a.points2d.iter().flatten());
-            let outside = a.points2d.iter().any(|p| {
-                !(p[0] >= 0.0
-                    && p[1] >= 0.0
-                    && p[0] < FPHA_COLOR_SIZE.0 as f64
-                    && p[1] < FPHA_COLOR_SIZE.1 as f64)
-            });
-            data_out.outside_image += usize::from(outside);
-        }
-        progress(frames.len());
+                out.skipped.push(Skipped {
+                    part,
+                    image: f.color.clone(),
+                    reason,
+                });
+                continue;
+            }
+        };
+        let a = annotate_frame(skeleton, pose, corners, options.arithmetic);
+        out.data.images.push(f.color.to_string_lossy().into_owned());
+        out.data.points3d.extend(a.points3d.iter().flatten());
+        out.data.points2d.extend(a.points2d.iter().flatten());
+        let outside = a.points2d.iter().any(|p| {
+            !(p[0] >= 0.0
+                && p[1] >= 0.0
+                && p[0] < FPHA_COLOR_SIZE.0 as f64
+                && p[1] < FPHA_COLOR_SIZE.1 as f64)
+        });
+        out.data.outside_image += usize::from(outside);
     }
     Ok(out)
 }
