@@ -8,6 +8,8 @@ use hope_geom::nalgebra::Point3;
 use hope_geom::skeleton::NUM_HAND_JOINTS;
 use hope_geom::ObbMethod;
 
+use rayon::prelude::*;
+
 use super::annotate::annotate;
 use super::index::Index;
 use super::meta::Meta;
@@ -56,8 +58,51 @@ pub struct PrepareOptions {
     pub strict: bool,
 }
 
+/// One frame's meta, read (in parallel) before the merge: the meta and its model file, or why
+/// the frame is skipped.
+type ReadFrame = std::result::Result<(Meta, PathBuf), String>;
+
+/// A model's box: its corners, why its frames are skipped (the file is missing), or the error
+/// that stops `prepare` at the first frame needing it.
+enum ModelBox {
+    Corners([Point3<f64>; 8]),
+    Missing(String),
+    Failed(DataError),
+}
+
+/// Frames read in parallel between two merges.
+const FRAMES_PER_ROUND: usize = 512;
+
+/// The meta of frame `f` and the model it names, or the skip reason.
+fn read_frame(meta_path: &Path, shapenet: &Path) -> ReadFrame {
+    let meta = pickle::load(meta_path)
+        .and_then(|v| Meta::from_value(&v).map_err(|m| DataError::invalid(meta_path, m)))
+        .map_err(|e| e.to_string())?;
+    let model = meta
+        .model_path(shapenet)
+        .map_err(|why| format!("{}: {why}", meta_path.display()))?;
+    Ok((meta, model))
+}
+
+/// `model` loaded and boxed with `obb`.
+fn box_model(model: &Path, obb: ObbMethod) -> ModelBox {
+    if !model.is_file() {
+        return ModelBox::Missing(format!("ShapeNet model {} not found", model.display()));
+    }
+    let geom = |source| DataError::Geom {
+        path: model.to_path_buf(),
+        source,
+    };
+    match load_obj(model, ObjObjects::Merged, 1.0).and_then(|m| obb.compute(&m.vertices)) {
+        Ok(b) => ModelBox::Corners(b.corners()),
+        Err(source) => ModelBox::Failed(geom(source)),
+    }
+}
+
 /// Annotates every frame of the index with the models of the local ShapeNet root `shapenet`;
-/// `progress` is called with the number of frames done.
+/// `progress` is called with the number of frames done. Metas are read and models boxed on
+/// all of rayon's threads, in rounds merged in frame order, so the output (and the first
+/// error) is a frame-by-frame pass's.
 pub fn prepare(
     index: &Index,
     shapenet: &Path,
@@ -74,71 +119,78 @@ pub fn prepare(
     for part in Part::ALL {
         out.parts.insert(part, Default::default());
     }
-    for f in &index.frames {
-        progress(1);
-        let skip = |out: &mut Prepared, reason: String| -> Result<()> {
-            if strict {
-                return Err(DataError::invalid(&f.meta, format!("{reason} (--strict)")));
+    // Models not boxed yet, and boxes that stop the run or skip their frames.
+    let mut boxes: BTreeMap<PathBuf, ModelBox> = BTreeMap::new();
+    for round in index.frames.chunks(FRAMES_PER_ROUND) {
+        let read: Vec<ReadFrame> = round
+            .par_iter()
+            .map(|f| read_frame(&f.meta, shapenet))
+            .collect();
+        let mut new: Vec<&PathBuf> = Vec::new();
+        for (_, model) in read.iter().flatten() {
+            if !out.models.contains_key(model)
+                && !boxes.contains_key(model)
+                && !new.contains(&model)
+            {
+                new.push(model);
             }
-            out.skipped.push(Skipped {
-                part: f.part,
-                image: f.rgb.clone(),
-                reason,
-            });
-            Ok(())
-        };
-        let meta = match pickle::load(&f.meta)
-            .and_then(|v| Meta::from_value(&v).map_err(|m| DataError::invalid(&f.meta, m)))
-        {
-            Ok(m) => m,
-            Err(e) => {
-                skip(&mut out, e.to_string())?;
-                continue;
-            }
-        };
-        let model = match meta.model_path(shapenet) {
-            Ok(p) => p,
-            Err(why) => {
-                skip(&mut out, format!("{}: {why}", f.meta.display()))?;
-                continue;
-            }
-        };
-        if !out.models.contains_key(&model) {
-            if !model.is_file() {
-                skip(
-                    &mut out,
-                    format!("ShapeNet model {} not found", model.display()),
-                )?;
-                continue;
-            }
-            let mesh =
-                load_obj(&model, ObjObjects::Merged, 1.0).map_err(|source| DataError::Geom {
-                    path: model.clone(),
-                    source,
-                })?;
-            let obb = obb
-                .compute(&mesh.vertices)
-                .map_err(|source| DataError::Geom {
-                    path: model.clone(),
-                    source,
-                })?;
-            out.models.insert(model.clone(), obb.corners());
         }
-        let (p3, p2) = annotate(&meta, &out.models[&model]);
-        if let Some(given) = meta.joints_2d {
-            let d = (0..NUM_HAND_JOINTS)
-                .map(|k| {
-                    (p2[k][0] - given[k][0])
-                        .abs()
-                        .max((p2[k][1] - given[k][1]).abs())
-                })
-                .fold(0.0, f64::max);
-            out.joints_2d_check_px = Some(out.joints_2d_check_px.map_or(d, |m: f64| m.max(d)));
+        let boxed: Vec<ModelBox> = new.par_iter().map(|m| box_model(m, obb)).collect();
+        boxes.extend(new.into_iter().cloned().zip(boxed));
+        for (f, read) in round.iter().zip(read) {
+            progress(1);
+            let skip = |out: &mut Prepared, reason: String| -> Result<()> {
+                if strict {
+                    return Err(DataError::invalid(&f.meta, format!("{reason} (--strict)")));
+                }
+                out.skipped.push(Skipped {
+                    part: f.part,
+                    image: f.rgb.clone(),
+                    reason,
+                });
+                Ok(())
+            };
+            let (meta, model) = match read {
+                Ok(r) => r,
+                Err(reason) => {
+                    skip(&mut out, reason)?;
+                    continue;
+                }
+            };
+            if !out.models.contains_key(&model) {
+                // Boxed this round (or, should a model slip through, now).
+                match boxes
+                    .remove(&model)
+                    .unwrap_or_else(|| box_model(&model, obb))
+                {
+                    ModelBox::Corners(c) => {
+                        out.models.insert(model.clone(), c);
+                    }
+                    ModelBox::Missing(reason) => {
+                        // Every frame of a missing model is skipped with the same reason.
+                        boxes.insert(model.clone(), ModelBox::Missing(reason.clone()));
+                        skip(&mut out, reason)?;
+                        continue;
+                    }
+                    ModelBox::Failed(e) => return Err(e),
+                }
+            }
+            let (p3, p2) = annotate(&meta, &out.models[&model]);
+            if let Some(given) = meta.joints_2d {
+                let d = (0..NUM_HAND_JOINTS)
+                    .map(|k| {
+                        (p2[k][0] - given[k][0])
+                            .abs()
+                            .max((p2[k][1] - given[k][1]).abs())
+                    })
+                    .fold(0.0, f64::max);
+                out.joints_2d_check_px = Some(out.joints_2d_check_px.map_or(d, |m: f64| m.max(d)));
+            }
+            let d = out.parts.get_mut(&f.part).expect("every part");
+            d.images.push(f.rgb.to_string_lossy().into_owned());
+            d.points3d.extend(p3.iter().flatten());
+            d.points2d.extend(p2.iter().flatten());
         }
-        let d = out.parts.get_mut(&f.part).expect("every part");
-        d.images.push(f.rgb.to_string_lossy().into_owned());
-        d.points3d.extend(p3.iter().flatten());
-        d.points2d.extend(p2.iter().flatten());
     }
     Ok(out)
 }
@@ -255,5 +307,48 @@ mod tests {
                 .len(),
             4
         );
+    }
+
+    /// Several threads give a one-thread pass's arrays, skips and files, byte for byte (more
+    /// frames than one parallel round, a missing model among them).
+    #[test]
+    fn many_threads_equal_one_thread() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (root, shapenet) = (tmp.path().join("obman"), tmp.path().join("ShapeNetCore.v2"));
+        let config = SynthConfig {
+            frames: FRAMES_PER_ROUND / 2 + 7,
+            quirks: true,
+            ..SynthConfig::tiny(&shapenet)
+        };
+        write_tree(&root, &config).unwrap();
+        let index = Index::build(&root).unwrap();
+        assert!(index.frames.len() > FRAMES_PER_ROUND);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut done = 0;
+            let p = pool.install(|| {
+                prepare(&index, &shapenet, &PrepareOptions::default(), |n| done += n).unwrap()
+            });
+            assert_eq!(done, index.frames.len());
+            let dir = tmp.path().join(format!("out{threads}"));
+            p.write(&dir).unwrap();
+            (p, dir)
+        };
+        let (one, one_dir) = run(1);
+        let (many, many_dir) = run(4);
+        assert!(!one.skipped.is_empty());
+        assert_eq!(one.skipped, many.skipped);
+        assert_eq!(one.parts, many.parts);
+        assert_eq!(one.models, many.models);
+        assert_eq!(one.joints_2d_check_px, many.joints_2d_check_px);
+        for f in std::fs::read_dir(&one_dir).unwrap() {
+            let name = f.unwrap().file_name();
+            let a = std::fs::read(one_dir.join(&name)).unwrap();
+            let b = std::fs::read(many_dir.join(&name)).unwrap();
+            assert!(a == b, "{name:?} differs between 1 and 4 threads");
+        }
     }
 }
