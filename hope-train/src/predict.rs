@@ -1,6 +1,7 @@
 //! Running a checkpoint over images or 2D keypoints: [`Runner`], and [`predict`] writing the
 //! predictions as float64 `.npy` (what `cargo xtask predict` does).
 
+use hope_data::frame::JpegDecode;
 use std::path::{Path, PathBuf};
 
 use hope_data::image_roots::ImageRoots;
@@ -61,13 +62,15 @@ pub struct Runner {
     device: Device,
     batch: usize,
     image_size: u32,
+    jpeg_decode: JpegDecode,
     normalization: Option<Normalization>,
 }
 
 impl Runner {
     /// Loads `checkpoint` (a PyTorch file into `config`, or a Burnpack model or hope-train
     /// checkpoint with its own config) onto `device`; `batch` frames per forward pass. Images are
-    /// resized to the size a hope-train checkpoint was trained at, else 224.
+    /// resized to the size a hope-train checkpoint was trained at, else 224, and JPEGs decoded
+    /// as it was trained (its `jpeg_draft`; else in full, the official preprocessing).
     pub fn load(
         checkpoint: &Path,
         config: &ModelConfig,
@@ -102,6 +105,9 @@ impl Runner {
                 .as_ref()
                 .and_then(|c| u32::try_from(c.image_size).ok())
                 .unwrap_or(DEFAULT_IMAGE_SIZE as u32),
+            jpeg_decode: trained
+                .as_ref()
+                .map_or(JpegDecode::Exact, |c| c.jpeg_decode()),
             normalization: trained.and_then(|c| c.normalization),
         })
     }
@@ -135,7 +141,9 @@ impl Runner {
             |rows| {
                 let chunk = paths[rows].to_vec();
                 let all: Vec<usize> = (0..chunk.len()).collect();
-                ImageSource::new(chunk, self.image_size, None).batch(&all)
+                ImageSource::new(chunk, self.image_size, None)
+                    .with_decode(self.jpeg_decode)
+                    .batch(&all)
             },
             &mut progress,
         )
