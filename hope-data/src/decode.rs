@@ -36,6 +36,7 @@ pub struct RgbFrame {
 }
 
 /// JPEG files start with the SOI marker and another marker.
+#[cfg(feature = "libjpeg-turbo")]
 fn is_jpeg(data: &[u8]) -> bool {
     data.starts_with(&[0xFF, 0xD8, 0xFF])
 }
@@ -73,8 +74,9 @@ pub fn decode_rgb(path: &Path, decode: JpegDecode, target: (u32, u32)) -> Result
             Err(e) => return Err(invalid(e.to_string())),
         }
     }
+    // Without libjpeg-turbo there is no DCT-domain scaling: every JPEG decodes in full.
     #[cfg(not(feature = "libjpeg-turbo"))]
-    let _ = (decode, target, is_jpeg(&data));
+    let _ = (decode, target);
     let img = image::load_from_memory(&data)
         .map_err(|e| invalid(e.to_string()))?
         // A colour image decodes to RGB already: no copy then.

@@ -1,9 +1,9 @@
 //! [`TrainingConfig`]: everything a run depends on, with the `official` and `paper` presets
 //! ([`Preset`](crate::Preset), in `preset.rs`).
 
-use hope_data::frame::JpegDecode;
 use std::path::Path;
 
+use hope_data::frame::JpegDecode;
 use hope_model::burn::optim::decay::WeightDecayConfig;
 use hope_model::burn::optim::{AdamConfig, ModuleOptimizer};
 use hope_model::burn::prelude::*;

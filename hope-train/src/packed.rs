@@ -193,9 +193,12 @@ impl PackedFrames {
             let _ = std::fs::remove_file(&tmp);
             return Err(e);
         }
-        Self::open(&path, paths.len(), side, key)?.ok_or_else(|| TrainError::Io {
-            path: path.clone(),
-            message: "the packed frames just written do not check out".into(),
+        // Just written and hashed: no second pass over the file to check it.
+        Ok(Self {
+            file: File::open(&path).map_err(TrainError::io(&path))?,
+            path,
+            frames: paths.len(),
+            side,
         })
     }
 

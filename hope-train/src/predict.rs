@@ -1,9 +1,9 @@
 //! Running a checkpoint over images or 2D keypoints: [`Runner`], and [`predict`] writing the
 //! predictions as float64 `.npy` (what `cargo xtask predict` does).
 
-use hope_data::frame::JpegDecode;
 use std::path::{Path, PathBuf};
 
+use hope_data::frame::JpegDecode;
 use hope_data::image_roots::ImageRoots;
 use hope_data::npy::{f64_npy, read_strings, write_atomic};
 use hope_model::burn::prelude::*;

@@ -1,6 +1,6 @@
 //! qhull's hulls as trimesh 5.2.4 receives them through `scipy.spatial.ConvexHull` (feature
-//! `qhull`, on by default): the two inputs of [`super::trimesh_oriented`] that only qhull's internal order
-//! decides.
+//! `qhull`, on by default): the two inputs of [`super::trimesh_oriented`] that only qhull's
+//! internal order decides.
 //!
 //! - 3D: `ConvexHull(mesh.vertices, qhull_options="QbB Pp Qt")` (trimesh's `QHULL_DEFAULT`),
 //!   which scipy runs as `qhull i QbB Pp Qt`. Its `simplices` are qhull's facets in facet-list

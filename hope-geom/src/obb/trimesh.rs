@@ -17,9 +17,9 @@
 //! Two inputs of trimesh come from qhull's internal order and cannot be derived from geometry:
 //! the order of hull faces (which face stands for a grid cell) and the vertex order of each 2D hull
 //! edge (the sign of the in-plane axes). [`trimesh_oriented`] takes both from the real qhull when
-//! hope-geom is built with the `qhull` feature (the default; see [`super::qhull`]), and otherwise from our hull
-//! (its face order, counter-clockwise 2D edges), which gives trimesh's box only where qhull's
-//! order does not decide it. [`trimesh_oriented_with_hull`] takes a given hull, and then equals
+//! hope-geom is built with the `qhull` feature (the default; see [`super::qhull`]), and
+//! otherwise from our hull (its face order, counter-clockwise 2D edges), which gives trimesh's
+//! box only where qhull's order does not decide it. [`trimesh_oriented_with_hull`] takes a given hull, and then equals
 //! trimesh exactly (tested on fixtures made with trimesh 5.2.4 and scipy's qhull 2020.2).
 //! Older trimesh (3.x, 2020) scored and signed candidates differently.
 
