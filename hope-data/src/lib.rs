@@ -4,6 +4,8 @@
 //!
 //! - [`fpha`]: FPHA — index, parsers, splits, validation, annotation, export, synthetic trees.
 //! - [`ho3d`]: HO-3D v2/v3 — index, meta pickles, export as the official script, synthetic trees.
+//! - [`dexycb`]: DexYCB — the toolkit's s0–s3 splits, label archives, YAML metas, corners of
+//!   the grasped object, export, synthetic trees.
 //! - [`obman`]: ObMan — index, meta pickles, ShapeNet models, export, synthetic trees.
 //! - [`npy`]: writing and reading the HOPE `.npy` files.
 //! - [`pickle`]: a safe pickle reader (numpy arrays, never executes anything) and a writer.
@@ -14,6 +16,7 @@
 #![forbid(unsafe_code)]
 
 pub mod decode;
+pub mod dexycb;
 pub mod error;
 pub mod fpha;
 pub mod frame;
@@ -28,6 +31,7 @@ pub mod prepared;
 pub mod render;
 pub mod resample;
 pub mod rng;
+pub mod spool;
 
 pub use crate::error::{DataError, Result};
 pub use crate::npy::HopeSplit;

@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{DataError, Result};
 
-pub use hope_pickle::npy::{bool_npy, f32_npy, f64_npy, read_npy, strings_npy, Npy, NpyError};
+pub use hope_pickle::npy::{
+    bool_npy, f32_npy, f64_npy, i64_npy, read_npy, strings_npy, Npy, NpyError,
+};
 
 /// Bytes of an N×29×`dim` points array (float32 when `single`); an empty split as numpy writes
 /// `np.array([])`.

@@ -19,12 +19,16 @@
 mod dict;
 mod latin1;
 pub mod npy;
+#[cfg(feature = "npz")]
+pub mod npz;
 mod value;
 mod vm;
 mod writer;
 
 #[cfg(feature = "torch")]
 pub mod torch;
+#[cfg(any(feature = "torch", feature = "npz"))]
+mod zip_entry;
 
 pub use self::value::{bigint_to_string, Dtype, NdArray, Value};
 pub use self::vm::{load_prefix, MAX_DEPTH};

@@ -240,6 +240,16 @@ pub fn f32_npy(shape: &[usize], data: &[f64]) -> Vec<u8> {
     out
 }
 
+/// A 1-D int64 array.
+pub fn i64_npy(values: &[i64]) -> Vec<u8> {
+    let mut out = npy_header("<i8", &[values.len()]);
+    out.reserve(values.len() * 8);
+    for v in values {
+        out.extend(v.to_le_bytes());
+    }
+    out
+}
+
 /// A 1-D bool array.
 pub fn bool_npy(flags: &[bool]) -> Vec<u8> {
     let mut out = npy_header("|b1", &[flags.len()]);

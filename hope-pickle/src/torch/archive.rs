@@ -5,7 +5,8 @@ use std::collections::BTreeMap;
 use std::io::{Read, Seek, SeekFrom};
 
 use super::state_dict::TORCH_GLOBALS;
-use super::{invalid, StorageRecord, TorchError, MAX_INFLATE_RATIO, MAX_PICKLE_BYTES};
+use super::{invalid, StorageRecord, TorchError, MAX_PICKLE_BYTES};
+use crate::zip_entry::check_entry_sizes;
 use crate::{load_prefix, Options, Value};
 
 /// The legacy format's magic number (the first pickle).
@@ -212,7 +213,9 @@ impl Archive {
                         declared,
                         entry.compressed_size(),
                         entry.compression(),
-                    )?;
+                        TORCH_WRITER,
+                    )
+                    .map_err(invalid)?;
                     let size = s.dtype.size();
                     if declared % size != 0 {
                         return Err(invalid(format!(
@@ -301,67 +304,13 @@ impl Archive {
     }
 }
 
-/// A zip entry's declared sizes are consistent with its compression.
-fn check_entry_sizes(
-    name: &str,
-    declared: u64,
-    compressed: u64,
-    method: zip::CompressionMethod,
-) -> Result<(), TorchError> {
-    match method {
-        zip::CompressionMethod::Stored if compressed != declared => Err(invalid(format!(
-            "{name}: a stored entry of {declared} bytes occupies {compressed}"
-        ))),
-        zip::CompressionMethod::Stored => Ok(()),
-        zip::CompressionMethod::Deflated
-            if declared
-                > compressed
-                    .saturating_mul(MAX_INFLATE_RATIO)
-                    .saturating_add(64) =>
-        {
-            Err(invalid(format!(
-                "{name}: declares {declared} bytes from {compressed} deflated ones, more than \
-                 deflate can produce ({MAX_INFLATE_RATIO}:1)"
-            )))
-        }
-        zip::CompressionMethod::Deflated => Ok(()),
-        other => Err(invalid(format!(
-            "{name}: compression {other:?} (torch writes stored entries; deflate is also read)"
-        ))),
-    }
-}
+/// What torch writes, for the refusal of another compression.
+const TORCH_WRITER: &str = "torch writes stored entries";
 
-/// Reads a whole zip entry whose declared size is at most `max` bytes, checking the declared
-/// sizes first and that it inflates to exactly its declared size (reading stops one byte past
-/// it).
 fn read_entry(
     zip: &mut zip::ZipArchive<File>,
     name: &str,
     max: u64,
 ) -> Result<Vec<u8>, TorchError> {
-    let entry = zip.by_name(name).map_err(zip_err)?;
-    let declared = entry.size();
-    check_entry_sizes(name, declared, entry.compressed_size(), entry.compression())?;
-    if declared > max {
-        return Err(invalid(format!(
-            "{name}: declares {declared} bytes; at most {max} are expected"
-        )));
-    }
-    let mut data = Vec::with_capacity(declared as usize);
-    entry
-        .take(declared + 1)
-        .read_to_end(&mut data)
-        .map_err(|e| invalid(format!("{name}: {e}")))?;
-    if data.len() as u64 != declared {
-        return Err(invalid(format!(
-            "{name}: inflates to {}{} bytes, but declares {declared}",
-            data.len(),
-            if data.len() as u64 > declared {
-                "+"
-            } else {
-                ""
-            }
-        )));
-    }
-    Ok(data)
+    crate::zip_entry::read_entry(zip, name, max, TORCH_WRITER).map_err(invalid)
 }

@@ -26,9 +26,7 @@ use self::archive::{Archive, Source};
 /// have at most this many bytes (a ResNet-50 state dict's has ~60 KB).
 pub const MAX_PICKLE_BYTES: u64 = 64 << 20;
 
-/// Deflate's largest expansion (1032:1): a deflated zip entry that declares more bytes per
-/// compressed byte is lying.
-pub const MAX_INFLATE_RATIO: u64 = 1032;
+pub use crate::zip_entry::MAX_INFLATE_RATIO;
 
 /// A tensor's element type, from its storage class (`torch.FloatStorage`, …).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

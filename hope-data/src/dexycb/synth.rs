@@ -1,0 +1,283 @@
+//! Synthetic DexYCB trees in the release's format, for tests, the demo and benchmarks: whole
+//! subjects (100 sequence folders each, as the toolkit asserts), the eight cameras' intrinsics,
+//! each subject's MANO calibration, the 21 YCB models (boxes in a turned model frame, so the
+//! box methods differ), and per camera and frame a label archive (float32 arrays, a constant
+//! `seg`, deflated as `np.savez_compressed`) and a grey colour JPEG. Sequences `5g … 5g+4`
+//! grasp object `g + 1`, as the release groups them. With `quirks`: frame 0 of every
+//! subject's second sequence is unlabelled (`joint_3d` −1), every tenth sequence from the
+//! eighth shows a left hand, and one label archive is truncated.
+
+use std::path::{Path, PathBuf};
+
+use hope_geom::nalgebra::{Rotation3, Vector3};
+use hope_geom::skeleton::NUM_HAND_JOINTS;
+use rayon::prelude::*;
+
+use super::label::{label_npz, Label};
+use super::meta::{intrinsics_yaml, mano_yaml, meta_yaml, Intrinsics, SequenceMeta, Side};
+use super::split::SEQUENCES_PER_GROUP;
+use super::{
+    color_file, intrinsics_file, label_file, mano_file, model_file, IMAGE_HEIGHT, IMAGE_WIDTH,
+    META_FILE, SEQUENCES_PER_SUBJECT, SERIALS, SUBJECTS, YCB_CLASSES,
+};
+use crate::error::{DataError, Result};
+use crate::npy::write_atomic;
+use crate::rng::SynthRng;
+
+/// The grey of the placeholder colour frames.
+const GREY: u8 = 128;
+
+/// What to write.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SynthConfig {
+    /// Subjects to write (indices into [`SUBJECTS`]); each gets all 100 sequences.
+    pub subjects: Vec<usize>,
+    /// Frames per sequence and camera.
+    pub frames: u32,
+    /// Add the quirks (an unlabelled frame per subject, left hands, a truncated archive).
+    pub quirks: bool,
+    /// Seed of the poses.
+    pub seed: u64,
+}
+
+impl SynthConfig {
+    /// All ten subjects, one frame per camera and sequence (8000 frames).
+    pub fn tiny() -> Self {
+        Self {
+            subjects: (0..SUBJECTS.len()).collect(),
+            frames: 1,
+            quirks: false,
+            seed: 0,
+        }
+    }
+}
+
+/// What [`write_tree`] wrote.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SynthReport {
+    /// Sequence folders.
+    pub sequences: usize,
+    /// Label archives (frames × cameras).
+    pub frames: usize,
+    /// Unlabelled frames among them.
+    pub unlabelled: usize,
+    /// Sequences with a left hand.
+    pub left_sequences: usize,
+    /// The truncated archive (with `quirks`).
+    pub truncated: Option<PathBuf>,
+}
+
+/// Camera `c`'s colour intrinsics.
+pub fn camera(c: usize) -> Intrinsics {
+    let c = c as f64;
+    Intrinsics {
+        fx: 610.0 + 3.0 * c,
+        fy: 612.0 + 2.0 * c,
+        ppx: 320.25 + 0.5 * c,
+        ppy: 240.0 - 0.75 * c,
+    }
+}
+
+/// The half extents (m) and model-frame turn of object `id`'s box.
+fn object_shape(id: i64) -> ([f64; 3], Rotation3<f64>) {
+    let k = id as f64;
+    let half = [0.03 + 0.004 * k, 0.02 + 0.003 * (k % 5.0), 0.01 + 0.002 * (k % 7.0)];
+    let turn = Rotation3::from_euler_angles(0.3 + 0.05 * k, -0.2, 0.1 * k);
+    (half, turn)
+}
+
+/// `textured_simple.obj` of object `id`: a box turned in its model frame, with texture
+/// coordinates as the release's models have.
+pub fn model_obj(id: i64) -> String {
+    let (half, turn) = object_shape(id);
+    let mut s = format!("# synthetic {}\nmtllib textured_simple.obj.mtl\n", YCB_CLASSES[id as usize - 1]);
+    for i in 0..8 {
+        let sign = |b: usize| if i >> b & 1 == 1 { 1.0 } else { -1.0 };
+        let p = turn * Vector3::new(sign(0) * half[0], sign(1) * half[1], sign(2) * half[2]);
+        s += &format!("v {:.6} {:.6} {:.6}\n", p.x, p.y, p.z);
+    }
+    for i in 0..8 {
+        s += &format!("vt {} {}\n", (i % 4) as f64 / 4.0, (i / 4) as f64);
+    }
+    s += "usemtl material_0\n";
+    // The six faces as corner bits (x = 1, y = 2, z = 4), two triangles each.
+    const QUADS: [[usize; 4]; 6] =
+        [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    for q in QUADS {
+        for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
+            s += &format!(
+                "f {0}/{0} {1}/{1} {2}/{2}\n",
+                t[0] + 1,
+                t[1] + 1,
+                t[2] + 1
+            );
+        }
+    }
+    s
+}
+
+/// The sequence folder name of position `i` of subject `subject`.
+fn sequence_name(subject: usize, i: usize) -> String {
+    let date = &SUBJECTS[subject][..8];
+    format!("{date}_{:02}{:02}00", 10 + i / 60, i % 60)
+}
+
+/// The meta of position `i`.
+fn sequence_meta(subject: usize, i: usize, frames: u32, quirks: bool) -> SequenceMeta {
+    let grasped = (i / SEQUENCES_PER_GROUP) as i64 + 1;
+    let others = [(grasped % 21) + 1, ((grasped + 6) % 21) + 1];
+    let grasp = i % 3;
+    let mut ids = vec![others[0], others[1]];
+    ids.insert(grasp, grasped);
+    SequenceMeta {
+        num_frames: frames,
+        ycb_ids: ids,
+        ycb_grasp_ind: grasp,
+        side: if quirks && i % 10 == 7 {
+            Side::Left
+        } else {
+            Side::Right
+        },
+        mano_calib: SUBJECTS[subject].to_string(),
+    }
+}
+
+/// The label of frame `f` of camera `c` of a sequence (`unlabelled`: as the release marks a
+/// frame without annotation).
+fn frame_label(rng: &mut SynthRng, meta: &SequenceMeta, c: usize, unlabelled: bool) -> Label {
+    let k = camera(c);
+    let to_f32 = |v: f64| f64::from(v as f32);
+    let pose_y = meta
+        .ycb_ids
+        .iter()
+        .map(|_| {
+            let r = Rotation3::from_euler_angles(rng.range(-3.0, 3.0), rng.range(-1.5, 1.5), rng.range(-3.0, 3.0));
+            let t = [rng.range(-0.1, 0.1), rng.range(-0.08, 0.08), rng.range(0.5, 0.8)];
+            let m = r.matrix();
+            let mut p = [0.0; 12];
+            for row in 0..3 {
+                for col in 0..3 {
+                    p[4 * row + col] = to_f32(m[(row, col)]);
+                }
+                p[4 * row + 3] = to_f32(t[row]);
+            }
+            p
+        })
+        .collect::<Vec<_>>();
+    let mut label = Label {
+        joint_3d: [[-1.0; 3]; NUM_HAND_JOINTS],
+        joint_2d: [[-1.0; 2]; NUM_HAND_JOINTS],
+        pose_y,
+        pose_m: [0.0; 51],
+    };
+    if unlabelled {
+        return label;
+    }
+    let g = &label.pose_y[meta.ycb_grasp_ind];
+    let wrist = [g[3] + 0.07, g[7] + rng.range(-0.02, 0.02), g[11] + 0.03];
+    for j in 0..NUM_HAND_JOINTS {
+        let (finger, bone) = if j == 0 { (0, 0) } else { ((j - 1) / 4, (j - 1) % 4 + 1) };
+        let p = [
+            wrist[0] - 0.02 * bone as f64,
+            wrist[1] + 0.018 * (finger as f64 - 2.0) + 0.002 * rng.normal(),
+            wrist[2] - 0.01 * bone as f64,
+        ];
+        label.joint_3d[j] = p.map(to_f32);
+        label.joint_2d[j] = k.project(label.joint_3d[j]).map(to_f32);
+    }
+    for (i, v) in label.pose_m.iter_mut().enumerate() {
+        *v = to_f32(0.01 * (i as f64 - 25.0));
+    }
+    label
+}
+
+fn write(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic(path, bytes).map_err(DataError::from)
+}
+
+/// The grey placeholder colour frame.
+fn grey_jpeg() -> Result<Vec<u8>> {
+    let rgb = vec![GREY; (IMAGE_WIDTH * IMAGE_HEIGHT * 3) as usize];
+    let mut out = Vec::new();
+    jpeg_encoder::Encoder::new(&mut out, 90)
+        .encode(&rgb, IMAGE_WIDTH as u16, IMAGE_HEIGHT as u16, jpeg_encoder::ColorType::Rgb)
+        .map_err(|e| DataError::invalid("grey placeholder", e.to_string()))?;
+    Ok(out)
+}
+
+/// Writes one sequence folder; returns (frames, unlabelled).
+fn write_sequence(
+    root: &Path,
+    config: &SynthConfig,
+    subject: usize,
+    i: usize,
+    color: &[u8],
+) -> Result<(usize, usize)> {
+    let dir = root.join(SUBJECTS[subject]).join(sequence_name(subject, i));
+    let meta = sequence_meta(subject, i, config.frames, config.quirks);
+    write(&dir.join(META_FILE), meta_yaml(&meta, &SERIALS).as_bytes())?;
+    let (mut frames, mut unlabelled) = (0, 0);
+    for (c, serial) in SERIALS.iter().enumerate() {
+        for f in 0..config.frames {
+            let mut rng = SynthRng::new(config.seed, &[subject as u64, i as u64, c as u64, u64::from(f)]);
+            let none = config.quirks && i == 1 && f == 0;
+            let label = frame_label(&mut rng, &meta, c, none);
+            let cam = dir.join(serial);
+            write(&cam.join(label_file(f)), &label_npz(&label, 0))?;
+            write(&cam.join(color_file(f)), color)?;
+            frames += 1;
+            unlabelled += usize::from(none);
+        }
+    }
+    Ok((frames, unlabelled))
+}
+
+/// Writes a tree under `root`.
+pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
+    for (c, serial) in SERIALS.iter().enumerate() {
+        write(&root.join(intrinsics_file(serial)), intrinsics_yaml(&camera(c)).as_bytes())?;
+    }
+    for &s in &config.subjects {
+        let betas: Vec<f64> = (0..10).map(|b| f64::from((0.1 * (b as f64 - 4.5) + 0.01 * s as f64) as f32)).collect();
+        write(&root.join(mano_file(SUBJECTS[s])), mano_yaml(&betas).as_bytes())?;
+    }
+    for id in 1..=YCB_CLASSES.len() as i64 {
+        let path = root.join(model_file(id).expect("ids 1–21"));
+        write(&path, model_obj(id).as_bytes())?;
+    }
+    let color = grey_jpeg()?;
+    let jobs: Vec<(usize, usize)> = config
+        .subjects
+        .iter()
+        .flat_map(|&s| (0..SEQUENCES_PER_SUBJECT).map(move |i| (s, i)))
+        .collect();
+    let written: Vec<Result<(usize, usize)>> = jobs
+        .par_iter()
+        .map(|&(s, i)| write_sequence(root, config, s, i, &color))
+        .collect();
+    let mut report = SynthReport {
+        sequences: jobs.len(),
+        ..SynthReport::default()
+    };
+    for w in written {
+        let (frames, unlabelled) = w?;
+        report.frames += frames;
+        report.unlabelled += unlabelled;
+    }
+    report.left_sequences = jobs
+        .iter()
+        .filter(|&&(s, i)| sequence_meta(s, i, config.frames, config.quirks).side == Side::Left)
+        .count();
+    if let (true, Some(&s)) = (config.quirks, config.subjects.first()) {
+        let last = config.frames.saturating_sub(1);
+        let path = root
+            .join(SUBJECTS[s])
+            .join(sequence_name(s, 2))
+            .join(SERIALS[0])
+            .join(label_file(last));
+        let bytes = std::fs::read(&path).map_err(DataError::io(&path))?;
+        write(&path, &bytes[..bytes.len() / 2])?;
+        report.truncated = Some(path);
+    }
+    Ok(report)
+}

@@ -1,0 +1,152 @@
+//! A points array written as it is produced: `prepare` of a large tree (DexYCB's 580k frames)
+//! appends each frame's nodes to a temporary file beside the output and never holds the whole
+//! array. [`PointsSpool::finish`] writes the final `.npy` header (the bytes
+//! [`crate::npy::points_bytes`] would write); [`Spooled::persist`] renames the finished file
+//! into place.
+
+use std::fs::File;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use hope_geom::skeleton::NUM_NODES;
+use hope_pickle::npy::npy_header;
+
+use crate::error::{DataError, Result};
+
+/// The header of an N×29×`dim` float64 array (`(0,)` when empty, as numpy saves
+/// `np.array([])`).
+fn header(rows: usize, dim: usize) -> Vec<u8> {
+    match rows {
+        0 => npy_header("<f8", &[0]),
+        n => npy_header("<f8", &[n, NUM_NODES, dim]),
+    }
+}
+
+/// An N×29×`dim` float64 `.npy` file being written.
+#[derive(Debug)]
+pub struct PointsSpool {
+    name: String,
+    tmp: PathBuf,
+    file: BufWriter<File>,
+    dim: usize,
+    rows: usize,
+    reserved: usize,
+}
+
+impl PointsSpool {
+    /// Starts the file `name` in `dir` (written as `.<name>.partial` until
+    /// [`Spooled::persist`]); `expected_rows` is the count the placeholder header names.
+    pub fn create(dir: &Path, name: &str, dim: usize, expected_rows: usize) -> Result<Self> {
+        std::fs::create_dir_all(dir).map_err(DataError::io(dir))?;
+        let tmp = dir.join(format!(".{name}.partial"));
+        let file = File::create(&tmp).map_err(DataError::io(&tmp))?;
+        let mut file = BufWriter::with_capacity(1 << 20, file);
+        let reserved = header(expected_rows, dim);
+        file.write_all(&reserved).map_err(DataError::io(&tmp))?;
+        Ok(Self {
+            name: name.to_string(),
+            tmp,
+            file,
+            dim,
+            rows: 0,
+            reserved: reserved.len(),
+        })
+    }
+
+    /// Appends one frame's 29 nodes (`dim` values each).
+    pub fn push(&mut self, nodes: &[f64]) -> Result<()> {
+        assert_eq!(nodes.len(), NUM_NODES * self.dim, "one frame's nodes");
+        let mut bytes = [0u8; NUM_NODES * 3 * 8];
+        for (b, v) in bytes.chunks_exact_mut(8).zip(nodes) {
+            b.copy_from_slice(&v.to_le_bytes());
+        }
+        self.file
+            .write_all(&bytes[..nodes.len() * 8])
+            .map_err(DataError::io(&self.tmp))?;
+        self.rows += 1;
+        Ok(())
+    }
+
+    /// Frames appended.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Writes the header for the rows appended.
+    pub fn finish(self) -> Result<Spooled> {
+        let Self { name, tmp, file, dim, rows, reserved } = self;
+        let io = DataError::io(&tmp);
+        let mut file = file.into_inner().map_err(|e| DataError::Io {
+            path: tmp.clone(),
+            source: e.into_error(),
+        })?;
+        let final_header = header(rows, dim);
+        // Every N×29×dim header (N up to `usize::MAX`, and `(0,)`) pads to the same 128 bytes.
+        if final_header.len() != reserved {
+            return Err(DataError::invalid(
+                &tmp,
+                format!("header of {} bytes for {reserved} reserved", final_header.len()),
+            ));
+        }
+        file.seek(SeekFrom::Start(0))
+            .and_then(|_| file.write_all(&final_header))
+            .and_then(|()| file.sync_data())
+            .map_err(io)?;
+        Ok(Spooled { name, tmp, rows })
+    }
+}
+
+/// A finished spooled array, not yet in place.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Spooled {
+    name: String,
+    tmp: PathBuf,
+    rows: usize,
+}
+
+impl Spooled {
+    /// Frames in the array.
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Moves the file to `dir/<name>` (a rename; a copy across file systems); returns the path.
+    /// The spooled file is gone afterwards: a second call is an error naming it.
+    pub fn persist(&self, dir: &Path) -> Result<PathBuf> {
+        std::fs::create_dir_all(dir).map_err(DataError::io(dir))?;
+        let path = dir.join(&self.name);
+        if std::fs::rename(&self.tmp, &path).is_err() {
+            std::fs::copy(&self.tmp, &path).map_err(DataError::io(&self.tmp))?;
+            std::fs::remove_file(&self.tmp).map_err(DataError::io(&self.tmp))?;
+        }
+        Ok(path)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::npy::points_bytes;
+
+    #[test]
+    fn a_spooled_array_is_the_in_memory_one_byte_for_byte() {
+        let tmp = tempfile::tempdir().unwrap();
+        for (rows, expected) in [(0, 5), (3, 3), (7, 0), (2, usize::MAX)] {
+            let name = format!("points3d-{rows}.npy");
+            let mut spool = PointsSpool::create(tmp.path(), &name, 3, expected).unwrap();
+            let values: Vec<f64> = (0..rows * NUM_NODES * 3).map(|i| i as f64 * 0.5).collect();
+            for frame in values.chunks(NUM_NODES * 3) {
+                spool.push(frame).unwrap();
+            }
+            assert_eq!(spool.rows(), rows);
+            let done = spool.finish().unwrap();
+            let path = done.persist(tmp.path()).unwrap();
+            assert_eq!(path, tmp.path().join(&name));
+            assert!(done.persist(tmp.path()).is_err());
+            let bytes = std::fs::read(&path).unwrap();
+            assert!(bytes == points_bytes(rows, 3, &values, false), "{rows} rows");
+        }
+        // Nothing but the arrays is left behind.
+        assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 4);
+    }
+}
