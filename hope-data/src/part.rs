@@ -16,6 +16,11 @@ impl Part {
     /// All parts in output order.
     pub const ALL: [Part; 3] = [Part::Train, Part::Val, Part::Test];
 
+    /// The part named `train`, `val` or `test`.
+    pub fn parse(name: &str) -> Option<Part> {
+        Part::ALL.into_iter().find(|p| p.name() == name)
+    }
+
     /// `train`, `val` or `test`.
     pub fn name(self) -> &'static str {
         match self {

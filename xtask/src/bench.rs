@@ -98,6 +98,109 @@ fn time_official(script: &Path, tree: &Path, work: &Path) -> anyhow::Result<f64>
     Ok(elapsed)
 }
 
+/// Flags of `bench dexycb`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct DexycbBenchArgs {
+    /// Frames per sequence and camera (13 gives 104,000 frames over the 10 subjects).
+    #[arg(long, default_value_t = 13)]
+    pub frames: u32,
+    /// A checkout of the official toolkit (github NVlabs/dex-ycb-toolkit) whose reading path
+    /// the Python loop (`hope-data/bench/dexycb_loop.py`) times on the same tree.
+    #[arg(long)]
+    pub toolkit: Option<PathBuf>,
+    /// The Python with numpy and PyYAML for the loop.
+    #[arg(long, default_value = "python3")]
+    pub python: PathBuf,
+    /// Working folder (the tree is kept there and reused while its frame count is the same).
+    #[arg(long, default_value = "target/hope-bench-dexycb")]
+    pub out: PathBuf,
+}
+
+/// The `peak memory: N MB` line `prepare dexycb` prints, read from its output.
+fn peak_mb(stdout: &str) -> Option<f64> {
+    stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("peak memory: ")?.strip_suffix(" MB")?.parse().ok())
+}
+
+/// `bench dexycb`: `prepare dexycb --split s0 --obb aabb` (a child process, for its peak
+/// memory) on a generated tree of all ten subjects, then the Python loop on the toolkit's
+/// reading path over the same tree, alternating, best of each.
+pub fn run_dexycb(a: &DexycbBenchArgs) -> anyhow::Result<()> {
+    use hope_data::dexycb::{write_tree, SynthConfig};
+    let tree = a.out.join("tree");
+    let stamp = a.out.join("tree-frames.txt");
+    let frames_per = a.frames.to_string();
+    if std::fs::read_to_string(&stamp).ok().as_deref() != Some(frames_per.as_str()) {
+        let _ = std::fs::remove_dir_all(&a.out);
+        let start = Instant::now();
+        let config = SynthConfig {
+            frames: a.frames,
+            ..SynthConfig::tiny()
+        };
+        let r = write_tree(&tree, &config)?;
+        hope_data::npy::write_atomic(&stamp, frames_per.as_bytes())?;
+        println!(
+            "tree: {} frames in {} sequences, written in {:.1} s ({})",
+            r.frames,
+            r.sequences,
+            start.elapsed().as_secs_f64(),
+            tree.display()
+        );
+    }
+    let frames = 10 * 100 * 8 * a.frames as usize;
+    let exe = std::env::current_exe()?;
+    let (mut ours, mut python) = (f64::INFINITY, f64::INFINITY);
+    let mut peak = None;
+    let rounds = if a.toolkit.is_some() { 3 } else { 1 };
+    for _ in 0..rounds {
+        let start = Instant::now();
+        let run = std::process::Command::new(&exe)
+            .args(["prepare", "dexycb", "--split", "s0", "--obb", "aabb", "--root"])
+            .arg(&tree)
+            .arg("--out")
+            .arg(a.out.join("ours"))
+            .output()
+            .context("running prepare dexycb")?;
+        ours = ours.min(start.elapsed().as_secs_f64());
+        let stdout = String::from_utf8_lossy(&run.stdout);
+        if !run.status.success() {
+            bail!("prepare dexycb failed: {}", String::from_utf8_lossy(&run.stderr));
+        }
+        peak = peak_mb(&stdout).or(peak);
+        if let Some(toolkit) = &a.toolkit {
+            let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../hope-data/bench/dexycb_loop.py");
+            let start = Instant::now();
+            let status = std::process::Command::new(&a.python)
+                .arg(script)
+                .arg("--toolkit")
+                .arg(toolkit)
+                .arg("--tree")
+                .arg(&tree)
+                .arg("--out")
+                .arg(a.out.join("python"))
+                .stdout(std::process::Stdio::null())
+                .status()
+                .context("running the Python loop")?;
+            python = python.min(start.elapsed().as_secs_f64());
+            if !status.success() {
+                bail!("the Python loop failed ({status})");
+            }
+        }
+    }
+    let rate = frames as f64 / ours;
+    println!("hope-rs prepare dexycb (best of {rounds}): {ours:.2} s = {rate:.0} frames/s");
+    if let Some(mb) = peak {
+        println!("prepare's peak memory: {mb:.0} MB");
+    }
+    if a.toolkit.is_some() {
+        let py = frames as f64 / python;
+        println!("python loop on the toolkit's reading path: {python:.2} s = {py:.0} frames/s");
+        println!("ratio: {:.1}× faster", rate / py);
+    }
+    Ok(())
+}
+
 /// Flags of `bench pickle`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct PickleBenchArgs {

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
-use crate::{ablate, bench, eval, fpha, fuzz, ho3d, obman, predict, score, train};
+use crate::{ablate, bench, dexycb, eval, fpha, fuzz, ho3d, obman, predict, score, train};
 use hope_geom::ObbMethod;
 
 #[derive(Parser)]
@@ -27,13 +27,15 @@ pub enum Task {
     },
     /// Writes a synthetic dataset tree.
     #[command(subcommand)]
-    Synth(Dataset<fpha::SynthArgs, ho3d::SynthArgs, obman::SynthArgs>),
+    Synth(Dataset<fpha::SynthArgs, ho3d::SynthArgs, obman::SynthArgs, dexycb::SynthArgs>),
     /// Turns a dataset tree into HOPE `.npy` files and `summary.json`.
     #[command(subcommand)]
-    Prepare(Dataset<fpha::PrepareArgs, ho3d::PrepareArgs, obman::PrepareArgs>),
+    Prepare(
+        Dataset<fpha::PrepareArgs, ho3d::PrepareArgs, obman::PrepareArgs, dexycb::PrepareArgs>,
+    ),
     /// Validates a dataset tree without writing anything.
     #[command(subcommand)]
-    Check(Dataset<RootArg, ho3d::CheckArgs, obman::CheckArgs>),
+    Check(Dataset<RootArg, ho3d::CheckArgs, obman::CheckArgs, dexycb::CheckArgs>),
     /// Draws one frame's annotation on its colour image.
     #[command(subcommand)]
     Overlay(FphaOnly<OverlayArgs>),
@@ -70,13 +72,15 @@ pub enum Task {
 
 /// The dataset a task applies to.
 #[derive(Subcommand)]
-pub enum Dataset<F: clap::Args, H: clap::Args, O: clap::Args> {
+pub enum Dataset<F: clap::Args, H: clap::Args, O: clap::Args, D: clap::Args> {
     /// First-Person Hand Action benchmark.
     Fpha(F),
     /// HO-3D v2 / v3.
     Ho3d(H),
     /// ObMan (synthetic; needs a local ShapeNetCore.v2).
     Obman(O),
+    /// DexYCB (the toolkit's s0–s3 splits).
+    Dexycb(D),
 }
 
 /// What to benchmark.
@@ -84,6 +88,8 @@ pub enum Dataset<F: clap::Args, H: clap::Args, O: clap::Args> {
 pub enum BenchTarget {
     /// FPHA annotation export against the official script.
     Fpha(bench::BenchArgs),
+    /// DexYCB export against a Python loop on the toolkit's reading path.
+    Dexycb(bench::DexycbBenchArgs),
     /// Decoding HO-3D meta pickles against CPython.
     Pickle(bench::PickleBenchArgs),
     /// HOPE-Net's image path (forward, training step, input pipeline) against PyTorch eager.

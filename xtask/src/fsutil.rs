@@ -46,19 +46,17 @@ impl FramesBar {
     }
 }
 
-/// What `check ho3d|obman` print: the report, then `OK`, or an error counting the unreadable
-/// or malformed metas of `root`.
+/// What `check ho3d|obman|dexycb` print: the report, then `OK`, or an error counting the
+/// `errors` (which are `what`) of `root`.
 pub fn finish_check(
     report: &impl std::fmt::Display,
     errors: usize,
+    what: &str,
     root: &Path,
 ) -> anyhow::Result<()> {
     print!("{report}");
     if errors > 0 {
-        anyhow::bail!(
-            "{errors} unreadable or malformed meta file(s) in {}",
-            root.display()
-        );
+        anyhow::bail!("{errors} {what} in {}", root.display());
     }
     println!("OK");
     Ok(())
@@ -72,4 +70,19 @@ pub fn finish_prepare(prepared: &impl hope_data::Export, out: &Path) -> anyhow::
     println!("wrote {}", out.display());
     prepared.check_refusals()?;
     Ok(())
+}
+
+/// This process's peak resident memory (`VmHWM` of `/proc/self/status`), MB; `None` where the
+/// system has no such file.
+pub fn peak_memory_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .trim()
+        .strip_suffix("kB")?
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kb / 1024.0)
 }

@@ -61,7 +61,12 @@ pub struct CheckArgs {
 /// `check ho3d --root DIR [--models DIR]`: prints the report; fails when a meta is malformed.
 pub fn run_check(a: &CheckArgs) -> anyhow::Result<()> {
     let report = hope_data::ho3d::check(&a.root, a.models.as_deref())?;
-    finish_check(&report, report.errors.len(), &a.root)
+    finish_check(
+        &report,
+        report.errors.len(),
+        "unreadable or malformed meta file(s)",
+        &a.root,
+    )
 }
 
 /// Flags of `synth ho3d`.

@@ -7,6 +7,7 @@ mod bench;
 mod cli;
 mod corners;
 mod demo;
+mod dexycb;
 mod eval;
 mod fpha;
 mod fsutil;
@@ -30,12 +31,15 @@ fn main() -> anyhow::Result<()> {
         Task::Synth(Dataset::Fpha(a)) => fpha::run_synth(&a),
         Task::Synth(Dataset::Ho3d(a)) => ho3d::run_synth(&a),
         Task::Synth(Dataset::Obman(a)) => obman::run_synth(&a),
+        Task::Synth(Dataset::Dexycb(a)) => dexycb::run_synth(&a),
         Task::Prepare(Dataset::Fpha(a)) => fpha::run_prepare(&a).map(|_| ()),
         Task::Prepare(Dataset::Ho3d(a)) => ho3d::run_prepare(&a).map(|_| ()),
         Task::Prepare(Dataset::Obman(a)) => obman::run_prepare(&a).map(|_| ()),
+        Task::Prepare(Dataset::Dexycb(a)) => dexycb::run_prepare(&a).map(|_| ()),
         Task::Check(Dataset::Fpha(a)) => fpha::run_check(&a.root),
         Task::Check(Dataset::Ho3d(a)) => ho3d::run_check(&a),
         Task::Check(Dataset::Obman(a)) => obman::run_check(&a),
+        Task::Check(Dataset::Dexycb(a)) => dexycb::run_check(&a),
         Task::Overlay(FphaOnly::Fpha(a)) => {
             fpha::run_overlay(&a.root, &a.frame, a.obb, &a.out).map(|_| ())
         }
@@ -48,6 +52,7 @@ fn main() -> anyhow::Result<()> {
         Task::Fuzz(FuzzTarget::Pickle(a)) => fuzz::run(&fuzz::PICKLE, &a),
         Task::Fuzz(FuzzTarget::Checkpoint(a)) => fuzz::run(&fuzz::CHECKPOINT, &a),
         Task::Bench(BenchTarget::Fpha(a)) => bench::run(&a),
+        Task::Bench(BenchTarget::Dexycb(a)) => bench::run_dexycb(&a),
         Task::Bench(BenchTarget::Pickle(a)) => bench::run_pickle(&a),
         Task::Bench(BenchTarget::Model(a)) => bench::run_model(&a),
     }

@@ -64,7 +64,12 @@ pub struct CheckArgs {
 /// `check obman --root DIR [--shapenet DIR]`: prints the report; fails when a meta is malformed.
 pub fn run_check(a: &CheckArgs) -> anyhow::Result<()> {
     let report = check(&a.root, a.shapenet.as_deref())?;
-    finish_check(&report, report.errors.len(), &a.root)
+    finish_check(
+        &report,
+        report.errors.len(),
+        "unreadable or malformed meta file(s)",
+        &a.root,
+    )
 }
 
 /// Flags of `synth obman`.

@@ -197,3 +197,50 @@ impl fmt::Display for CheckReport {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::synth::{write_tree, SynthConfig};
+    use super::*;
+
+    #[test]
+    fn every_quirk_is_reported_and_each_bad_file_named() {
+        let tmp = tempfile::tempdir().unwrap();
+        let root = tmp.path().join("dexycb");
+        let config = SynthConfig {
+            subjects: vec![6],
+            frames: 2,
+            quirks: true,
+            seed: 1,
+        };
+        let synth = write_tree(&root, &config).unwrap();
+        // One colour frame and one model gone; a stray file in the subject folder.
+        let seq = Index::build(&root, Setup::S1, &[Part::Val]).unwrap();
+        let f = seq.frames(Part::Val).nth(5).unwrap();
+        std::fs::remove_file(f.color()).unwrap();
+        let model = root.join(model_file(f.sequence.meta.grasped_id()).unwrap());
+        std::fs::remove_file(&model).unwrap();
+        let report = check(&root, Setup::S1).unwrap();
+        let val = &report.parts[&Part::Val];
+        assert_eq!(val.frames, 1600);
+        assert_eq!(val.unlabelled, synth.unlabelled);
+        assert_eq!(val.left_sequences, synth.left_sequences);
+        assert_eq!(val.left, synth.left_sequences * 16);
+        assert_eq!(report.missing_color, vec![f.color()]);
+        assert_eq!(report.missing_models, vec![model]);
+        // s1 train and test need the other subjects; the truncated archive is named.
+        assert_eq!(report.subjects_missing.len(), 9);
+        let text = report.to_string();
+        let truncated = synth.truncated.unwrap();
+        assert!(
+            report.errors.iter().any(|e| e.contains(&*truncated.to_string_lossy())),
+            "{text}"
+        );
+        assert!(text.contains("s1 train:") && text.contains("missing: s1 train needs"), "{text}");
+        assert_eq!(report.problems(), 2 + 1 + 1 + 1, "{text}");
+        std::fs::write(root.join(SUBJECTS[6]).join("notes.txt"), "x").unwrap();
+        let report = check(&root, Setup::S1).unwrap();
+        let text = report.to_string();
+        assert!(text.contains("101 entries, expected 100") && text.contains("notes.txt"), "{text}");
+    }
+}

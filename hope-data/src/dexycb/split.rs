@@ -103,6 +103,20 @@ impl Setup {
     }
 }
 
+impl std::str::FromStr for Setup {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        Setup::parse(s).ok_or_else(|| format!("expected s0, s1, s2 or s3, got '{s}'"))
+    }
+}
+
+impl std::fmt::Display for Setup {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

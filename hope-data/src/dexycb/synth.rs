@@ -86,14 +86,22 @@ fn object_shape(id: i64) -> ([f64; 3], Rotation3<f64>) {
     (half, turn)
 }
 
-/// `textured_simple.obj` of object `id`: a box turned in its model frame, with texture
-/// coordinates as the release's models have.
+/// `textured_simple.obj` of object `id`: a box with its corners pulled about (up to 15 % of
+/// each half extent, so that no two boxes of a method tie, as with real models), turned in its
+/// model frame, with texture coordinates as the release's models have.
 pub fn model_obj(id: i64) -> String {
     let (half, turn) = object_shape(id);
     let mut s = format!("# synthetic {}\nmtllib textured_simple.obj.mtl\n", YCB_CLASSES[id as usize - 1]);
+    let mut rng = SynthRng::new(id as u64, &[0x0b1]);
     for i in 0..8 {
         let sign = |b: usize| if i >> b & 1 == 1 { 1.0 } else { -1.0 };
-        let p = turn * Vector3::new(sign(0) * half[0], sign(1) * half[1], sign(2) * half[2]);
+        let mut jitter = || 1.0 + rng.range(-0.15, 0.15);
+        let p = turn
+            * Vector3::new(
+                sign(0) * half[0] * jitter(),
+                sign(1) * half[1] * jitter(),
+                sign(2) * half[2] * jitter(),
+            );
         s += &format!("v {:.6} {:.6} {:.6}\n", p.x, p.y, p.z);
     }
     for i in 0..8 {

@@ -113,7 +113,19 @@ pub fn parse_obj(text: &str, objects: ObjObjects, scale: f64) -> std::result::Re
     if faces.is_empty() {
         return Err("no object with geometry (no faces)".into());
     }
-    Mesh::new(vertices, faces).map_err(|e| e.to_string())
+    // The used vertices in file order, as trimesh's loader leaves them (the order its
+    // `bounding_box_oriented` approximations depend on), faces renumbered to match.
+    let mut by_file: Vec<(usize, u32)> = used.into_iter().collect();
+    by_file.sort_unstable();
+    let mut renumber = vec![0u32; vertices.len()];
+    for (new, &(_, old)) in by_file.iter().enumerate() {
+        renumber[old as usize] = new as u32;
+    }
+    let ordered = by_file.iter().map(|&(_, old)| vertices[old as usize]).collect();
+    for f in &mut faces {
+        *f = f.map(|v| renumber[v as usize]);
+    }
+    Mesh::new(ordered, faces).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
@@ -130,6 +142,16 @@ mod tests {
 
     const TWO_OBJECTS: &str = "mtllib missing.mtl\no first\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n\
                                f 1 2 3\nf 1 2 3 4\no second\nv 5 5 5\nv 6 5 5\nv 5 6 5\nf 5 6 7\n";
+
+    #[test]
+    fn vertices_keep_file_order_whatever_order_faces_use_them() {
+        let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 9 9 9\nv 0 0 1\nf 5/1 3/2 2/3\nf 1 2 3\n";
+        let m = parse_obj(text, ObjObjects::Merged, 1.0).unwrap();
+        let xs: Vec<[f64; 3]> = m.vertices.iter().map(|p| [p.x, p.y, p.z]).collect();
+        // Vertex 4 is used by no face and dropped; the rest are in file order.
+        assert_eq!(xs, [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+        assert_eq!(m.faces, [[3, 2, 1], [0, 1, 2]]);
+    }
 
     #[test]
     fn first_or_merged_objects() {
