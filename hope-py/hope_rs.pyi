@@ -1,4 +1,4 @@
-# Submodules (fpha, ho3d, obman, geom, metrics, model) are written as classes of static methods: a
+# Submodules (fpha, ho3d, obman, dexycb, geom, metrics, model) are written as classes of static methods: a
 # pure-Rust module ships one stub file.
 """hope-rs from Python: the toolkit of HOPE-Net (Doosti et al., CVPR 2020) as numpy.
 
@@ -7,7 +7,7 @@ Units: FPHA in mm and pixels of the 1920×1080 colour image; HO-3D and ObMan met
 thumb..little, MCP→TIP), then 8 box corners in binary order.
 """
 from os import PathLike
-from typing import Any, Optional, Union
+from typing import Any, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -73,6 +73,25 @@ class obman:
     ) -> dict:
         """`cargo xtask prepare obman` with the models of the local ShapeNetCore.v2 folder
         `shapenet`: the .npy files (metres, px) and summary.json in `out`; returns the summary."""
+
+class dexycb:
+    @staticmethod
+    def check(root: Union[str, PathLike], split: str = "s0") -> dict:
+        """Validates a DexYCB tree for a setup as `cargo xtask check dexycb`: "ok", "errors",
+        "missing_color", "missing_models", per-part counts (frames, unlabelled, left hands)."""
+    @staticmethod
+    def prepare(
+        root: Union[str, PathLike],
+        out: Union[str, PathLike],
+        split: str = "s0",
+        parts: Sequence[str] = ("train", "val", "test"),
+        obb: str = "pca",
+        mirror_left: bool = False,
+        strict: bool = False,
+    ) -> dict:
+        """`cargo xtask prepare dexycb`: the toolkit's setup s0–s3 in its dataset order, the .npy
+        files (metres, px) plus hands- and dataset_index-{part}.npy and summary.json; returns the
+        summary (unlabelled frames left out and counted)."""
 
 class geom:
     @staticmethod

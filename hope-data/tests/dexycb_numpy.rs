@@ -28,7 +28,7 @@ fn a_numpy_label_archive_reads_as_numpy_wrote_it() {
     assert_eq!(j3, values(&e["joint_3d"]));
     assert_eq!(j2, values(&e["joint_2d"]));
     assert_eq!(pose, values(&e["pose_y"]));
-    assert_eq!(label.pose_m.to_vec(), values(&e["pose_m"]));
+    assert_eq!(label.pose_m.unwrap().to_vec(), values(&e["pose_m"]));
     assert!(label.is_labelled());
     assert!(!read_label(&fixture("labels_unlabelled.npz")).unwrap().is_labelled());
 }

@@ -60,9 +60,17 @@ impl<R: Read + Seek> std::fmt::Debug for Npz<R> {
 }
 
 impl Npz<std::io::BufReader<std::fs::File>> {
-    /// Opens the archive at `path` (reads its central directory only).
+    /// Opens the archive at `path` (reads its central directory only: for large archives).
     pub fn open(path: &Path) -> Result<Self, NpzError> {
         Self::new(std::io::BufReader::new(std::fs::File::open(path)?))
+    }
+}
+
+impl Npz<std::io::Cursor<Vec<u8>>> {
+    /// The archive in `bytes` (a small archive read whole costs one system call; its entries
+    /// are still inflated only when asked for).
+    pub fn from_bytes(bytes: Vec<u8>) -> Result<Self, NpzError> {
+        Self::new(std::io::Cursor::new(bytes))
     }
 }
 

@@ -1,4 +1,4 @@
-//! `hope_rs.fpha`, `hope_rs.ho3d` and `hope_rs.obman`: `prepare` and `check` of a dataset tree
+//! `hope_rs.fpha`, `hope_rs.ho3d`, `hope_rs.obman` and `hope_rs.dexycb`: `prepare` and `check` of a dataset tree
 //! (as `cargo xtask prepare|check`), and the HO-3D / ObMan annotation pickles, read safely.
 
 use std::path::{Path, PathBuf};
@@ -27,6 +27,11 @@ pub fn register_obman(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(obman_load_meta, m)?)?;
     m.add_function(wrap_pyfunction!(obman_check, m)?)?;
     m.add_function(wrap_pyfunction!(obman_prepare, m)?)
+}
+
+pub fn register_dexycb(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(dexycb_check, m)?)?;
+    m.add_function(wrap_pyfunction!(dexycb_prepare, m)?)
 }
 
 /// The summary of a written `prepare` as a Python dict (the `summary.json` beside the arrays,
@@ -121,6 +126,88 @@ fn obman_prepare(
         .detach(|| prepare_tree(&root, &shapenet, &out, &options, |_, _| {}))
         .map_err(value_err)?;
     summary(py, &prepared)
+}
+
+/// prepare(root, out, split="s0", parts=("train", "val", "test"), obb="pca", mirror_left=False,
+///         strict=False) -> dict
+///
+/// `cargo xtask prepare dexycb`: the toolkit's setup `split` ("s0"–"s3"), each part in its
+/// dataset order, as `images-`, `points2d-` (px, 640×480), `points3d-` (metres, colour camera;
+/// 21 joints then the grasped object's 8 box corners), `hands-` ("right"/"left") and
+/// `dataset_index-{part}.npy` (int64, the toolkit's index) plus `summary.json` in `out`.
+/// Returns the summary; unlabelled frames are left out and counted in
+/// `summary["unlabelled_frames"]`, unreadable labels are in `summary["skipped"]` (raise with
+/// `strict`); `mirror_left` mirrors left hands to right ones.
+#[pyfunction(name = "prepare")]
+#[pyo3(signature = (root, out, split = "s0", parts = vec!["train".to_string(), "val".to_string(), "test".to_string()], obb = "pca", mirror_left = false, strict = false))]
+#[allow(clippy::too_many_arguments)]
+fn dexycb_prepare(
+    py: Python<'_>,
+    root: PathBuf,
+    out: PathBuf,
+    split: &str,
+    parts: Vec<String>,
+    obb: &str,
+    mirror_left: bool,
+    strict: bool,
+) -> PyResult<Py<PyAny>> {
+    use hope_data::dexycb::{prepare_tree, PrepareOptions};
+    let parts = parts
+        .iter()
+        .map(|p| {
+            hope_data::Part::parse(p)
+                .ok_or_else(|| PyValueError::new_err(format!("parts: '{p}' is not train, val or test")))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let options = PrepareOptions {
+        setup: parsed("split", split)?,
+        parts,
+        obb: parsed::<ObbMethod>("obb", obb)?,
+        mirror_left,
+        strict,
+    };
+    let prepared = py
+        .detach(|| prepare_tree(&root, &out, &options, |_, _| {}))
+        .map_err(value_err)?;
+    summary(py, &prepared)
+}
+
+/// check(root, split="s0") -> dict
+///
+/// Validates a DexYCB tree for a setup as `cargo xtask check dexycb`: each part indexed as the
+/// toolkit does, every label archive and colour frame read. `ok` is False when anything is
+/// unreadable or missing (`errors`, each naming its file; `missing_color`, `missing_models`);
+/// per part (`parts`): frames, unlabelled, left-hand frames, sequences, left-hand sequences;
+/// the subjects present and missing. `text` is the report the command prints.
+#[pyfunction(name = "check")]
+#[pyo3(signature = (root, split = "s0"))]
+fn dexycb_check(py: Python<'_>, root: PathBuf, split: &str) -> PyResult<Py<PyDict>> {
+    let setup = parsed("split", split)?;
+    let r = py
+        .detach(|| hope_data::dexycb::check(&root, setup))
+        .map_err(value_err)?;
+    let d = PyDict::new(py);
+    d.set_item("ok", r.problems() == 0)?;
+    d.set_item("root", r.root.display().to_string())?;
+    d.set_item("split", r.setup.name())?;
+    d.set_item("subjects_present", r.subjects_present.clone())?;
+    d.set_item("subjects_missing", r.subjects_missing.clone())?;
+    let parts = PyDict::new(py);
+    for (part, c) in &r.parts {
+        let e = PyDict::new(py);
+        e.set_item("frames", c.frames)?;
+        e.set_item("unlabelled", c.unlabelled)?;
+        e.set_item("left", c.left)?;
+        e.set_item("sequences", c.sequences)?;
+        e.set_item("left_sequences", c.left_sequences)?;
+        parts.set_item(part.name(), e)?;
+    }
+    d.set_item("parts", parts)?;
+    d.set_item("missing_color", paths(&r.missing_color))?;
+    d.set_item("missing_models", paths(&r.missing_models))?;
+    d.set_item("errors", r.errors.clone())?;
+    d.set_item("text", r.to_string())?;
+    Ok(d.unbind())
 }
 
 fn paths(v: impl IntoIterator<Item = impl AsRef<Path>>) -> Vec<String> {

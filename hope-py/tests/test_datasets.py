@@ -30,8 +30,8 @@ def xtask():
     return binary
 
 
-def run(xtask, *args):
-    return subprocess.run([str(xtask), *map(str, args)], capture_output=True, text=True, check=True).stdout
+def run(xtask, *args, check=True):
+    return subprocess.run([str(xtask), *map(str, args)], capture_output=True, text=True, check=check).stdout
 
 
 def same_files(a, b):
@@ -125,3 +125,28 @@ def test_a_missing_root_names_it(tmp_path):
         hope_rs.ho3d.prepare(tmp_path / "absent-root", tmp_path / "out")
     with pytest.raises(ValueError, match="absent-root"):
         hope_rs.obman.check(tmp_path / "absent-root")
+
+
+def test_dexycb_prepare_and_check_match_the_command(tmp_path, xtask):
+    tree = tmp_path / "dexycb"
+    # Subject 7 is s1's validation split.
+    run(xtask, "synth", "dexycb", "--out", tree, "--subjects", "7", "--quirks")
+    py, cli = tmp_path / "py", tmp_path / "cli"
+    summary = hope_rs.dexycb.prepare(tree, py, split="s1", parts=["val"], mirror_left=True)
+    run(xtask, "prepare", "dexycb", "--root", tree, "--out", cli, "--split", "s1", "--parts", "val",
+        "--mirror-left")
+    names = same_files(py, cli)
+    assert names == sorted(f"{s}-val.npy" for s in [*NPY_STEMS, "hands", "dataset_index"]) + ["summary.json"]
+    assert summary["split_frames"]["val"] == 800 and summary["unlabelled_frames"]["val"] == 8
+    assert summary["frames"]["val"] == 800 - 8 - summary["skipped_frames"]
+    hands = np.load(py / "hands-val.npy")
+    assert (hands == "left").sum() == summary["left_frames"]["val"] == 80
+    index = np.load(py / "dataset_index-val.npy")
+    assert index.dtype == np.int64 and np.all(np.diff(index) > 0)
+    report = hope_rs.dexycb.check(tree, split="s1")
+    # The truncated archive is named; s1's train and test subjects are missing.
+    assert not report["ok"] and any("labels_" in e for e in report["errors"])
+    assert report["parts"]["val"]["unlabelled"] == 8 and len(report["subjects_missing"]) == 9
+    assert report["text"] in run(xtask, "check", "dexycb", "--root", tree, "--split", "s1", check=False)
+    with pytest.raises(ValueError, match="split"):
+        hope_rs.dexycb.prepare(tree, py, split="s9")

@@ -9,7 +9,7 @@
 //! 3. Prepares the HOPE `.npy` files with the official script's boxes (`OUT/hope-npy`).
 //! 4. Draws one frame's annotation on its image (`OUT/overlay.png`).
 //! 5. Scores a noisy "prediction" of the test split (`OUT/report`: metrics, tables, plots).
-//! 6. Writes, checks and prepares HO-3D and ObMan trees ([`datasets`]).
+//! 6. Writes, checks and prepares HO-3D, ObMan and DexYCB trees ([`datasets`]).
 //! 7. Trains a Graph U-Net (2D → 3D) on the FPHA train split and evaluates it on test, also on
 //!    noisy ground-truth 2D ([`training::graph_unet`]).
 //! 8. Trains HOPE-Net-ResNet10 from the rendered images by [`hope_train::Preset::Demo`]: its
@@ -89,7 +89,7 @@ pub fn run(quick: bool, out: &Path) -> anyhow::Result<()> {
     })?;
     training::hopenet_from_images(quick, (out, &npy), &config, &recipe, &first)?;
     println!(
-        "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/, train-graphunet/ (config.json, metrics.csv, curves.png, last.bpk, best.bpk), eval/, train-hopenet/, eval-hopenet/ (overlay-test.png), fpha-heldout/, heldout-npy/, eval-heldout/ (overlay-train.png)",
+        "\ndemo outputs in {}: fpha/, hope-npy/, overlay.png, report/, ho3d/, ho3d-npy/, obman/, obman-npy/, dexycb/, dexycb-npy/, train-graphunet/ (config.json, metrics.csv, curves.png, last.bpk, best.bpk), eval/, train-hopenet/, eval-hopenet/ (overlay-test.png), fpha-heldout/, heldout-npy/, eval-heldout/ (overlay-train.png)",
         out.display()
     );
     Ok(())

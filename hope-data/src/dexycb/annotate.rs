@@ -105,7 +105,7 @@ mod tests {
             // A quarter turn about z, then 0.6 m ahead.
             pose_y: vec![[1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.9],
                 [0.0, -1.0, 0.0, 0.05, 1.0, 0.0, 0.0, -0.02, 0.0, 0.0, 1.0, 0.6]],
-            pose_m: [0.0; 51],
+            pose_m: None,
         };
         for j in 0..NUM_HAND_JOINTS {
             label.joint_3d[j] = [0.01 * j as f64, 0.02, 0.55];

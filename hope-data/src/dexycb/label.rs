@@ -25,8 +25,18 @@ pub struct Label {
     pub joint_2d: [[f64; 2]; NUM_HAND_JOINTS],
     /// Each object's `[R|t]` (row-major 3×4), in `ycb_ids` order.
     pub pose_y: Vec<[f64; 12]>,
-    /// MANO pose (48 PCA coefficients, then the translation).
-    pub pose_m: [f64; 51],
+    /// MANO pose (48 PCA coefficients, then the translation); `None` when not read
+    /// ([`Arrays::Poses`]).
+    pub pose_m: Option<[f64; 51]>,
+}
+
+/// Which arrays [`read_label_with`] inflates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Arrays {
+    /// `joint_3d`, `joint_2d`, `pose_y` and `pose_m`.
+    All,
+    /// Only what the 29 nodes need: `joint_3d`, `joint_2d` and `pose_y`.
+    Poses,
 }
 
 impl Label {
@@ -55,14 +65,15 @@ fn expect_shape(name: &str, shape: &[usize], expected: &[usize]) -> std::result:
 /// Reads the label file at `path`; an unreadable, truncated or malformed file is an error
 /// naming it and the array at fault.
 pub fn read_label(path: &Path) -> Result<Label> {
+    read_label_with(path, Arrays::All)
+}
+
+/// [`read_label`] of the `arrays` asked for.
+pub fn read_label_with(path: &Path, arrays: Arrays) -> Result<Label> {
     let bad = |m: String| DataError::invalid(path, m);
-    let mut npz = Npz::open(path).map_err(|e| match e {
-        hope_pickle::npz::NpzError::Io(source) => DataError::Io {
-            path: path.to_path_buf(),
-            source,
-        },
-        e => bad(e.to_string()),
-    })?;
+    // A label archive is small (KBs, `seg` deflated): read whole, in one call.
+    let bytes = std::fs::read(path).map_err(DataError::io(path))?;
+    let mut npz = Npz::from_bytes(bytes).map_err(|e| bad(e.to_string()))?;
     let (shape, j3) = array(&mut npz, "joint_3d", MAX_JOINT_BYTES).map_err(bad)?;
     expect_shape("joint_3d", &shape, &[1, NUM_HAND_JOINTS, 3]).map_err(bad)?;
     let (shape, j2) = array(&mut npz, "joint_2d", MAX_JOINT_BYTES).map_err(bad)?;
@@ -71,8 +82,14 @@ pub fn read_label(path: &Path) -> Result<Label> {
     if shape.len() != 3 || shape[1..] != [3, 4] {
         return Err(bad(format!("'pose_y' has shape {shape:?}, expected [n_obj, 3, 4]")));
     }
-    let (shape, pose_m) = array(&mut npz, "pose_m", MAX_JOINT_BYTES).map_err(bad)?;
-    expect_shape("pose_m", &shape, &[1, 51]).map_err(bad)?;
+    let pose_m = match arrays {
+        Arrays::Poses => None,
+        Arrays::All => {
+            let (shape, pose_m) = array(&mut npz, "pose_m", MAX_JOINT_BYTES).map_err(bad)?;
+            expect_shape("pose_m", &shape, &[1, 51]).map_err(bad)?;
+            Some(pose_m.try_into().expect("shape checked"))
+        }
+    };
     let mut label = Label {
         joint_3d: [[0.0; 3]; NUM_HAND_JOINTS],
         joint_2d: [[0.0; 2]; NUM_HAND_JOINTS],
@@ -80,7 +97,7 @@ pub fn read_label(path: &Path) -> Result<Label> {
             .chunks_exact(12)
             .map(|c| c.try_into().expect("12 values"))
             .collect(),
-        pose_m: pose_m.try_into().expect("shape checked"),
+        pose_m,
     };
     for k in 0..NUM_HAND_JOINTS {
         label.joint_3d[k].copy_from_slice(&j3[3 * k..3 * k + 3]);
@@ -104,7 +121,7 @@ pub fn label_npz(label: &Label, seg_value: u8) -> Vec<u8> {
     let entries = [
         ("seg", seg),
         ("pose_y", f32_npy(&[n, 3, 4], &pose_y)),
-        ("pose_m", f32_npy(&[1, 51], &label.pose_m)),
+        ("pose_m", f32_npy(&[1, 51], &label.pose_m.unwrap_or([0.0; 51]))),
         ("joint_3d", f32_npy(&[1, NUM_HAND_JOINTS, 3], &j3)),
         ("joint_2d", f32_npy(&[1, NUM_HAND_JOINTS, 2], &j2)),
     ];
@@ -121,7 +138,7 @@ mod tests {
             joint_3d: [[0.0; 3]; NUM_HAND_JOINTS],
             joint_2d: [[0.0; 2]; NUM_HAND_JOINTS],
             pose_y: vec![[0.5; 12], [0.25; 12]],
-            pose_m: [0.125; 51],
+            pose_m: Some([0.125; 51]),
         };
         for k in 0..NUM_HAND_JOINTS {
             l.joint_3d[k] = [k as f64 / 128.0, -0.03125, 0.5];
@@ -138,6 +155,9 @@ mod tests {
         let back = read_label(&p).unwrap();
         assert_eq!(back, label());
         assert!(back.is_labelled());
+        let poses = read_label_with(&p, Arrays::Poses).unwrap();
+        assert_eq!(poses.pose_m, None);
+        assert_eq!(poses.pose_y, back.pose_y);
         let mut none = label();
         none.joint_3d = [[-1.0; 3]; NUM_HAND_JOINTS];
         std::fs::write(&p, label_npz(&none, 0)).unwrap();

@@ -22,7 +22,7 @@ use rayon::prelude::*;
 
 use super::annotate::{annotate, FrameNodes};
 use super::index::{FrameRef, Index};
-use super::label::read_label;
+use super::label::{read_label_with, Arrays};
 use super::meta::Side;
 use super::split::Setup;
 use super::{model_file, YCB_CLASSES};
@@ -135,7 +135,7 @@ fn read_frame(
     if !color.is_file() {
         return Outcome::Skip(format!("colour frame {} missing", color.display()));
     }
-    let label = match read_label(&f.label()) {
+    let label = match read_label_with(&f.label(), Arrays::Poses) {
         Ok(l) => l,
         Err(e) => return Outcome::Skip(e.to_string()),
     };
@@ -399,7 +399,7 @@ mod tests {
         let f = idx.frames(Part::Val).nth(3).unwrap();
         assert_eq!((f.serial, f.frame), (1, 1));
         assert_eq!(images[3], f.color().to_string_lossy());
-        let label = read_label(&f.label()).unwrap();
+        let label = super::super::label::read_label(&f.label()).unwrap();
         let row3 = &p3[3 * 29 * 3..4 * 29 * 3];
         let row2 = &p2[3 * 29 * 2..4 * 29 * 2];
         assert_eq!(&row3[..63], label.joint_3d.iter().flatten().copied().collect::<Vec<_>>());

@@ -176,7 +176,7 @@ fn frame_label(rng: &mut SynthRng, meta: &SequenceMeta, c: usize, unlabelled: bo
         joint_3d: [[-1.0; 3]; NUM_HAND_JOINTS],
         joint_2d: [[-1.0; 2]; NUM_HAND_JOINTS],
         pose_y,
-        pose_m: [0.0; 51],
+        pose_m: Some([0.0; 51]),
     };
     if unlabelled {
         return label;
@@ -193,9 +193,7 @@ fn frame_label(rng: &mut SynthRng, meta: &SequenceMeta, c: usize, unlabelled: bo
         label.joint_3d[j] = p.map(to_f32);
         label.joint_2d[j] = k.project(label.joint_3d[j]).map(to_f32);
     }
-    for (i, v) in label.pose_m.iter_mut().enumerate() {
-        *v = to_f32(0.01 * (i as f64 - 25.0));
-    }
+    label.pose_m = Some(std::array::from_fn(|i| to_f32(0.01 * (i as f64 - 25.0))));
     label
 }
 
