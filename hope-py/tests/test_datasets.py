@@ -140,7 +140,7 @@ def test_dexycb_prepare_and_check_match_the_command(tmp_path, xtask):
     assert summary["split_frames"]["val"] == 800 and summary["unlabelled_frames"]["val"] == 8
     assert summary["frames"]["val"] == 800 - 8 - summary["skipped_frames"]
     hands = np.load(py / "hands-val.npy")
-    assert (hands == "left").sum() == summary["left_frames"]["val"] == 80
+    assert (hands == "left").sum() == summary["left_frames"]["val"] == 15 * 8
     index = np.load(py / "dataset_index-val.npy")
     assert index.dtype == np.int64 and np.all(np.diff(index) > 0)
     report = hope_rs.dexycb.check(tree, split="s1")

@@ -443,9 +443,9 @@ mod tests {
         assert!(p.skipped[0].reason.contains("not a readable .npz archive"), "{:?}", p.skipped);
         assert!(p.skipped[0].reason.contains("labels_000001.npz"), "{:?}", p.skipped);
         assert_eq!(d.images.len(), 1600 - 8 - 1);
-        assert_eq!(d.left.iter().filter(|&&l| l).count(), 10 * 16);
+        assert_eq!(d.left.iter().filter(|&&l| l).count(), 15 * 16);
         let hands = strings(&out.join("hands-val.npy"));
-        assert_eq!(hands.iter().filter(|h| *h == "left").count(), 160);
+        assert_eq!(hands.iter().filter(|h| *h == "left").count(), 15 * 16);
         // A mirrored frame is the unmirrored one with x negated.
         let plain = prepare_tree(&root, &tmp.path().join("plain"), &s1_val(), |_, _| {}).unwrap();
         assert_eq!(plain.parts[&Part::Val].images, d.images);

@@ -4,8 +4,8 @@
 //! box methods differ), and per camera and frame a label archive (float32 arrays, a constant
 //! `seg`, deflated as `np.savez_compressed`) and a grey colour JPEG. Sequences `5g … 5g+4`
 //! grasp object `g + 1`, as the release groups them. With `quirks`: frame 0 of every
-//! subject's second sequence is unlabelled (`joint_3d` −1), every tenth sequence from the
-//! eighth shows a left hand, and one label archive is truncated.
+//! subject's second sequence is unlabelled (`joint_3d` −1), sequences 7, 17, 27, … and 19, 39,
+//! … (in s0's train and held-out parts) show a left hand, and one label archive is truncated.
 
 use std::path::{Path, PathBuf};
 
@@ -141,7 +141,7 @@ fn sequence_meta(subject: usize, i: usize, frames: u32, quirks: bool) -> Sequenc
         num_frames: frames,
         ycb_ids: ids,
         ycb_grasp_ind: grasp,
-        side: if quirks && i % 10 == 7 {
+        side: if quirks && (i % 10 == 7 || i % 20 == 19) {
             Side::Left
         } else {
             Side::Right
