@@ -6,6 +6,8 @@
 //! - [`ho3d`]: HO-3D v2/v3 — index, meta pickles, export as the official script, synthetic trees.
 //! - [`dexycb`]: DexYCB — the toolkit's s0–s3 splits, label archives, YAML metas, corners of
 //!   the grasped object, export, synthetic trees.
+//! - [`h2o`]: H2O — pose lists, the text files with exact counts, corners read from `obj_pose`,
+//!   one or both hands, any camera, export, synthetic trees.
 //! - [`obman`]: ObMan — index, meta pickles, ShapeNet models, export, synthetic trees.
 //! - [`npy`]: writing and reading the HOPE `.npy` files.
 //! - [`pickle`]: a safe pickle reader (numpy arrays, never executes anything) and a writer.
@@ -20,6 +22,7 @@ pub mod dexycb;
 pub mod error;
 pub mod fpha;
 pub mod frame;
+pub mod h2o;
 pub mod ho3d;
 pub mod image_roots;
 pub mod listing;

@@ -1,4 +1,4 @@
-//! A points array written as it is produced: `prepare` of a large tree (DexYCB's 580k frames)
+//! A points array (N×nodes×dim float64; HOPE's nodes are 29) written as it is produced: `prepare` of a large tree (DexYCB's 580k frames)
 //! appends each frame's nodes to a temporary file beside the output and never holds the whole
 //! array. [`PointsSpool::finish`] writes the final `.npy` header (the bytes
 //! [`crate::npy::points_bytes`] would write); [`Spooled::persist`] renames the finished file
@@ -13,56 +13,67 @@ use hope_pickle::npy::npy_header;
 
 use crate::error::{DataError, Result};
 
-/// The header of an N×29×`dim` float64 array (`(0,)` when empty, as numpy saves
+/// The header of an N×`nodes`×`dim` float64 array (`(0,)` when empty, as numpy saves
 /// `np.array([])`).
-fn header(rows: usize, dim: usize) -> Vec<u8> {
+fn header(rows: usize, nodes: usize, dim: usize) -> Vec<u8> {
     match rows {
         0 => npy_header("<f8", &[0]),
-        n => npy_header("<f8", &[n, NUM_NODES, dim]),
+        n => npy_header("<f8", &[n, nodes, dim]),
     }
 }
 
-/// An N×29×`dim` float64 `.npy` file being written.
+/// An N×`nodes`×`dim` float64 `.npy` file being written.
 #[derive(Debug)]
 pub struct PointsSpool {
     name: String,
     tmp: PathBuf,
     file: BufWriter<File>,
+    nodes: usize,
     dim: usize,
     rows: usize,
     reserved: usize,
 }
 
 impl PointsSpool {
-    /// Starts the file `name` in `dir` (written as `.<name>.partial` until
+    /// Starts the file `name` of N×29×`dim` points in `dir` (written as `.<name>.partial` until
     /// [`Spooled::persist`]); `expected_rows` is the count the placeholder header names.
     pub fn create(dir: &Path, name: &str, dim: usize, expected_rows: usize) -> Result<Self> {
+        Self::with_nodes(dir, name, NUM_NODES, dim, expected_rows)
+    }
+
+    /// [`PointsSpool::create`] with `nodes` per frame (H2O's two hands: 50).
+    pub fn with_nodes(
+        dir: &Path,
+        name: &str,
+        nodes: usize,
+        dim: usize,
+        expected_rows: usize,
+    ) -> Result<Self> {
         std::fs::create_dir_all(dir).map_err(DataError::io(dir))?;
         let tmp = dir.join(format!(".{name}.partial"));
         let file = File::create(&tmp).map_err(DataError::io(&tmp))?;
         let mut file = BufWriter::with_capacity(1 << 20, file);
-        let reserved = header(expected_rows, dim);
+        let reserved = header(expected_rows, nodes, dim);
         file.write_all(&reserved).map_err(DataError::io(&tmp))?;
         Ok(Self {
             name: name.to_string(),
             tmp,
             file,
+            nodes,
             dim,
             rows: 0,
             reserved: reserved.len(),
         })
     }
 
-    /// Appends one frame's 29 nodes (`dim` values each).
+    /// Appends one frame's nodes (`dim` values each).
     pub fn push(&mut self, nodes: &[f64]) -> Result<()> {
-        assert_eq!(nodes.len(), NUM_NODES * self.dim, "one frame's nodes");
-        let mut bytes = [0u8; NUM_NODES * 3 * 8];
-        for (b, v) in bytes.chunks_exact_mut(8).zip(nodes) {
-            b.copy_from_slice(&v.to_le_bytes());
+        assert_eq!(nodes.len(), self.nodes * self.dim, "one frame's nodes");
+        for v in nodes {
+            self.file
+                .write_all(&v.to_le_bytes())
+                .map_err(DataError::io(&self.tmp))?;
         }
-        self.file
-            .write_all(&bytes[..nodes.len() * 8])
-            .map_err(DataError::io(&self.tmp))?;
         self.rows += 1;
         Ok(())
     }
@@ -74,14 +85,15 @@ impl PointsSpool {
 
     /// Writes the header for the rows appended.
     pub fn finish(self) -> Result<Spooled> {
-        let Self { name, tmp, file, dim, rows, reserved } = self;
+        let Self { name, tmp, file, nodes, dim, rows, reserved } = self;
         let io = DataError::io(&tmp);
         let mut file = file.into_inner().map_err(|e| DataError::Io {
             path: tmp.clone(),
             source: e.into_error(),
         })?;
-        let final_header = header(rows, dim);
-        // Every N×29×dim header (N up to `usize::MAX`, and `(0,)`) pads to the same 128 bytes.
+        let final_header = header(rows, nodes, dim);
+        // Every N×nodes×dim header (N up to `usize::MAX`, and `(0,)`) pads to the same 128
+        // bytes.
         if final_header.len() != reserved {
             return Err(DataError::invalid(
                 &tmp,
