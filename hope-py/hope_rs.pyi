@@ -1,4 +1,4 @@
-# Submodules (fpha, ho3d, obman, dexycb, geom, metrics, model) are written as classes of static methods: a
+# Submodules (fpha, ho3d, obman, dexycb, h2o, geom, metrics, model) are written as classes of static methods: a
 # pure-Rust module ships one stub file.
 """hope-rs from Python: the toolkit of HOPE-Net (Doosti et al., CVPR 2020) as numpy.
 
@@ -92,6 +92,24 @@ class dexycb:
         """`cargo xtask prepare dexycb`: the toolkit's setup s0–s3 in its dataset order, the .npy
         files (metres, px) plus hands- and dataset_index-{part}.npy and summary.json; returns the
         summary (unlabelled frames left out and counted)."""
+
+class h2o:
+    @staticmethod
+    def check(root: Union[str, PathLike], cam: int = 4) -> dict:
+        """Validates an H2O tree as `cargo xtask check h2o`: "ok", "errors", "missing_rgb",
+        per-part counts (listed, unannotated hands, no object)."""
+    @staticmethod
+    def prepare(
+        root: Union[str, PathLike],
+        out: Union[str, PathLike],
+        cam: int = 4,
+        hand: str = "right",
+        parts: Sequence[str] = ("train", "val", "test"),
+        strict: bool = False,
+    ) -> dict:
+        """`cargo xtask prepare h2o`: the pose lists' frames of camera `cam`, a hand's joints and
+        the obj_pose corners (metres, px); hand "both" adds 50-node -both- files. Returns the
+        summary."""
 
 class geom:
     @staticmethod

@@ -1,4 +1,5 @@
-//! `hope_rs.fpha`, `hope_rs.ho3d`, `hope_rs.obman` and `hope_rs.dexycb`: `prepare` and `check` of a dataset tree
+//! `hope_rs.fpha`, `hope_rs.ho3d`, `hope_rs.obman`, `hope_rs.dexycb` and `hope_rs.h2o`: `prepare`
+//! and `check` of a dataset tree
 //! (as `cargo xtask prepare|check`), and the HO-3D / ObMan annotation pickles, read safely.
 
 use std::path::{Path, PathBuf};
@@ -27,6 +28,22 @@ pub fn register_obman(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(obman_load_meta, m)?)?;
     m.add_function(wrap_pyfunction!(obman_check, m)?)?;
     m.add_function(wrap_pyfunction!(obman_prepare, m)?)
+}
+
+pub fn register_h2o(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(h2o_check, m)?)?;
+    m.add_function(wrap_pyfunction!(h2o_prepare, m)?)
+}
+
+/// `parts=[…]` as hope-data's parts.
+fn parts_of(parts: &[String]) -> PyResult<Vec<hope_data::Part>> {
+    parts
+        .iter()
+        .map(|p| {
+            hope_data::Part::parse(p)
+                .ok_or_else(|| PyValueError::new_err(format!("parts: '{p}' is not train, val or test")))
+        })
+        .collect()
 }
 
 pub fn register_dexycb(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -152,16 +169,9 @@ fn dexycb_prepare(
     strict: bool,
 ) -> PyResult<Py<PyAny>> {
     use hope_data::dexycb::{prepare_tree, PrepareOptions};
-    let parts = parts
-        .iter()
-        .map(|p| {
-            hope_data::Part::parse(p)
-                .ok_or_else(|| PyValueError::new_err(format!("parts: '{p}' is not train, val or test")))
-        })
-        .collect::<PyResult<Vec<_>>>()?;
     let options = PrepareOptions {
         setup: parsed("split", split)?,
-        parts,
+        parts: parts_of(&parts)?,
         obb: parsed::<ObbMethod>("obb", obb)?,
         mirror_left,
         strict,
@@ -205,6 +215,70 @@ fn dexycb_check(py: Python<'_>, root: PathBuf, split: &str) -> PyResult<Py<PyDic
     d.set_item("parts", parts)?;
     d.set_item("missing_color", paths(&r.missing_color))?;
     d.set_item("missing_models", paths(&r.missing_models))?;
+    d.set_item("errors", r.errors.clone())?;
+    d.set_item("text", r.to_string())?;
+    Ok(d.unbind())
+}
+
+/// prepare(root, out, cam=4, hand="right", parts=("train", "val", "test"), strict=False) -> dict
+///
+/// `cargo xtask prepare h2o`: camera `cam`'s frames of the release's pose lists, a hand's 21
+/// joints and the object's 8 corners read from `obj_pose` (metres, camera frame; pixels of the
+/// 1280×720 frame) as `images-`, `points2d-`, `points3d-{part}.npy`; `hand="both"` adds the
+/// 50-node `images-both-`, `points2d-both-`, `points3d-both-{part}.npy` (left, right, corners).
+/// Returns the summary; frames whose hand is unannotated, whose object is background or whose
+/// file is malformed are in `summary["skipped"]` (raise with `strict`).
+#[pyfunction(name = "prepare")]
+#[pyo3(signature = (root, out, cam = 4, hand = "right", parts = vec!["train".to_string(), "val".to_string(), "test".to_string()], strict = false))]
+fn h2o_prepare(
+    py: Python<'_>,
+    root: PathBuf,
+    out: PathBuf,
+    cam: u8,
+    hand: &str,
+    parts: Vec<String>,
+    strict: bool,
+) -> PyResult<Py<PyAny>> {
+    use hope_data::h2o::{prepare_tree, PrepareOptions};
+    let options = PrepareOptions {
+        camera: cam,
+        hands: parsed("hand", hand)?,
+        parts: parts_of(&parts)?,
+        strict,
+    };
+    let prepared = py
+        .detach(|| prepare_tree(&root, &out, &options, |_, _| {}))
+        .map_err(value_err)?;
+    summary(py, &prepared)
+}
+
+/// check(root, cam=4) -> dict
+///
+/// Validates an H2O tree as `cargo xtask check h2o`: each pose list read, every listed frame's
+/// `hand_pose` and `obj_pose` parsed with exact counts. `ok` is False when anything is
+/// malformed or missing (`errors`, each naming file and line; `missing_rgb`); per part
+/// (`parts`): listed, left_unannotated, right_unannotated, no_object. `text` is the report.
+#[pyfunction(name = "check")]
+#[pyo3(signature = (root, cam = 4))]
+fn h2o_check(py: Python<'_>, root: PathBuf, cam: u8) -> PyResult<Py<PyDict>> {
+    let r = py
+        .detach(|| hope_data::h2o::check(&root, cam))
+        .map_err(value_err)?;
+    let d = PyDict::new(py);
+    d.set_item("ok", r.problems() == 0)?;
+    d.set_item("root", r.root.display().to_string())?;
+    d.set_item("cam", r.camera)?;
+    let parts = PyDict::new(py);
+    for (part, c) in &r.parts {
+        let e = PyDict::new(py);
+        e.set_item("listed", c.listed)?;
+        e.set_item("left_unannotated", c.left_unannotated)?;
+        e.set_item("right_unannotated", c.right_unannotated)?;
+        e.set_item("no_object", c.no_object)?;
+        parts.set_item(part.name(), e)?;
+    }
+    d.set_item("parts", parts)?;
+    d.set_item("missing_rgb", paths(&r.missing_rgb))?;
     d.set_item("errors", r.errors.clone())?;
     d.set_item("text", r.to_string())?;
     Ok(d.unbind())

@@ -3,7 +3,7 @@
 //! Python exceptions, never a crash.
 //!
 //! - [`pickle`]: `load_pickle`, the safe reader (`UnsafePickleError` for a refused global).
-//! - `fpha`, `ho3d`, `obman`, `dexycb`: `prepare`, `check`; `ho3d` / `obman`: `load_meta`.
+//! - `fpha`, `ho3d`, `obman`, `dexycb`, `h2o`: `prepare`, `check`; `ho3d` / `obman`: `load_meta`.
 //! - `geom`: `obb`, `corners`, `project`, `transform`.
 //! - `metrics`: `mpjpe`, `pck`, `auc`, `pcp`, `score`.
 //! - `model`: `Predictor`.
@@ -42,6 +42,7 @@ fn hope_rs(m: &Bound<'_, PyModule>) -> PyResult<()> {
         ("ho3d", datasets::register_ho3d),
         ("obman", datasets::register_obman),
         ("dexycb", datasets::register_dexycb),
+        ("h2o", datasets::register_h2o),
         ("geom", geom::register),
         ("metrics", metrics::register),
         ("model", model::register),

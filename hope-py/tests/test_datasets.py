@@ -150,3 +150,22 @@ def test_dexycb_prepare_and_check_match_the_command(tmp_path, xtask):
     assert report["text"] in run(xtask, "check", "dexycb", "--root", tree, "--split", "s1", check=False)
     with pytest.raises(ValueError, match="split"):
         hope_rs.dexycb.prepare(tree, py, split="s9")
+
+
+def test_h2o_prepare_and_check_match_the_command(tmp_path, xtask):
+    tree = tmp_path / "h2o"
+    run(xtask, "synth", "h2o", "--out", tree, "--quirks")
+    py, cli = tmp_path / "py", tmp_path / "cli"
+    summary = hope_rs.h2o.prepare(tree, py, hand="both")
+    run(xtask, "prepare", "h2o", "--root", tree, "--out", cli, "--hand", "both")
+    names = same_files(py, cli)
+    assert "points3d-both-train.npy" in names and "images-both-test.npy" in names
+    assert np.load(py / "points3d-both-val.npy").shape[1:] == (50, 3)
+    assert np.load(py / "points3d-val.npy").shape[1:] == (29, 3)
+    assert summary["right_unannotated"]["train"] == 1 and summary["no_object"]["train"] == 1
+    assert summary["skipped_frames"] == 3
+    report = hope_rs.h2o.check(tree)
+    assert not report["ok"] and "127 numbers, expected 128" in report["errors"][0]
+    assert report["text"] in run(xtask, "check", "h2o", "--root", tree, check=False)
+    with pytest.raises(ValueError, match="hand"):
+        hope_rs.h2o.prepare(tree, py, hand="third")

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
-use crate::{ablate, bench, dexycb, eval, fpha, fuzz, ho3d, obman, predict, score, train};
+use crate::{ablate, bench, dexycb, eval, fpha, fuzz, h2o, ho3d, obman, predict, score, train};
 use hope_geom::ObbMethod;
 
 #[derive(Parser)]
@@ -27,15 +27,23 @@ pub enum Task {
     },
     /// Writes a synthetic dataset tree.
     #[command(subcommand)]
-    Synth(Dataset<fpha::SynthArgs, ho3d::SynthArgs, obman::SynthArgs, dexycb::SynthArgs>),
+    Synth(
+        Dataset<fpha::SynthArgs, ho3d::SynthArgs, obman::SynthArgs, dexycb::SynthArgs, h2o::SynthArgs>,
+    ),
     /// Turns a dataset tree into HOPE `.npy` files and `summary.json`.
     #[command(subcommand)]
     Prepare(
-        Dataset<fpha::PrepareArgs, ho3d::PrepareArgs, obman::PrepareArgs, dexycb::PrepareArgs>,
+        Dataset<
+            fpha::PrepareArgs,
+            ho3d::PrepareArgs,
+            obman::PrepareArgs,
+            dexycb::PrepareArgs,
+            h2o::PrepareArgs,
+        >,
     ),
     /// Validates a dataset tree without writing anything.
     #[command(subcommand)]
-    Check(Dataset<RootArg, ho3d::CheckArgs, obman::CheckArgs, dexycb::CheckArgs>),
+    Check(Dataset<RootArg, ho3d::CheckArgs, obman::CheckArgs, dexycb::CheckArgs, h2o::CheckArgs>),
     /// Draws one frame's annotation on its colour image.
     #[command(subcommand)]
     Overlay(FphaOnly<OverlayArgs>),
@@ -72,7 +80,7 @@ pub enum Task {
 
 /// The dataset a task applies to.
 #[derive(Subcommand)]
-pub enum Dataset<F: clap::Args, H: clap::Args, O: clap::Args, D: clap::Args> {
+pub enum Dataset<F: clap::Args, H: clap::Args, O: clap::Args, D: clap::Args, T: clap::Args> {
     /// First-Person Hand Action benchmark.
     Fpha(F),
     /// HO-3D v2 / v3.
@@ -81,6 +89,8 @@ pub enum Dataset<F: clap::Args, H: clap::Args, O: clap::Args, D: clap::Args> {
     Obman(O),
     /// DexYCB (the toolkit's s0–s3 splits).
     Dexycb(D),
+    /// H2O (two hands; the release's pose lists).
+    H2o(T),
 }
 
 /// What to benchmark.

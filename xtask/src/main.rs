@@ -12,6 +12,7 @@ mod eval;
 mod fpha;
 mod fsutil;
 mod fuzz;
+mod h2o;
 mod ho3d;
 mod npy;
 mod obman;
@@ -32,14 +33,17 @@ fn main() -> anyhow::Result<()> {
         Task::Synth(Dataset::Ho3d(a)) => ho3d::run_synth(&a),
         Task::Synth(Dataset::Obman(a)) => obman::run_synth(&a),
         Task::Synth(Dataset::Dexycb(a)) => dexycb::run_synth(&a),
+        Task::Synth(Dataset::H2o(a)) => h2o::run_synth(&a),
         Task::Prepare(Dataset::Fpha(a)) => fpha::run_prepare(&a).map(|_| ()),
         Task::Prepare(Dataset::Ho3d(a)) => ho3d::run_prepare(&a).map(|_| ()),
         Task::Prepare(Dataset::Obman(a)) => obman::run_prepare(&a).map(|_| ()),
         Task::Prepare(Dataset::Dexycb(a)) => dexycb::run_prepare(&a).map(|_| ()),
+        Task::Prepare(Dataset::H2o(a)) => h2o::run_prepare(&a).map(|_| ()),
         Task::Check(Dataset::Fpha(a)) => fpha::run_check(&a.root),
         Task::Check(Dataset::Ho3d(a)) => ho3d::run_check(&a),
         Task::Check(Dataset::Obman(a)) => obman::run_check(&a),
         Task::Check(Dataset::Dexycb(a)) => dexycb::run_check(&a),
+        Task::Check(Dataset::H2o(a)) => h2o::run_check(&a),
         Task::Overlay(FphaOnly::Fpha(a)) => {
             fpha::run_overlay(&a.root, &a.frame, a.obb, &a.out).map(|_| ())
         }
