@@ -85,7 +85,15 @@ impl PointsSpool {
 
     /// Writes the header for the rows appended.
     pub fn finish(self) -> Result<Spooled> {
-        let Self { name, tmp, file, nodes, dim, rows, reserved } = self;
+        let Self {
+            name,
+            tmp,
+            file,
+            nodes,
+            dim,
+            rows,
+            reserved,
+        } = self;
         let io = DataError::io(&tmp);
         let mut file = file.into_inner().map_err(|e| DataError::Io {
             path: tmp.clone(),
@@ -97,7 +105,10 @@ impl PointsSpool {
         if final_header.len() != reserved {
             return Err(DataError::invalid(
                 &tmp,
-                format!("header of {} bytes for {reserved} reserved", final_header.len()),
+                format!(
+                    "header of {} bytes for {reserved} reserved",
+                    final_header.len()
+                ),
             ));
         }
         file.seek(SeekFrom::Start(0))
@@ -156,7 +167,10 @@ mod tests {
             assert_eq!(path, tmp.path().join(&name));
             assert!(done.persist(tmp.path()).is_err());
             let bytes = std::fs::read(&path).unwrap();
-            assert!(bytes == points_bytes(rows, 3, &values, false), "{rows} rows");
+            assert!(
+                bytes == points_bytes(rows, 3, &values, false),
+                "{rows} rows"
+            );
         }
         // Nothing but the arrays is left behind.
         assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 4);

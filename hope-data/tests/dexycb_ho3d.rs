@@ -27,8 +27,8 @@ fn dexycb_boxes_agree_with_ho3d_rest_corners_of_the_same_model() {
         obb: ObbMethod::Aabb,
         ..PrepareOptions::default()
     };
-    let prepared = dexycb::prepare_tree(&root, &tmp.path().join("out"), &options, |_, _| {})
-        .unwrap();
+    let prepared =
+        dexycb::prepare_tree(&root, &tmp.path().join("out"), &options, |_, _| {}).unwrap();
     let corners = prepared.models[&10];
     let index = ho3d::Index::build(&ho3d_root).unwrap();
     let mut compared = 0;
@@ -38,7 +38,9 @@ fn dexycb_boxes_agree_with_ho3d_rest_corners_of_the_same_model() {
             continue;
         };
         for (i, c) in corners.iter().enumerate() {
-            let d = (0..3).map(|k| (rest.values[3 * i + k] - c[k]).abs()).fold(0.0, f64::max);
+            let d = (0..3)
+                .map(|k| (rest.values[3 * i + k] - c[k]).abs())
+                .fold(0.0, f64::max);
             assert!(d < 1e-7, "{} corner {i}: {d} m", f.meta.display());
         }
         compared += 1;

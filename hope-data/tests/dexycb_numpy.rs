@@ -7,7 +7,9 @@ use hope_data::dexycb::label::read_label;
 use hope_data::dexycb::meta::{read_betas, read_intrinsics, read_meta, Side};
 
 fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/dexycb").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/dexycb")
+        .join(name)
 }
 
 fn expected() -> serde_json::Value {
@@ -15,7 +17,11 @@ fn expected() -> serde_json::Value {
 }
 
 fn values(v: &serde_json::Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 #[test]
@@ -30,7 +36,9 @@ fn a_numpy_label_archive_reads_as_numpy_wrote_it() {
     assert_eq!(pose, values(&e["pose_y"]));
     assert_eq!(label.pose_m.unwrap().to_vec(), values(&e["pose_m"]));
     assert!(label.is_labelled());
-    assert!(!read_label(&fixture("labels_unlabelled.npz")).unwrap().is_labelled());
+    assert!(!read_label(&fixture("labels_unlabelled.npz"))
+        .unwrap()
+        .is_labelled());
 }
 
 #[test]
@@ -47,5 +55,8 @@ fn pyyaml_metas_and_calibrations_read_as_the_toolkit_reads_them() {
         [k.fx, k.fy, k.ppx, k.ppy],
         ["fx", "fy", "ppx", "ppy"].map(|c| e["intrinsics"][c].as_f64().unwrap())
     );
-    assert_eq!(read_betas(&fixture("mano.yml")).unwrap(), values(&e["betas"]));
+    assert_eq!(
+        read_betas(&fixture("mano.yml")).unwrap(),
+        values(&e["betas"])
+    );
 }

@@ -108,7 +108,11 @@ impl<R: Read + Seek> Npz<R> {
                 present: self.names.clone(),
             });
         }
-        let entry = if self.zip.index_for_name(&format!("{name}{ENTRY_SUFFIX}")).is_some() {
+        let entry = if self
+            .zip
+            .index_for_name(&format!("{name}{ENTRY_SUFFIX}"))
+            .is_some()
+        {
             format!("{name}{ENTRY_SUFFIX}")
         } else {
             name.to_string()
@@ -194,9 +198,15 @@ mod tests {
         let bytes = archive(NpzCompression::Deflated);
         let mut npz = Npz::new(std::io::Cursor::new(bytes.clone())).unwrap();
         let e = npz.read("large", 1024).unwrap_err().to_string();
-        assert!(e.contains("large.npy: declares 32896 bytes; at most 1024"), "{e}");
+        assert!(
+            e.contains("large.npy: declares 32896 bytes; at most 1024"),
+            "{e}"
+        );
         let e = npz.read("seg", 1024).unwrap_err().to_string();
-        assert!(e.contains("no array 'seg'") && e.contains("\"small\""), "{e}");
+        assert!(
+            e.contains("no array 'seg'") && e.contains("\"small\""),
+            "{e}"
+        );
         let cut = &bytes[..bytes.len() - 30];
         let e = Npz::new(std::io::Cursor::new(cut.to_vec())).unwrap_err();
         assert!(matches!(e, NpzError::Archive(_)), "{e}");
@@ -207,6 +217,9 @@ mod tests {
         let bytes = npz_bytes(&[("joint_3d", b"not numpy")], NpzCompression::Stored).unwrap();
         let mut npz = Npz::new(std::io::Cursor::new(bytes)).unwrap();
         let e = npz.read("joint_3d", 1024).unwrap_err().to_string();
-        assert!(e.starts_with("array 'joint_3d': not a valid .npy file"), "{e}");
+        assert!(
+            e.starts_with("array 'joint_3d': not a valid .npy file"),
+            "{e}"
+        );
     }
 }

@@ -40,8 +40,9 @@ fn parts_of(parts: &[String]) -> PyResult<Vec<hope_data::Part>> {
     parts
         .iter()
         .map(|p| {
-            hope_data::Part::parse(p)
-                .ok_or_else(|| PyValueError::new_err(format!("parts: '{p}' is not train, val or test")))
+            hope_data::Part::parse(p).ok_or_else(|| {
+                PyValueError::new_err(format!("parts: '{p}' is not train, val or test"))
+            })
         })
         .collect()
 }

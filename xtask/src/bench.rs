@@ -118,9 +118,12 @@ pub struct DexycbBenchArgs {
 
 /// The `peak memory: N MB` line `prepare dexycb` prints, read from its output.
 fn peak_mb(stdout: &str) -> Option<f64> {
-    stdout
-        .lines()
-        .find_map(|l| l.strip_prefix("peak memory: ")?.strip_suffix(" MB")?.parse().ok())
+    stdout.lines().find_map(|l| {
+        l.strip_prefix("peak memory: ")?
+            .strip_suffix(" MB")?
+            .parse()
+            .ok()
+    })
 }
 
 /// `bench dexycb`: `prepare dexycb --split s0 --obb aabb` (a child process, for its peak
@@ -156,7 +159,9 @@ pub fn run_dexycb(a: &DexycbBenchArgs) -> anyhow::Result<()> {
     for _ in 0..rounds {
         let start = Instant::now();
         let run = std::process::Command::new(&exe)
-            .args(["prepare", "dexycb", "--split", "s0", "--obb", "aabb", "--root"])
+            .args([
+                "prepare", "dexycb", "--split", "s0", "--obb", "aabb", "--root",
+            ])
             .arg(&tree)
             .arg("--out")
             .arg(a.out.join("ours"))
@@ -165,11 +170,15 @@ pub fn run_dexycb(a: &DexycbBenchArgs) -> anyhow::Result<()> {
         ours = ours.min(start.elapsed().as_secs_f64());
         let stdout = String::from_utf8_lossy(&run.stdout);
         if !run.status.success() {
-            bail!("prepare dexycb failed: {}", String::from_utf8_lossy(&run.stderr));
+            bail!(
+                "prepare dexycb failed: {}",
+                String::from_utf8_lossy(&run.stderr)
+            );
         }
         peak = peak_mb(&stdout).or(peak);
         if let Some(toolkit) = &a.toolkit {
-            let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../hope-data/bench/dexycb_loop.py");
+            let script =
+                Path::new(env!("CARGO_MANIFEST_DIR")).join("../hope-data/bench/dexycb_loop.py");
             let start = Instant::now();
             let status = std::process::Command::new(&a.python)
                 .arg(script)

@@ -28,7 +28,13 @@ pub enum Task {
     /// Writes a synthetic dataset tree.
     #[command(subcommand)]
     Synth(
-        Dataset<fpha::SynthArgs, ho3d::SynthArgs, obman::SynthArgs, dexycb::SynthArgs, h2o::SynthArgs>,
+        Dataset<
+            fpha::SynthArgs,
+            ho3d::SynthArgs,
+            obman::SynthArgs,
+            dexycb::SynthArgs,
+            h2o::SynthArgs,
+        >,
     ),
     /// Turns a dataset tree into HOPE `.npy` files and `summary.json`.
     #[command(subcommand)]

@@ -57,7 +57,9 @@ impl PrepareArgs {
 
 pub fn run_prepare(a: &PrepareArgs) -> anyhow::Result<Prepared> {
     let bar = FramesBar::new()?;
-    let p = prepare_tree(&a.root, &a.out, &a.options(), |n, total| bar.advance(n, total))?;
+    let p = prepare_tree(&a.root, &a.out, &a.options(), |n, total| {
+        bar.advance(n, total)
+    })?;
     bar.finish();
     println!("setup {} (--obb {})", a.split, a.obb);
     for (part, d) in &p.parts {

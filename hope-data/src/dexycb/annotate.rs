@@ -26,13 +26,16 @@ pub struct FrameNodes {
 
 /// `R·p + t` of a row-major `[R|t]`.
 pub fn apply_pose(pose: &[f64; 12], p: &Point3<f64>) -> [f64; 3] {
-    let row = |r: usize| pose[4 * r] * p.x + pose[4 * r + 1] * p.y + pose[4 * r + 2] * p.z + pose[4 * r + 3];
+    let row = |r: usize| {
+        pose[4 * r] * p.x + pose[4 * r + 1] * p.y + pose[4 * r + 2] * p.z + pose[4 * r + 3]
+    };
     [row(0), row(1), row(2)]
 }
 
 fn determinant(pose: &[f64; 12]) -> f64 {
     let m = |r: usize, c: usize| pose[4 * r + c];
-    m(0, 0) * (m(1, 1) * m(2, 2) - m(1, 2) * m(2, 1)) - m(0, 1) * (m(1, 0) * m(2, 2) - m(1, 2) * m(2, 0))
+    m(0, 0) * (m(1, 1) * m(2, 2) - m(1, 2) * m(2, 1))
+        - m(0, 1) * (m(1, 0) * m(2, 2) - m(1, 2) * m(2, 0))
         + m(0, 2) * (m(1, 0) * m(2, 1) - m(1, 1) * m(2, 0))
 }
 
@@ -103,8 +106,12 @@ mod tests {
             joint_3d: [[0.0; 3]; NUM_HAND_JOINTS],
             joint_2d: [[0.0; 2]; NUM_HAND_JOINTS],
             // A quarter turn about z, then 0.6 m ahead.
-            pose_y: vec![[1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.9],
-                [0.0, -1.0, 0.0, 0.05, 1.0, 0.0, 0.0, -0.02, 0.0, 0.0, 1.0, 0.6]],
+            pose_y: vec![
+                [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.9],
+                [
+                    0.0, -1.0, 0.0, 0.05, 1.0, 0.0, 0.0, -0.02, 0.0, 0.0, 1.0, 0.6,
+                ],
+            ],
             pose_m: None,
         };
         for j in 0..NUM_HAND_JOINTS {
@@ -119,7 +126,10 @@ mod tests {
             mano_calib: "c".into(),
         };
         let rest = hope_geom::ObbMethod::Aabb
-            .compute(&[Point3::new(-0.1, -0.05, -0.02), Point3::new(0.1, 0.05, 0.02)])
+            .compute(&[
+                Point3::new(-0.1, -0.05, -0.02),
+                Point3::new(0.1, 0.05, 0.02),
+            ])
             .unwrap()
             .corners();
         (label, meta, k, rest)
@@ -145,7 +155,10 @@ mod tests {
         let a = annotate(&label, &meta, &k, &rest, false).unwrap();
         let m = annotate(&label, &meta, &k, &rest, true).unwrap();
         for i in 0..NUM_NODES {
-            assert_eq!(m.points3d[i], [-a.points3d[i][0], a.points3d[i][1], a.points3d[i][2]]);
+            assert_eq!(
+                m.points3d[i],
+                [-a.points3d[i][0], a.points3d[i][1], a.points3d[i][2]]
+            );
             let q = k.project(m.points3d[i]);
             assert!((q[0] - m.points2d[i][0]).abs() < 1e-9 && q[1] == m.points2d[i][1]);
         }
@@ -157,7 +170,10 @@ mod tests {
         label.pose_y[1][0] = 0.0;
         label.pose_y[1][1] = 0.0;
         let e = annotate(&label, &meta, &k, &rest, false).unwrap_err();
-        assert!(e.contains("pose_y[1] (the grasped object's) is no rotation"), "{e}");
+        assert!(
+            e.contains("pose_y[1] (the grasped object's) is no rotation"),
+            "{e}"
+        );
         label.pose_y.pop();
         let e = annotate(&label, &meta, &k, &rest, false).unwrap_err();
         assert_eq!(e, "pose_y holds 1 poses, the meta lists 2 objects");

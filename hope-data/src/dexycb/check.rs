@@ -94,13 +94,17 @@ pub fn check(root: &Path, setup: Setup) -> Result<CheckReport> {
         let index = match Index::build(root, setup, &[part]) {
             Ok(i) => i,
             Err(e) => {
-                report.errors.push(format!("{} {}: {e}", setup.name(), part.name()));
+                report
+                    .errors
+                    .push(format!("{} {}: {e}", setup.name(), part.name()));
                 continue;
             }
         };
         for s in &index.sequences {
             let id = s.meta.grasped_id();
-            models.entry(id).or_insert_with(|| model_file(id).map(|p| root.join(p)));
+            models
+                .entry(id)
+                .or_insert_with(|| model_file(id).map(|p| root.join(p)));
         }
         let frames: Vec<_> = index.frames(part).collect();
         let checks: Vec<(Option<PathBuf>, FrameCheck)> = frames
@@ -119,7 +123,11 @@ pub fn check(root: &Path, setup: Setup) -> Result<CheckReport> {
         let mut counts = PartCheck {
             frames: frames.len(),
             sequences: index.parts[&part].sequences.len(),
-            left_sequences: index.sequences.iter().filter(|s| s.meta.side == Side::Left).count(),
+            left_sequences: index
+                .sequences
+                .iter()
+                .filter(|s| s.meta.side == Side::Left)
+                .count(),
             ..PartCheck::default()
         };
         for (f, (missing, label)) in frames.iter().zip(checks) {
@@ -137,7 +145,9 @@ pub fn check(root: &Path, setup: Setup) -> Result<CheckReport> {
     report.missing_color.dedup();
     for (id, path) in models {
         match path {
-            None => report.errors.push(format!("a meta names ycb id {id}, outside 1–21")),
+            None => report
+                .errors
+                .push(format!("a meta names ycb id {id}, outside 1–21")),
             Some(p) if !p.is_file() => report.missing_models.push(p),
             Some(_) => {}
         }
@@ -147,7 +157,12 @@ pub fn check(root: &Path, setup: Setup) -> Result<CheckReport> {
 
 impl fmt::Display for CheckReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "DexYCB tree {} (setup {})", self.root.display(), self.setup.name())?;
+        writeln!(
+            f,
+            "DexYCB tree {} (setup {})",
+            self.root.display(),
+            self.setup.name()
+        )?;
         writeln!(
             f,
             "subjects: {} present, {} missing{}",
@@ -192,7 +207,11 @@ impl fmt::Display for CheckReport {
             writeln!(f, "error: {e}")?;
         }
         if self.errors.len() > ERRORS_PRINTED {
-            writeln!(f, "… and {} more errors", self.errors.len() - ERRORS_PRINTED)?;
+            writeln!(
+                f,
+                "… and {} more errors",
+                self.errors.len() - ERRORS_PRINTED
+            )?;
         }
         Ok(())
     }
@@ -233,14 +252,23 @@ mod tests {
         let text = report.to_string();
         let truncated = synth.truncated.unwrap();
         assert!(
-            report.errors.iter().any(|e| e.contains(&*truncated.to_string_lossy())),
+            report
+                .errors
+                .iter()
+                .any(|e| e.contains(&*truncated.to_string_lossy())),
             "{text}"
         );
-        assert!(text.contains("s1 train:") && text.contains("missing: s1 train needs"), "{text}");
+        assert!(
+            text.contains("s1 train:") && text.contains("missing: s1 train needs"),
+            "{text}"
+        );
         assert_eq!(report.problems(), 2 + 1 + 1 + 1, "{text}");
         std::fs::write(root.join(SUBJECTS[6]).join("notes.txt"), "x").unwrap();
         let report = check(&root, Setup::S1).unwrap();
         let text = report.to_string();
-        assert!(text.contains("101 entries, expected 100") && text.contains("notes.txt"), "{text}");
+        assert!(
+            text.contains("101 entries, expected 100") && text.contains("notes.txt"),
+            "{text}"
+        );
     }
 }

@@ -8,7 +8,9 @@ use std::path::{Path, PathBuf};
 
 use super::meta::{read_betas, read_intrinsics, read_meta, Intrinsics, SequenceMeta};
 use super::split::Setup;
-use super::{color_file, intrinsics_file, label_file, mano_file, SEQUENCES_PER_SUBJECT, SERIALS, SUBJECTS};
+use super::{
+    color_file, intrinsics_file, label_file, mano_file, SEQUENCES_PER_SUBJECT, SERIALS, SUBJECTS,
+};
 use crate::error::{DataError, Result};
 use crate::part::Part;
 

@@ -47,18 +47,28 @@ impl Label {
 }
 
 /// One array of `npz`, its shape checked against `shape`, as f64 in C order.
-fn array(npz: &mut Npz<impl std::io::Read + std::io::Seek>, name: &str, max: u64) -> std::result::Result<(Vec<usize>, Vec<f64>), String> {
+fn array(
+    npz: &mut Npz<impl std::io::Read + std::io::Seek>,
+    name: &str,
+    max: u64,
+) -> std::result::Result<(Vec<usize>, Vec<f64>), String> {
     match npz.read(name, max).map_err(|e| e.to_string())? {
         Npy::Array(a) => Ok((a.shape.clone(), a.to_f64_c_order())),
         Npy::Strings { .. } => Err(format!("'{name}' holds strings, expected numbers")),
     }
 }
 
-fn expect_shape(name: &str, shape: &[usize], expected: &[usize]) -> std::result::Result<(), String> {
+fn expect_shape(
+    name: &str,
+    shape: &[usize],
+    expected: &[usize],
+) -> std::result::Result<(), String> {
     if shape == expected {
         Ok(())
     } else {
-        Err(format!("'{name}' has shape {shape:?}, expected {expected:?}"))
+        Err(format!(
+            "'{name}' has shape {shape:?}, expected {expected:?}"
+        ))
     }
 }
 
@@ -80,7 +90,9 @@ pub fn read_label_with(path: &Path, arrays: Arrays) -> Result<Label> {
     expect_shape("joint_2d", &shape, &[1, NUM_HAND_JOINTS, 2]).map_err(bad)?;
     let (shape, pose) = array(&mut npz, "pose_y", MAX_POSE_BYTES).map_err(bad)?;
     if shape.len() != 3 || shape[1..] != [3, 4] {
-        return Err(bad(format!("'pose_y' has shape {shape:?}, expected [n_obj, 3, 4]")));
+        return Err(bad(format!(
+            "'pose_y' has shape {shape:?}, expected [n_obj, 3, 4]"
+        )));
     }
     let pose_m = match arrays {
         Arrays::Poses => None,
@@ -121,7 +133,10 @@ pub fn label_npz(label: &Label, seg_value: u8) -> Vec<u8> {
     let entries = [
         ("seg", seg),
         ("pose_y", f32_npy(&[n, 3, 4], &pose_y)),
-        ("pose_m", f32_npy(&[1, 51], &label.pose_m.unwrap_or([0.0; 51]))),
+        (
+            "pose_m",
+            f32_npy(&[1, 51], &label.pose_m.unwrap_or([0.0; 51])),
+        ),
         ("joint_3d", f32_npy(&[1, NUM_HAND_JOINTS, 3], &j3)),
         ("joint_2d", f32_npy(&[1, NUM_HAND_JOINTS, 2], &j2)),
     ];
@@ -171,8 +186,13 @@ mod tests {
         let bytes = label_npz(&label(), 0);
         std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
         let e = read_label(&p).unwrap_err().to_string();
-        assert!(e.contains("labels_000007.npz: not a readable .npz archive"), "{e}");
-        let e = read_label(&tmp.path().join("labels_000008.npz")).unwrap_err().to_string();
+        assert!(
+            e.contains("labels_000007.npz: not a readable .npz archive"),
+            "{e}"
+        );
+        let e = read_label(&tmp.path().join("labels_000008.npz"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("labels_000008.npz"), "{e}");
         let j = hope_pickle::npy::f32_npy(&[21, 3], &[0.0; 63]);
         let bytes = hope_pickle::npz::npz_bytes(
@@ -182,6 +202,9 @@ mod tests {
         .unwrap();
         std::fs::write(&p, bytes).unwrap();
         let e = read_label(&p).unwrap_err().to_string();
-        assert!(e.contains("'joint_3d' has shape [21, 3], expected [1, 21, 3]"), "{e}");
+        assert!(
+            e.contains("'joint_3d' has shape [21, 3], expected [1, 21, 3]"),
+            "{e}"
+        );
     }
 }

@@ -80,7 +80,10 @@ fn load(path: &Path) -> Result<Yaml> {
         .map_err(|e| DataError::invalid(path, format!("not valid YAML: {e}")))?;
     match docs.len() {
         1 => Ok(docs.remove(0)),
-        n => Err(DataError::invalid(path, format!("{n} YAML documents, expected one"))),
+        n => Err(DataError::invalid(
+            path,
+            format!("{n} YAML documents, expected one"),
+        )),
     }
 }
 
@@ -142,7 +145,10 @@ pub fn read_meta(path: &Path) -> Result<SequenceMeta> {
         .ok_or_else(|| {
             DataError::invalid(
                 path,
-                format!("ycb_grasp_ind {grasp} outside ycb_ids (of {})", ycb_ids.len()),
+                format!(
+                    "ycb_grasp_ind {grasp} outside ycb_ids (of {})",
+                    ycb_ids.len()
+                ),
             )
         })?;
     let side = match first_text(path, &doc, "mano_sides")?.as_str() {
@@ -194,7 +200,11 @@ pub fn read_betas(path: &Path) -> Result<Vec<f64>> {
 pub fn meta_yaml(meta: &SequenceMeta, serials: &[&str]) -> String {
     let mut s = String::from("extrinsics: '20200702_151821'\nmano_calib:\n");
     s += &format!("- {}\n", meta.mano_calib);
-    s += &format!("mano_sides:\n- {}\nnum_frames: {}\n", meta.side.name(), meta.num_frames);
+    s += &format!(
+        "mano_sides:\n- {}\nnum_frames: {}\n",
+        meta.side.name(),
+        meta.num_frames
+    );
     s += "serials:\n";
     for serial in serials {
         s += &format!("- '{serial}'\n");
@@ -243,7 +253,11 @@ mod tests {
             side: Side::Left,
             mano_calib: "20200709-subject-01".into(),
         };
-        let p = write(tmp.path(), "meta.yml", &meta_yaml(&meta, &super::super::SERIALS));
+        let p = write(
+            tmp.path(),
+            "meta.yml",
+            &meta_yaml(&meta, &super::super::SERIALS),
+        );
         assert_eq!(read_meta(&p).unwrap(), meta);
         assert_eq!(meta.grasped_id(), 11);
         let k = Intrinsics {
@@ -263,7 +277,10 @@ mod tests {
         assert!(e.contains("bad.yml: no key 'ycb_grasp_ind'"), "{e}");
         let p = write(tmp.path(), "bad2.yml", "num_frames: x\n");
         let e = read_meta(&p).unwrap_err().to_string();
-        assert!(e.contains("'num_frames' is") && e.contains("expected an integer"), "{e}");
+        assert!(
+            e.contains("'num_frames' is") && e.contains("expected an integer"),
+            "{e}"
+        );
         let p = write(
             tmp.path(),
             "bad3.yml",
@@ -271,7 +288,11 @@ mod tests {
         );
         let e = read_meta(&p).unwrap_err().to_string();
         assert!(e.contains("ycb_grasp_ind 1 outside ycb_ids (of 1)"), "{e}");
-        let p = write(tmp.path(), "k2.yml", "color:\n  fx: 600\n  fy: 600\n  ppx: 320\n");
+        let p = write(
+            tmp.path(),
+            "k2.yml",
+            "color:\n  fx: 600\n  fy: 600\n  ppx: 320\n",
+        );
         let e = read_intrinsics(&p).unwrap_err().to_string();
         assert!(e.contains("no key 'ppy'"), "{e}");
     }

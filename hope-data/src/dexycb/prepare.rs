@@ -104,7 +104,10 @@ type ModelBox = std::result::Result<[Point3<f64>; 8], String>;
 /// The box of DexYCB object `id`; `Err(Err(e))` stops the run (the model is unreadable).
 fn box_model(root: &Path, id: i64, obb: ObbMethod) -> std::result::Result<ModelBox, DataError> {
     let Some(rel) = model_file(id) else {
-        return Ok(Err(format!("ycb id {id} is outside 1–{}", YCB_CLASSES.len())));
+        return Ok(Err(format!(
+            "ycb id {id} is outside 1–{}",
+            YCB_CLASSES.len()
+        )));
     };
     let path = root.join(rel);
     if !path.is_file() {
@@ -114,7 +117,9 @@ fn box_model(root: &Path, id: i64, obb: ObbMethod) -> std::result::Result<ModelB
         path: path.clone(),
         source,
     })?;
-    let b = obb.compute(&mesh.vertices).map_err(|source| DataError::Geom { path, source })?;
+    let b = obb
+        .compute(&mesh.vertices)
+        .map_err(|source| DataError::Geom { path, source })?;
     Ok(Ok(b.corners()))
 }
 
@@ -171,10 +176,17 @@ pub fn prepare(
         models: BTreeMap::new(),
         joints_2d_check_px: None,
     };
-    let mut ids: Vec<i64> = index.sequences.iter().map(|s| s.meta.grasped_id()).collect();
+    let mut ids: Vec<i64> = index
+        .sequences
+        .iter()
+        .map(|s| s.meta.grasped_id())
+        .collect();
     ids.sort_unstable();
     ids.dedup();
-    let boxed: Vec<_> = ids.par_iter().map(|&id| box_model(&index.root, id, options.obb)).collect();
+    let boxed: Vec<_> = ids
+        .par_iter()
+        .map(|&id| box_model(&index.root, id, options.obb))
+        .collect();
     let mut boxes = BTreeMap::new();
     for (id, b) in ids.into_iter().zip(boxed) {
         let b = b?;
@@ -184,7 +196,15 @@ pub fn prepare(
         boxes.insert(id, b);
     }
     for (&part, _) in &index.parts {
-        let data = prepare_part(index, part, out, options, &boxes, &mut prepared, &mut progress)?;
+        let data = prepare_part(
+            index,
+            part,
+            out,
+            options,
+            &boxes,
+            &mut prepared,
+            &mut progress,
+        )?;
         prepared.parts.insert(part, data);
     }
     Ok(prepared)
@@ -220,7 +240,10 @@ fn prepare_part(
                 Outcome::Unlabelled => data.unlabelled += 1,
                 Outcome::Skip(reason) => {
                     if options.strict {
-                        return Err(DataError::invalid(f.color(), format!("{reason} (--strict)")));
+                        return Err(DataError::invalid(
+                            f.color(),
+                            format!("{reason} (--strict)"),
+                        ));
                     }
                     prepared.skipped.push(Skipped {
                         part,
@@ -236,8 +259,11 @@ fn prepare_part(
                     p2.push(&flat2)?;
                     p3.push(&flat3)?;
                     let check = nodes.joints_2d_check_px;
-                    prepared.joints_2d_check_px =
-                        Some(prepared.joints_2d_check_px.map_or(check, |m: f64| m.max(check)));
+                    prepared.joints_2d_check_px = Some(
+                        prepared
+                            .joints_2d_check_px
+                            .map_or(check, |m: f64| m.max(check)),
+                    );
                     data.images.push(f.color().to_string_lossy().into_owned());
                     data.dataset_index.push(f.index as i64);
                     data.left.push(f.sequence.meta.side == Side::Left);
@@ -402,8 +428,14 @@ mod tests {
         let label = super::super::label::read_label(&f.label()).unwrap();
         let row3 = &p3[3 * 29 * 3..4 * 29 * 3];
         let row2 = &p2[3 * 29 * 2..4 * 29 * 2];
-        assert_eq!(&row3[..63], label.joint_3d.iter().flatten().copied().collect::<Vec<_>>());
-        assert_eq!(&row2[..42], label.joint_2d.iter().flatten().copied().collect::<Vec<_>>());
+        assert_eq!(
+            &row3[..63],
+            label.joint_3d.iter().flatten().copied().collect::<Vec<_>>()
+        );
+        assert_eq!(
+            &row2[..42],
+            label.joint_2d.iter().flatten().copied().collect::<Vec<_>>()
+        );
         // The corners: the grasped object's PCA box moved by its pose and projected.
         let meta = &f.sequence.meta;
         let rest = p.models[&meta.grasped_id()];
@@ -440,8 +472,16 @@ mod tests {
         // Frame 0 of the second sequence, all 8 cameras, unlabelled; one archive truncated.
         assert_eq!(d.unlabelled, 8);
         assert_eq!(p.skipped.len(), 1, "{:?}", p.skipped);
-        assert!(p.skipped[0].reason.contains("not a readable .npz archive"), "{:?}", p.skipped);
-        assert!(p.skipped[0].reason.contains("labels_000001.npz"), "{:?}", p.skipped);
+        assert!(
+            p.skipped[0].reason.contains("not a readable .npz archive"),
+            "{:?}",
+            p.skipped
+        );
+        assert!(
+            p.skipped[0].reason.contains("labels_000001.npz"),
+            "{:?}",
+            p.skipped
+        );
         assert_eq!(d.images.len(), 1600 - 8 - 1);
         assert_eq!(d.left.iter().filter(|&&l| l).count(), 15 * 16);
         let hands = strings(&out.join("hands-val.npy"));
@@ -465,23 +505,37 @@ mod tests {
         let e = prepare_tree(&root, &tmp.path().join("strict"), &strict, |_, _| {})
             .unwrap_err()
             .to_string();
-        assert!(e.contains("labels_000001.npz") && e.contains("(--strict)"), "{e}");
+        assert!(
+            e.contains("labels_000001.npz") && e.contains("(--strict)"),
+            "{e}"
+        );
     }
 
     #[test]
     fn many_threads_equal_one_thread_and_a_missing_subject_is_named() {
         let (tmp, root) = tree(1, true);
         let run = |threads: usize, dir: &str| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
             let out = tmp.path().join(dir);
             pool.install(|| prepare_tree(&root, &out, &s1_val(), |_, _| {}).unwrap());
             ["images", "points2d", "points3d", "hands", "dataset_index"]
                 .map(|f| std::fs::read(out.join(format!("{f}-val.npy"))).unwrap())
         };
         assert!(run(1, "one") == run(4, "four"));
-        let e = prepare_tree(&root, &tmp.path().join("s0"), &PrepareOptions::default(), |_, _| {})
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("20200709-subject-01: missing: s0 train needs subject"), "{e}");
+        let e = prepare_tree(
+            &root,
+            &tmp.path().join("s0"),
+            &PrepareOptions::default(),
+            |_, _| {},
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("20200709-subject-01: missing: s0 train needs subject"),
+            "{e}"
+        );
     }
 }

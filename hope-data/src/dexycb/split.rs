@@ -141,7 +141,10 @@ mod tests {
             10 * 20 * 8
         );
         let s1 = Setup::S1;
-        let subjects: usize = Part::ALL.iter().map(|&p| s1.selection(p).subjects.len()).sum();
+        let subjects: usize = Part::ALL
+            .iter()
+            .map(|&p| s1.selection(p).subjects.len())
+            .sum();
         assert_eq!(subjects, 10);
         let s3 = Setup::S3.selection(Part::Test).sequences;
         assert_eq!(s3[..5], [35, 36, 37, 38, 39]);

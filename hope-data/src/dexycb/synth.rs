@@ -81,7 +81,11 @@ pub fn camera(c: usize) -> Intrinsics {
 /// The half extents (m) and model-frame turn of object `id`'s box.
 fn object_shape(id: i64) -> ([f64; 3], Rotation3<f64>) {
     let k = id as f64;
-    let half = [0.03 + 0.004 * k, 0.02 + 0.003 * (k % 5.0), 0.01 + 0.002 * (k % 7.0)];
+    let half = [
+        0.03 + 0.004 * k,
+        0.02 + 0.003 * (k % 5.0),
+        0.01 + 0.002 * (k % 7.0),
+    ];
     let turn = Rotation3::from_euler_angles(0.3 + 0.05 * k, -0.2, 0.1 * k);
     (half, turn)
 }
@@ -91,7 +95,10 @@ fn object_shape(id: i64) -> ([f64; 3], Rotation3<f64>) {
 /// model frame, with texture coordinates as the release's models have.
 pub fn model_obj(id: i64) -> String {
     let (half, turn) = object_shape(id);
-    let mut s = format!("# synthetic {}\nmtllib textured_simple.obj.mtl\n", YCB_CLASSES[id as usize - 1]);
+    let mut s = format!(
+        "# synthetic {}\nmtllib textured_simple.obj.mtl\n",
+        YCB_CLASSES[id as usize - 1]
+    );
     let mut rng = SynthRng::new(id as u64, &[0x0b1]);
     for i in 0..8 {
         let sign = |b: usize| if i >> b & 1 == 1 { 1.0 } else { -1.0 };
@@ -109,16 +116,17 @@ pub fn model_obj(id: i64) -> String {
     }
     s += "usemtl material_0\n";
     // The six faces as corner bits (x = 1, y = 2, z = 4), two triangles each.
-    const QUADS: [[usize; 4]; 6] =
-        [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    const QUADS: [[usize; 4]; 6] = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
     for q in QUADS {
         for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
-            s += &format!(
-                "f {0}/{0} {1}/{1} {2}/{2}\n",
-                t[0] + 1,
-                t[1] + 1,
-                t[2] + 1
-            );
+            s += &format!("f {0}/{0} {1}/{1} {2}/{2}\n", t[0] + 1, t[1] + 1, t[2] + 1);
         }
     }
     s
@@ -159,8 +167,16 @@ fn frame_label(rng: &mut SynthRng, meta: &SequenceMeta, c: usize, unlabelled: bo
         .ycb_ids
         .iter()
         .map(|_| {
-            let r = Rotation3::from_euler_angles(rng.range(-3.0, 3.0), rng.range(-1.5, 1.5), rng.range(-3.0, 3.0));
-            let t = [rng.range(-0.1, 0.1), rng.range(-0.08, 0.08), rng.range(0.5, 0.8)];
+            let r = Rotation3::from_euler_angles(
+                rng.range(-3.0, 3.0),
+                rng.range(-1.5, 1.5),
+                rng.range(-3.0, 3.0),
+            );
+            let t = [
+                rng.range(-0.1, 0.1),
+                rng.range(-0.08, 0.08),
+                rng.range(0.5, 0.8),
+            ];
             let m = r.matrix();
             let mut p = [0.0; 12];
             for row in 0..3 {
@@ -184,7 +200,11 @@ fn frame_label(rng: &mut SynthRng, meta: &SequenceMeta, c: usize, unlabelled: bo
     let g = &label.pose_y[meta.ycb_grasp_ind];
     let wrist = [g[3] + 0.07, g[7] + rng.range(-0.02, 0.02), g[11] + 0.03];
     for j in 0..NUM_HAND_JOINTS {
-        let (finger, bone) = if j == 0 { (0, 0) } else { ((j - 1) / 4, (j - 1) % 4 + 1) };
+        let (finger, bone) = if j == 0 {
+            (0, 0)
+        } else {
+            ((j - 1) / 4, (j - 1) % 4 + 1)
+        };
         let p = [
             wrist[0] - 0.02 * bone as f64,
             wrist[1] + 0.018 * (finger as f64 - 2.0) + 0.002 * rng.normal(),
@@ -206,7 +226,12 @@ fn grey_jpeg() -> Result<Vec<u8>> {
     let rgb = vec![GREY; (IMAGE_WIDTH * IMAGE_HEIGHT * 3) as usize];
     let mut out = Vec::new();
     jpeg_encoder::Encoder::new(&mut out, 90)
-        .encode(&rgb, IMAGE_WIDTH as u16, IMAGE_HEIGHT as u16, jpeg_encoder::ColorType::Rgb)
+        .encode(
+            &rgb,
+            IMAGE_WIDTH as u16,
+            IMAGE_HEIGHT as u16,
+            jpeg_encoder::ColorType::Rgb,
+        )
         .map_err(|e| DataError::invalid("grey placeholder", e.to_string()))?;
     Ok(out)
 }
@@ -225,7 +250,10 @@ fn write_sequence(
     let (mut frames, mut unlabelled) = (0, 0);
     for (c, serial) in SERIALS.iter().enumerate() {
         for f in 0..config.frames {
-            let mut rng = SynthRng::new(config.seed, &[subject as u64, i as u64, c as u64, u64::from(f)]);
+            let mut rng = SynthRng::new(
+                config.seed,
+                &[subject as u64, i as u64, c as u64, u64::from(f)],
+            );
             let none = config.quirks && i == 1 && f == 0;
             let label = frame_label(&mut rng, &meta, c, none);
             let cam = dir.join(serial);
@@ -241,11 +269,19 @@ fn write_sequence(
 /// Writes a tree under `root`.
 pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
     for (c, serial) in SERIALS.iter().enumerate() {
-        write(&root.join(intrinsics_file(serial)), intrinsics_yaml(&camera(c)).as_bytes())?;
+        write(
+            &root.join(intrinsics_file(serial)),
+            intrinsics_yaml(&camera(c)).as_bytes(),
+        )?;
     }
     for &s in &config.subjects {
-        let betas: Vec<f64> = (0..10).map(|b| f64::from((0.1 * (b as f64 - 4.5) + 0.01 * s as f64) as f32)).collect();
-        write(&root.join(mano_file(SUBJECTS[s])), mano_yaml(&betas).as_bytes())?;
+        let betas: Vec<f64> = (0..10)
+            .map(|b| f64::from((0.1 * (b as f64 - 4.5) + 0.01 * s as f64) as f32))
+            .collect();
+        write(
+            &root.join(mano_file(SUBJECTS[s])),
+            mano_yaml(&betas).as_bytes(),
+        )?;
     }
     for id in 1..=YCB_CLASSES.len() as i64 {
         let path = root.join(model_file(id).expect("ids 1–21"));

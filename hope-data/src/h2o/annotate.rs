@@ -60,7 +60,9 @@ mod tests {
         let (obb, obj) = h2o_box();
         let c = corners(&obj);
         for (i, expected) in obb.corners().iter().enumerate() {
-            let d = (0..3).map(|k| (c[i][k] - expected[k]).abs()).fold(0.0, f64::max);
+            let d = (0..3)
+                .map(|k| (c[i][k] - expected[k]).abs())
+                .fold(0.0, f64::max);
             assert!(d < 1e-15, "corner {i}: {d}");
         }
         // The box rule of the root README: the four edges along each bit of the corner index
@@ -70,7 +72,10 @@ mod tests {
         for bit in [1, 2, 4] {
             let e = edge(0, bit);
             for i in (0..8).filter(|i| i & bit == 0) {
-                assert!((edge(i, bit) - e).norm() < 1e-12, "bit {bit} from corner {i}");
+                assert!(
+                    (edge(i, bit) - e).norm() < 1e-12,
+                    "bit {bit} from corner {i}"
+                );
             }
             axes.push(e);
         }
@@ -80,7 +85,14 @@ mod tests {
     #[test]
     fn nodes_are_the_hands_then_the_corners_projected() {
         let (_, obj) = h2o_box();
-        let k = Intrinsics { fx: 636.6, fy: 636.0, cx: 635.3, cy: 366.8, width: 1280.0, height: 720.0 };
+        let k = Intrinsics {
+            fx: 636.6,
+            fy: 636.0,
+            cx: 635.3,
+            cy: 366.8,
+            width: 1280.0,
+            height: 720.0,
+        };
         let left = [[0.1, 0.0, 0.5]; NUM_HAND_JOINTS];
         let right = [[-0.1, 0.02, 0.45]; NUM_HAND_JOINTS];
         let (p3, p2) = nodes(&[&left, &right], &obj, &k);

@@ -84,7 +84,11 @@ pub fn check(root: &Path, camera: u8) -> Result<CheckReport> {
             .map(|f| {
                 let rgb = f.rgb();
                 let missing = (!rgb.is_file()).then_some(rgb);
-                (missing, read_hand_pose(&f.hand_pose()), read_obj_pose(&f.obj_pose()))
+                (
+                    missing,
+                    read_hand_pose(&f.hand_pose()),
+                    read_obj_pose(&f.obj_pose()),
+                )
             })
             .collect();
         for (missing, hand, obj) in read {
@@ -133,7 +137,11 @@ impl fmt::Display for CheckReport {
             writeln!(f, "error: {e}")?;
         }
         if self.errors.len() > ERRORS_PRINTED {
-            writeln!(f, "… and {} more errors", self.errors.len() - ERRORS_PRINTED)?;
+            writeln!(
+                f,
+                "… and {} more errors",
+                self.errors.len() - ERRORS_PRINTED
+            )?;
         }
         Ok(())
     }

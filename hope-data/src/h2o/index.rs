@@ -24,17 +24,23 @@ pub struct Frame {
 impl Frame {
     /// `cam<c>/rgb/<number>.png`.
     pub fn rgb(&self) -> PathBuf {
-        self.camera_dir.join("rgb").join(format!("{}.png", self.number))
+        self.camera_dir
+            .join("rgb")
+            .join(format!("{}.png", self.number))
     }
 
     /// `cam<c>/hand_pose/<number>.txt`.
     pub fn hand_pose(&self) -> PathBuf {
-        self.camera_dir.join("hand_pose").join(format!("{}.txt", self.number))
+        self.camera_dir
+            .join("hand_pose")
+            .join(format!("{}.txt", self.number))
     }
 
     /// `cam<c>/obj_pose/<number>.txt`.
     pub fn obj_pose(&self) -> PathBuf {
-        self.camera_dir.join("obj_pose").join(format!("{}.txt", self.number))
+        self.camera_dir
+            .join("obj_pose")
+            .join(format!("{}.txt", self.number))
     }
 
     /// `cam<c>/cam_intrinsics.txt`.
@@ -82,7 +88,10 @@ impl Index {
             return Err(DataError::invalid(root, "not a folder"));
         }
         if camera >= super::CAMERAS {
-            return Err(DataError::invalid(root, format!("camera {camera}: H2O has cam0–cam4")));
+            return Err(DataError::invalid(
+                root,
+                format!("camera {camera}: H2O has cam0–cam4"),
+            ));
         }
         let mut index = Index {
             root: root.to_path_buf(),
@@ -140,8 +149,13 @@ mod tests {
             parse_line(list, 1, "subject3/k2/0/cam4/rgb/000020.png").unwrap(),
             ("subject3/k2/0".to_string(), "000020".to_string())
         );
-        let e = parse_line(list, 7, "subject3/k2/0/cam1/rgb/000020.png").unwrap_err().to_string();
-        assert!(e.starts_with("pose_lists/pose_val.txt:7: expected subjectN/"), "{e}");
+        let e = parse_line(list, 7, "subject3/k2/0/cam1/rgb/000020.png")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("pose_lists/pose_val.txt:7: expected subjectN/"),
+            "{e}"
+        );
         assert!(parse_line(list, 1, "subject3/k2/0/cam4/rgb/20.png").is_err());
     }
 }

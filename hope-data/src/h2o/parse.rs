@@ -57,7 +57,10 @@ pub struct Intrinsics {
 impl Intrinsics {
     /// `(fx·x/z + cx, fy·y/z + cy)` of a camera-frame point (m).
     pub fn project(&self, p: [f64; 3]) -> [f64; 2] {
-        [self.fx * p[0] / p[2] + self.cx, self.fy * p[1] / p[2] + self.cy]
+        [
+            self.fx * p[0] / p[2] + self.cx,
+            self.fy * p[1] / p[2] + self.cy,
+        ]
     }
 }
 
@@ -70,7 +73,12 @@ pub fn numbers(path: &Path, text: &str, count: usize, what: &str) -> Result<Vec<
         .collect();
     let (line, body) = match lines.as_slice() {
         [(i, l)] => (i + 1, *l),
-        [] => return Err(DataError::invalid(path, format!("empty, expected {count} numbers ({what})"))),
+        [] => {
+            return Err(DataError::invalid(
+                path,
+                format!("empty, expected {count} numbers ({what})"),
+            ))
+        }
         [_, (i, _), ..] => {
             return Err(DataError::Parse {
                 path: path.to_path_buf(),
@@ -123,7 +131,12 @@ fn joints(values: &[f64]) -> [[f64; 3]; NUM_HAND_JOINTS] {
 
 /// Parses a `hand_pose` file's text.
 pub fn parse_hand_pose(path: &Path, text: &str) -> Result<HandPose> {
-    let v = numbers(path, text, HAND_POSE_NUMBERS, "left flag + 21×3, right flag + 21×3")?;
+    let v = numbers(
+        path,
+        text,
+        HAND_POSE_NUMBERS,
+        "left flag + 21×3, right flag + 21×3",
+    )?;
     let half = HAND_POSE_NUMBERS / 2;
     let (l, r) = v.split_at(half);
     Ok(HandPose {
@@ -145,7 +158,10 @@ pub fn parse_obj_pose(path: &Path, text: &str) -> Result<ObjectPose> {
         return Err(DataError::Parse {
             path: path.to_path_buf(),
             line: 1,
-            message: format!("object class {class}, expected 0–{}", super::OBJECT_CLASSES.len() - 1),
+            message: format!(
+                "object class {class}, expected 0–{}",
+                super::OBJECT_CLASSES.len() - 1
+            ),
         });
     }
     Ok(ObjectPose {
@@ -161,7 +177,12 @@ pub fn read_obj_pose(path: &Path) -> Result<ObjectPose> {
 
 /// Reads a `cam_intrinsics.txt`.
 pub fn read_intrinsics(path: &Path) -> Result<Intrinsics> {
-    let v = numbers(path, &read(path)?, INTRINSICS_NUMBERS, "fx fy cx cy width height")?;
+    let v = numbers(
+        path,
+        &read(path)?,
+        INTRINSICS_NUMBERS,
+        "fx fy cx cy width height",
+    )?;
     Ok(Intrinsics {
         fx: v[0],
         fy: v[1],
@@ -177,7 +198,12 @@ mod tests {
     use super::*;
 
     fn line(values: &[f64]) -> String {
-        values.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(" ") + "\n"
+        values
+            .iter()
+            .map(|v| format!("{v}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+            + "\n"
     }
 
     #[test]
@@ -191,7 +217,9 @@ mod tests {
         let h = parse_hand_pose(p, &line(&v)).unwrap();
         assert_eq!(h.left, None);
         assert_eq!(h.right.unwrap()[20], [0.060, 0.061, 0.062]);
-        let e = parse_hand_pose(p, &line(&v[..127])).unwrap_err().to_string();
+        let e = parse_hand_pose(p, &line(&v[..127]))
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             e,
             "hand_pose/000000.txt:1: 127 numbers, expected 128 (left flag + 21×3, right flag + 21×3)"
@@ -201,7 +229,9 @@ mod tests {
         assert!(e.contains("left hand flag 2, expected 0 or 1"), "{e}");
         let e = parse_hand_pose(p, "0 1 x\n").unwrap_err().to_string();
         assert!(e.contains(":1: number 3 'x' is not a number"), "{e}");
-        let e = parse_hand_pose(p, &(line(&v) + &line(&v))).unwrap_err().to_string();
+        let e = parse_hand_pose(p, &(line(&v) + &line(&v)))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(":2: a second line"), "{e}");
     }
 

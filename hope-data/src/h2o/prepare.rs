@@ -14,7 +14,9 @@ use rayon::prelude::*;
 
 use super::annotate::{nodes, ONE_HAND_NODES, TWO_HAND_NODES};
 use super::index::{Frame, Index};
-use super::parse::{read_hand_pose, read_intrinsics, read_obj_pose, HandPose, Intrinsics, ObjectPose};
+use super::parse::{
+    read_hand_pose, read_intrinsics, read_obj_pose, HandPose, Intrinsics, ObjectPose,
+};
 use super::{EGO_CAMERA, OBJECT_CLASSES};
 use crate::error::{DataError, Result};
 use crate::npy::{strings_npy, write_atomic};
@@ -228,7 +230,10 @@ pub fn prepare(
                 data.right_unannotated += usize::from(hand.right.is_none());
                 if obj.class == 0 {
                     data.no_object += 1;
-                    skip(format!("{}: no object (class 0, background)", f.obj_pose().display()))?;
+                    skip(format!(
+                        "{}: no object (class 0, background)",
+                        f.obj_pose().display()
+                    ))?;
                     continue;
                 }
                 if let (Some(b), Some(l), Some(r)) = (both.as_mut(), &hand.left, &hand.right) {
@@ -360,7 +365,14 @@ mod tests {
     fn both_hands_and_the_corners_come_out_equal_to_the_text_files() {
         let tmp = tempfile::tempdir().unwrap();
         let root = tmp.path().join("h2o");
-        let synth = write_tree(&root, &SynthConfig { quirks: true, ..SynthConfig::tiny() }).unwrap();
+        let synth = write_tree(
+            &root,
+            &SynthConfig {
+                quirks: true,
+                ..SynthConfig::tiny()
+            },
+        )
+        .unwrap();
         let out = tmp.path().join("out");
         let options = PrepareOptions {
             hands: Hands::Both,
@@ -371,12 +383,25 @@ mod tests {
         assert_eq!(train.listed, synth.listed[0]);
         // Quirks of the first sequence: no object (frame 0), no left hand (1), no right hand
         // (2); the second sequence's first hand_pose has 127 numbers.
-        assert_eq!((train.no_object, train.left_unannotated, train.right_unannotated), (1, 1, 1));
+        assert_eq!(
+            (
+                train.no_object,
+                train.left_unannotated,
+                train.right_unannotated
+            ),
+            (1, 1, 1)
+        );
         let reasons: Vec<&str> = p.skipped.iter().map(|s| s.reason.as_str()).collect();
         assert_eq!(reasons.len(), 3, "{reasons:?}");
         assert!(reasons[0].contains("no object (class 0"), "{reasons:?}");
-        assert!(reasons[1].contains("the right hand is not annotated (flag 0)"), "{reasons:?}");
-        assert!(reasons[2].contains("127 numbers, expected 128"), "{reasons:?}");
+        assert!(
+            reasons[1].contains("the right hand is not annotated (flag 0)"),
+            "{reasons:?}"
+        );
+        assert!(
+            reasons[2].contains("127 numbers, expected 128"),
+            "{reasons:?}"
+        );
         let images = strings(&out.join("images-train.npy"));
         let both_images = strings(&out.join("images-both-train.npy"));
         assert_eq!(images.len(), synth.listed[0] - 3);
@@ -392,8 +417,15 @@ mod tests {
             let hand = read_hand_pose(&dir.join(format!("hand_pose/{name}.txt"))).unwrap();
             let obj = read_obj_pose(&dir.join(format!("obj_pose/{name}.txt"))).unwrap();
             let row = &p50[i * 150..(i + 1) * 150];
-            let text: Vec<f64> = hand.left.unwrap().iter().chain(&hand.right.unwrap())
-                .chain(&corners(&obj)).flatten().copied().collect();
+            let text: Vec<f64> = hand
+                .left
+                .unwrap()
+                .iter()
+                .chain(&hand.right.unwrap())
+                .chain(&corners(&obj))
+                .flatten()
+                .copied()
+                .collect();
             assert_eq!(row, text.as_slice(), "{image}");
             assert_eq!(q50[i * 100 + 84..i * 100 + 86], k.project(corners(&obj)[0]));
             // The 29-node row of the same frame: the right hand, then the same corners.
@@ -401,7 +433,8 @@ mod tests {
             assert_eq!(p3[j * 87..(j + 1) * 87], row[63..]);
         }
         let summary: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
         assert_eq!(summary["right_unannotated"]["train"], 1);
         assert_eq!(summary["both_hands_frames"]["train"], both_images.len());
         assert_eq!(summary["camera"], 4);
@@ -422,33 +455,72 @@ mod tests {
         let p = prepare_tree(&root, &out, &options, |_, _| {}).unwrap();
         assert_eq!(p.kept(Part::Val), synth.listed[1]);
         let images = strings(&out.join("images-val.npy"));
-        assert!(images.iter().all(|i| i.contains("/cam2/rgb/")), "{:?}", images[0]);
+        assert!(
+            images.iter().all(|i| i.contains("/cam2/rgb/")),
+            "{:?}",
+            images[0]
+        );
         // Validation lists leave out each sequence's frame 0.
         assert!(images.iter().all(|i| !i.ends_with("000000.png")));
         let (_, p3) = array(&out.join("points3d-val.npy"));
         let f = Path::new(&images[0]).parent().unwrap().parent().unwrap();
         let hand = read_hand_pose(&f.join("hand_pose/000001.txt")).unwrap();
-        assert_eq!(p3[..63], hand.left.unwrap().iter().flatten().copied().collect::<Vec<_>>());
-        let e = prepare_tree(&root, &out, &PrepareOptions { camera: 5, ..PrepareOptions::default() }, |_, _| {})
-            .unwrap_err()
-            .to_string();
+        assert_eq!(
+            p3[..63],
+            hand.left
+                .unwrap()
+                .iter()
+                .flatten()
+                .copied()
+                .collect::<Vec<_>>()
+        );
+        let e = prepare_tree(
+            &root,
+            &out,
+            &PrepareOptions {
+                camera: 5,
+                ..PrepareOptions::default()
+            },
+            |_, _| {},
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("camera 5: H2O has cam0–cam4"), "{e}");
         std::fs::remove_file(root.join("pose_lists/pose_test.txt")).unwrap();
-        let e = prepare_tree(&root, &out, &PrepareOptions::default(), |_, _| {}).unwrap_err().to_string();
-        assert!(e.contains("pose_test.txt") && e.contains("taeinkwon/h2odataset"), "{e}");
+        let e = prepare_tree(&root, &out, &PrepareOptions::default(), |_, _| {})
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("pose_test.txt") && e.contains("taeinkwon/h2odataset"),
+            "{e}"
+        );
     }
 
     #[test]
     fn check_counts_every_quirk_and_names_the_malformed_file() {
         let tmp = tempfile::tempdir().unwrap();
         let root = tmp.path().join("h2o");
-        let synth = write_tree(&root, &SynthConfig { quirks: true, ..SynthConfig::tiny() }).unwrap();
+        let synth = write_tree(
+            &root,
+            &SynthConfig {
+                quirks: true,
+                ..SynthConfig::tiny()
+            },
+        )
+        .unwrap();
         let r = super::super::check(&root, 4).unwrap();
         let train = &r.parts[&Part::Train];
-        assert_eq!((train.listed, train.no_object, train.right_unannotated), (synth.listed[0], 1, 1));
+        assert_eq!(
+            (train.listed, train.no_object, train.right_unannotated),
+            (synth.listed[0], 1, 1)
+        );
         let malformed = synth.malformed.unwrap();
         assert_eq!(r.errors.len(), 1, "{:?}", r.errors);
-        assert!(r.errors[0].contains(&*malformed.to_string_lossy()), "{:?}", r.errors);
+        assert!(
+            r.errors[0].contains(&*malformed.to_string_lossy()),
+            "{:?}",
+            r.errors
+        );
         assert_eq!(r.problems(), 1);
         assert!(r.to_string().contains("right unannotated"));
     }

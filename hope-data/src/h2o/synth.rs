@@ -85,7 +85,10 @@ pub fn camera(c: u8) -> Intrinsics {
 /// Camera `c`'s world → camera pose.
 fn camera_pose(c: u8) -> (Rotation3<f64>, Vector3<f64>) {
     let a = 0.15 * f64::from(c);
-    (Rotation3::from_euler_angles(0.05 * a, a, -0.1 * a), Vector3::new(0.02 * a, -0.01, 0.05 * a))
+    (
+        Rotation3::from_euler_angles(0.05 * a, a, -0.1 * a),
+        Vector3::new(0.02 * a, -0.01, 0.05 * a),
+    )
 }
 
 fn line(values: impl IntoIterator<Item = f64>) -> String {
@@ -100,7 +103,11 @@ fn write(path: &Path, bytes: &[u8]) -> Result<()> {
 /// A hand of 21 joints around `wrist` (world, m).
 fn hand(rng: &mut SynthRng, wrist: Vector3<f64>, side: f64) -> [[f64; 3]; NUM_HAND_JOINTS] {
     std::array::from_fn(|j| {
-        let (finger, bone) = if j == 0 { (0, 0) } else { ((j - 1) / 4, (j - 1) % 4 + 1) };
+        let (finger, bone) = if j == 0 {
+            (0, 0)
+        } else {
+            ((j - 1) / 4, (j - 1) % 4 + 1)
+        };
         let p = wrist
             + Vector3::new(
                 side * 0.02 * bone as f64,
@@ -114,8 +121,20 @@ fn hand(rng: &mut SynthRng, wrist: Vector3<f64>, side: f64) -> [[f64; 3]; NUM_HA
 /// The 21 `obj_pose` points of a box: centre, corners in H2O's numbering, edge midpoints.
 fn object_points(obb: &Obb) -> [[f64; 3]; 21] {
     let c = obb.corners_in(CornerOrder::BottomTop);
-    const EDGES: [[usize; 2]; 12] =
-        [[0, 1], [1, 2], [2, 3], [3, 0], [4, 5], [5, 6], [6, 7], [7, 4], [0, 4], [1, 5], [2, 6], [3, 7]];
+    const EDGES: [[usize; 2]; 12] = [
+        [0, 1],
+        [1, 2],
+        [2, 3],
+        [3, 0],
+        [4, 5],
+        [5, 6],
+        [6, 7],
+        [7, 4],
+        [0, 4],
+        [1, 5],
+        [2, 6],
+        [3, 7],
+    ];
     let mut out = [[0.0; 3]; 21];
     out[0] = [obb.center.x, obb.center.y, obb.center.z];
     for (k, p) in c.iter().enumerate() {
@@ -138,13 +157,28 @@ fn grey_png() -> Result<Vec<u8>> {
 }
 
 /// Writes one sequence's five cameras.
-fn write_sequence(root: &Path, config: &SynthConfig, seq: &str, class: u8, rgb: &[u8], n: u64) -> Result<()> {
+fn write_sequence(
+    root: &Path,
+    config: &SynthConfig,
+    seq: &str,
+    class: u8,
+    rgb: &[u8],
+    n: u64,
+) -> Result<()> {
     for f in 0..config.frames {
         let mut rng = SynthRng::new(config.seed, &[n, u64::from(f)]);
-        let centre = Vector3::new(rng.range(-0.05, 0.05), rng.range(-0.03, 0.03), rng.range(0.45, 0.6));
+        let centre = Vector3::new(
+            rng.range(-0.05, 0.05),
+            rng.range(-0.03, 0.03),
+            rng.range(0.45, 0.6),
+        );
         let obb = Obb {
             center: Point3::from(centre),
-            rotation: Matrix3::from(Rotation3::from_euler_angles(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-3.0, 3.0))),
+            rotation: Matrix3::from(Rotation3::from_euler_angles(
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-3.0, 3.0),
+            )),
             half_extents: Vector3::new(0.03, 0.05, 0.07 + 0.01 * f64::from(class)),
         };
         let left = hand(&mut rng, centre + Vector3::new(0.09, 0.0, 0.0), -1.0);
@@ -170,27 +204,53 @@ fn write_sequence(root: &Path, config: &SynthConfig, seq: &str, class: u8, rgb: 
             if config.quirks && n == 1 && f == 0 && c == super::EGO_CAMERA {
                 hp.pop();
             }
-            write(&dir.join("hand_pose").join(format!("{name}.txt")), line(hp).as_bytes())?;
+            write(
+                &dir.join("hand_pose").join(format!("{name}.txt")),
+                line(hp).as_bytes(),
+            )?;
             let mut op = vec![f64::from(class)];
             op.extend(object_points(&obb).iter().flat_map(|&p| to_cam(p)));
-            write(&dir.join("obj_pose").join(format!("{name}.txt")), line(op).as_bytes())?;
-            let cam_to_world = (r.inverse().to_homogeneous() * hope_geom::nalgebra::Translation3::from(-t).to_homogeneous()).transpose();
-            write(&dir.join("cam_pose").join(format!("{name}.txt")), line(cam_to_world.iter().copied()).as_bytes())?;
+            write(
+                &dir.join("obj_pose").join(format!("{name}.txt")),
+                line(op).as_bytes(),
+            )?;
+            let cam_to_world = (r.inverse().to_homogeneous()
+                * hope_geom::nalgebra::Translation3::from(-t).to_homogeneous())
+            .transpose();
+            write(
+                &dir.join("cam_pose").join(format!("{name}.txt")),
+                line(cam_to_world.iter().copied()).as_bytes(),
+            )?;
             let mut mano = vec![left_flag];
             mano.extend(std::iter::repeat_n(0.0, 61));
             mano.push(right_flag);
             mano.extend(std::iter::repeat_n(0.0, 61));
-            write(&dir.join("hand_pose_mano").join(format!("{name}.txt")), line(mano).as_bytes())?;
+            write(
+                &dir.join("hand_pose_mano").join(format!("{name}.txt")),
+                line(mano).as_bytes(),
+            )?;
             let mut rt = vec![f64::from(class)];
-            rt.extend(Matrix3::from(obb.rotation).to_homogeneous().transpose().iter().copied());
-            write(&dir.join("obj_pose_rt").join(format!("{name}.txt")), line(rt).as_bytes())?;
+            rt.extend(
+                Matrix3::from(obb.rotation)
+                    .to_homogeneous()
+                    .transpose()
+                    .iter()
+                    .copied(),
+            );
+            write(
+                &dir.join("obj_pose_rt").join(format!("{name}.txt")),
+                line(rt).as_bytes(),
+            )?;
             write(&dir.join("rgb").join(format!("{name}.png")), rgb)?;
         }
     }
     for c in 0..CAMERAS {
         let k = camera(c);
         let text = line([k.fx, k.fy, k.cx, k.cy, k.width, k.height]);
-        write(&root.join(seq).join(format!("cam{c}")).join(INTRINSICS_FILE), text.as_bytes())?;
+        write(
+            &root.join(seq).join(format!("cam{c}")).join(INTRINSICS_FILE),
+            text.as_bytes(),
+        )?;
     }
     Ok(())
 }

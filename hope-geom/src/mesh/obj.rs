@@ -121,7 +121,10 @@ pub fn parse_obj(text: &str, objects: ObjObjects, scale: f64) -> std::result::Re
     for (new, &(_, old)) in by_file.iter().enumerate() {
         renumber[old as usize] = new as u32;
     }
-    let ordered = by_file.iter().map(|&(_, old)| vertices[old as usize]).collect();
+    let ordered = by_file
+        .iter()
+        .map(|&(_, old)| vertices[old as usize])
+        .collect();
     for f in &mut faces {
         *f = f.map(|v| renumber[v as usize]);
     }
@@ -149,7 +152,15 @@ mod tests {
         let m = parse_obj(text, ObjObjects::Merged, 1.0).unwrap();
         let xs: Vec<[f64; 3]> = m.vertices.iter().map(|p| [p.x, p.y, p.z]).collect();
         // Vertex 4 is used by no face and dropped; the rest are in file order.
-        assert_eq!(xs, [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+        assert_eq!(
+            xs,
+            [
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [0.0, 0.0, 1.0]
+            ]
+        );
         assert_eq!(m.faces, [[3, 2, 1], [0, 1, 2]]);
     }
 
