@@ -143,7 +143,7 @@ impl Index {
             }
             for &subject in &selection.subjects {
                 let subject_dir = root.join(SUBJECTS[subject]);
-                if !listed.contains_key(&subject) {
+                if let std::collections::btree_map::Entry::Vacant(e) = listed.entry(subject) {
                     if !subject_dir.is_dir() {
                         return Err(DataError::invalid(
                             &subject_dir,
@@ -155,7 +155,7 @@ impl Index {
                             ),
                         ));
                     }
-                    listed.insert(subject, subject_sequences(&subject_dir)?);
+                    e.insert(subject_sequences(&subject_dir)?);
                 }
                 for &position in &selection.sequences {
                     let name = &listed[&subject][position];

@@ -195,7 +195,7 @@ pub fn prepare(
         }
         boxes.insert(id, b);
     }
-    for (&part, _) in &index.parts {
+    for &part in index.parts.keys() {
         let data = prepare_part(
             index,
             part,
