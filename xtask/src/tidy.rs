@@ -144,6 +144,8 @@ mod tests {
             "pulp",
             // prepare on all cores
             "rayon",
+            // DexYCB's metas and calibrations
+            "yaml-rust2",
         ];
         for dep in dependencies(&read("hope-data/Cargo.toml")) {
             assert!(
