@@ -120,12 +120,17 @@ pub struct SynthArgs {
     /// Add quirks (unlabelled frames, left hands, a truncated label archive).
     #[arg(long)]
     pub quirks: bool,
+    /// `placeholder` (a grey JPEG per frame) or `render` (the hand and the grasped object
+    /// rendered through each camera, 640×480).
+    #[arg(long, default_value = "placeholder", value_parser = crate::ho3d::parse_render_flag, action = clap::ArgAction::Set)]
+    pub images: bool,
 }
 
 pub fn run_synth(a: &SynthArgs) -> anyhow::Result<()> {
     let mut config = SynthConfig {
         frames: a.frames,
         quirks: a.quirks,
+        render: a.images,
         ..SynthConfig::tiny()
     };
     if !a.subjects.is_empty() {

@@ -231,6 +231,7 @@ mod tests {
             frames: 2,
             quirks: true,
             seed: 1,
+            render: false,
         };
         let synth = write_tree(&root, &config).unwrap();
         // One colour frame and one model gone; a stray file in the subject folder.

@@ -379,6 +379,7 @@ mod tests {
             frames,
             quirks,
             seed: 3,
+            render: false,
         };
         write_tree(&root, &config).unwrap();
         (tmp, root)

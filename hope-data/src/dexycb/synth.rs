@@ -2,7 +2,8 @@
 //! subjects (100 sequence folders each, as the toolkit asserts), the eight cameras' intrinsics,
 //! each subject's MANO calibration, the 21 YCB models (boxes in a turned model frame, so the
 //! box methods differ), and per camera and frame a label archive (float32 arrays, a constant
-//! `seg`, deflated as `np.savez_compressed`) and a grey colour JPEG. Sequences `5g … 5g+4`
+//! `seg`, deflated as `np.savez_compressed`) and a colour JPEG (grey, or with `render` the hand
+//! and the grasped object rendered by [`crate::render`] through that camera). Sequences `5g … 5g+4`
 //! grasp object `g + 1`, as the release groups them. With `quirks`: frame 0 of every
 //! subject's second sequence is unlabelled (`joint_3d` −1), sequences 7, 17, 27, … and 19, 39,
 //! … (in s0's train and held-out parts) show a left hand, and one label archive is truncated.
@@ -36,6 +37,8 @@ pub struct SynthConfig {
     pub frames: u32,
     /// Add the quirks (an unlabelled frame per subject, left hands, a truncated archive).
     pub quirks: bool,
+    /// Render each colour frame (640×480: the hand and the grasped object) instead of grey.
+    pub render: bool,
     /// Seed of the poses.
     pub seed: u64,
 }
@@ -47,6 +50,7 @@ impl SynthConfig {
             subjects: (0..SUBJECTS.len()).collect(),
             frames: 1,
             quirks: false,
+            render: false,
             seed: 0,
         }
     }
@@ -236,6 +240,49 @@ fn grey_jpeg() -> Result<Vec<u8>> {
     Ok(out)
 }
 
+/// Renders a labelled frame of camera `c` as JPEG: the label's hand and the grasped object's
+/// model (`models`, by id) moved by its `pose_y`.
+pub fn render_frame(
+    label: &Label,
+    meta: &SequenceMeta,
+    c: usize,
+    models: &std::collections::BTreeMap<i64, hope_geom::Mesh>,
+    seed: u64,
+) -> Result<Vec<u8>> {
+    use crate::render::{encode_jpeg, frame_scene, object_color, PosedObject, RenderCamera, SequenceLook, SubjectLook};
+    let k = camera(c);
+    let joints_mm = label.joint_3d.map(|p| p.map(|v| v * 1000.0));
+    let pose = &label.pose_y[meta.ycb_grasp_ind];
+    let r = hope_geom::nalgebra::Matrix3::from_fn(|i, j| pose[4 * i + j]);
+    let t = Vector3::new(pose[3], pose[7], pose[11]) * 1000.0;
+    let to_camera = hope_geom::RigidTransform::from_rt(r, t)
+        .map_err(|e| DataError::invalid("synthetic DexYCB frame", e.to_string()))?;
+    let id = meta.grasped_id();
+    let object = PosedObject {
+        model_m: &models[&id],
+        to_camera: &to_camera,
+        color: object_color(YCB_CLASSES[id as usize - 1]),
+    };
+    let intrinsics = hope_geom::PinholeIntrinsics { fx: k.fx, fy: k.fy, cx: k.ppx, cy: k.ppy };
+    let size = (IMAGE_WIDTH, IMAGE_HEIGHT);
+    let camera = RenderCamera::scaled(&intrinsics, size, size);
+    let mut rng = SynthRng::new(seed, &[0x7e4d]);
+    let subject = SubjectLook::of_subject((seed % 10) as u32 + 1, seed);
+    let look = SequenceLook::sample(&mut rng, size);
+    encode_jpeg(&frame_scene(&subject, &look, &joints_mm, Some(object), seed).render(&camera), 90)
+}
+
+/// The models of [`model_obj`], parsed, by id.
+fn models() -> Result<std::collections::BTreeMap<i64, hope_geom::Mesh>> {
+    (1..=YCB_CLASSES.len() as i64)
+        .map(|id| {
+            hope_geom::mesh::parse_obj(&model_obj(id), hope_geom::mesh::ObjObjects::Merged, 1.0)
+                .map(|m| (id, m))
+                .map_err(|e| DataError::invalid("synthetic model", e))
+        })
+        .collect()
+}
+
 /// Writes one sequence folder; returns (frames, unlabelled).
 fn write_sequence(
     root: &Path,
@@ -243,6 +290,7 @@ fn write_sequence(
     subject: usize,
     i: usize,
     color: &[u8],
+    models: &std::collections::BTreeMap<i64, hope_geom::Mesh>,
 ) -> Result<(usize, usize)> {
     let dir = root.join(SUBJECTS[subject]).join(sequence_name(subject, i));
     let meta = sequence_meta(subject, i, config.frames, config.quirks);
@@ -258,7 +306,12 @@ fn write_sequence(
             let label = frame_label(&mut rng, &meta, c, none);
             let cam = dir.join(serial);
             write(&cam.join(label_file(f)), &label_npz(&label, 0))?;
-            write(&cam.join(color_file(f)), color)?;
+            if config.render && !none {
+                let seed = config.seed ^ (((subject * 100 + i) as u64) << 8) ^ c as u64;
+                write(&cam.join(color_file(f)), &render_frame(&label, &meta, c, models, seed)?)?;
+            } else {
+                write(&cam.join(color_file(f)), color)?;
+            }
             frames += 1;
             unlabelled += usize::from(none);
         }
@@ -288,6 +341,7 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
         write(&path, model_obj(id).as_bytes())?;
     }
     let color = grey_jpeg()?;
+    let models = models()?;
     let jobs: Vec<(usize, usize)> = config
         .subjects
         .iter()
@@ -295,7 +349,7 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
         .collect();
     let written: Vec<Result<(usize, usize)>> = jobs
         .par_iter()
-        .map(|&(s, i)| write_sequence(root, config, s, i, &color))
+        .map(|&(s, i)| write_sequence(root, config, s, i, &color, &models))
         .collect();
     let mut report = SynthReport {
         sequences: jobs.len(),
@@ -322,4 +376,37 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
         report.truncated = Some(path);
     }
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_rendered_frame_shows_the_hand_where_its_label_projects_it() {
+        let meta = sequence_meta(0, 12, 1, false);
+        let mut rng = SynthRng::new(5, &[1]);
+        let label = frame_label(&mut rng, &meta, 3, false);
+        let models = models().unwrap();
+        let render = |l: &Label| {
+            let jpeg = render_frame(l, &meta, 3, &models, 9).unwrap();
+            image::load_from_memory(&jpeg).unwrap().to_rgb8()
+        };
+        let img = render(&label);
+        assert_eq!(img.dimensions(), (IMAGE_WIDTH, IMAGE_HEIGHT));
+        // The same scene with the hand moved 25 cm aside: the background is the same, the
+        // pixels around the label's wrist are not.
+        let mut moved = label.clone();
+        for p in &mut moved.joint_3d {
+            p[1] += 0.25;
+        }
+        let other = render(&moved);
+        assert_eq!(img.get_pixel(2, 2), other.get_pixel(2, 2));
+        let [u, v] = label.joint_2d[0];
+        let differs = (-3..=3)
+            .flat_map(|dy| (-3..=3).map(move |dx| ((u + f64::from(dx)) as u32, (v + f64::from(dy)) as u32)))
+            .filter(|&(x, y)| img.get_pixel(x, y) != other.get_pixel(x, y))
+            .count();
+        assert!(differs > 10, "{differs} of 49 pixels around the wrist differ");
+    }
 }
