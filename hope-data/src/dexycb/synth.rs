@@ -249,7 +249,10 @@ pub fn render_frame(
     models: &std::collections::BTreeMap<i64, hope_geom::Mesh>,
     seed: u64,
 ) -> Result<Vec<u8>> {
-    use crate::render::{encode_jpeg, frame_scene, object_color, PosedObject, RenderCamera, SequenceLook, SubjectLook};
+    use crate::render::{
+        encode_jpeg, frame_scene, object_color, PosedObject, RenderCamera, SequenceLook,
+        SubjectLook,
+    };
     let k = camera(c);
     let joints_mm = label.joint_3d.map(|p| p.map(|v| v * 1000.0));
     let pose = &label.pose_y[meta.ycb_grasp_ind];
@@ -263,13 +266,21 @@ pub fn render_frame(
         to_camera: &to_camera,
         color: object_color(YCB_CLASSES[id as usize - 1]),
     };
-    let intrinsics = hope_geom::PinholeIntrinsics { fx: k.fx, fy: k.fy, cx: k.ppx, cy: k.ppy };
+    let intrinsics = hope_geom::PinholeIntrinsics {
+        fx: k.fx,
+        fy: k.fy,
+        cx: k.ppx,
+        cy: k.ppy,
+    };
     let size = (IMAGE_WIDTH, IMAGE_HEIGHT);
     let camera = RenderCamera::scaled(&intrinsics, size, size);
     let mut rng = SynthRng::new(seed, &[0x7e4d]);
     let subject = SubjectLook::of_subject((seed % 10) as u32 + 1, seed);
     let look = SequenceLook::sample(&mut rng, size);
-    encode_jpeg(&frame_scene(&subject, &look, &joints_mm, Some(object), seed).render(&camera), 90)
+    encode_jpeg(
+        &frame_scene(&subject, &look, &joints_mm, Some(object), seed).render(&camera),
+        90,
+    )
 }
 
 /// The models of [`model_obj`], parsed, by id.
@@ -308,7 +319,10 @@ fn write_sequence(
             write(&cam.join(label_file(f)), &label_npz(&label, 0))?;
             if config.render && !none {
                 let seed = config.seed ^ (((subject * 100 + i) as u64) << 8) ^ c as u64;
-                write(&cam.join(color_file(f)), &render_frame(&label, &meta, c, models, seed)?)?;
+                write(
+                    &cam.join(color_file(f)),
+                    &render_frame(&label, &meta, c, models, seed)?,
+                )?;
             } else {
                 write(&cam.join(color_file(f)), color)?;
             }
@@ -404,9 +418,14 @@ mod tests {
         assert_eq!(img.get_pixel(2, 2), other.get_pixel(2, 2));
         let [u, v] = label.joint_2d[0];
         let differs = (-3..=3)
-            .flat_map(|dy| (-3..=3).map(move |dx| ((u + f64::from(dx)) as u32, (v + f64::from(dy)) as u32)))
+            .flat_map(|dy| {
+                (-3..=3).map(move |dx| ((u + f64::from(dx)) as u32, (v + f64::from(dy)) as u32))
+            })
             .filter(|&(x, y)| img.get_pixel(x, y) != other.get_pixel(x, y))
             .count();
-        assert!(differs > 10, "{differs} of 49 pixels around the wrist differ");
+        assert!(
+            differs > 10,
+            "{differs} of 49 pixels around the wrist differ"
+        );
     }
 }

@@ -2,9 +2,10 @@
 //! `sequences`, five cameras each seeing one world scene (two hands and a box) from its own
 //! pose, the one-line text files (`hand_pose` 128 numbers, `obj_pose` 64 with the corners
 //! numbered as H2O's figure, `cam_pose`, `hand_pose_mano`, `obj_pose_rt`), each camera's
-//! `cam_intrinsics.txt`, a grey 1280×720 PNG per frame, and the pose lists of the release's
-//! split rule (the validation sequences' lists leave out frame 0, as the real lists leave out
-//! frames). With `quirks`: frames without a left hand, without a right hand, without an object
+//! `cam_intrinsics.txt`, a grey 1280×720 PNG and a constant 16-bit depth PNG per frame,
+//! `verb_label` (and on cam4 `action_label`) per frame, and the release's lists: the pose lists
+//! of its split rule (the validation sequences' lists leave out frame 0, as the real lists leave
+//! out frames) and `action_labels/action_{part}.txt`. With `quirks`: frames without a left hand, without a right hand, without an object
 //! (class 0), and one `hand_pose` with 127 numbers.
 
 use std::path::{Path, PathBuf};
@@ -156,15 +157,29 @@ fn grey_png() -> Result<Vec<u8>> {
     Ok(png)
 }
 
-/// Writes one sequence's five cameras.
+/// A constant 1280×720 16-bit depth PNG (mm).
+fn depth_png() -> Result<Vec<u8>> {
+    let img = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_pixel(
+        IMAGE_WIDTH,
+        IMAGE_HEIGHT,
+        image::Luma([600]),
+    );
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| DataError::invalid("depth placeholder", e.to_string()))?;
+    Ok(png)
+}
+
+/// Writes one sequence's five cameras (`images`: the colour and the depth PNG).
 fn write_sequence(
     root: &Path,
     config: &SynthConfig,
     seq: &str,
     class: u8,
-    rgb: &[u8],
+    images: &[Vec<u8>; 2],
     n: u64,
 ) -> Result<()> {
+    let [rgb, depth] = images;
     for f in 0..config.frames {
         let mut rng = SynthRng::new(config.seed, &[n, u64::from(f)]);
         let centre = Vector3::new(
@@ -242,6 +257,16 @@ fn write_sequence(
                 line(rt).as_bytes(),
             )?;
             write(&dir.join("rgb").join(format!("{name}.png")), rgb)?;
+            write(&dir.join("depth").join(format!("{name}.png")), depth)?;
+            // Verb 1 (grab) throughout; the action is "grab <object>", its class.
+            write(&dir.join("verb_label").join(format!("{name}.txt")), b"1\n")?;
+            if c == super::EGO_CAMERA {
+                let action = format!("{class}\n");
+                write(
+                    &dir.join("action_label").join(format!("{name}.txt")),
+                    action.as_bytes(),
+                )?;
+            }
         }
     }
     for c in 0..CAMERAS {
@@ -257,8 +282,10 @@ fn write_sequence(
 
 /// Writes a tree under `root`.
 pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
-    let rgb = grey_png()?;
+    let images = [grey_png()?, depth_png()?];
     let mut lists: [String; 3] = Default::default();
+    let header = "id path action_label start_act end_act start_frame end_frame\n";
+    let mut actions: [String; 3] = std::array::from_fn(|_| header.to_string());
     let mut report = SynthReport::default();
     let mut n = 0u64;
     for subject in 1..=4u8 {
@@ -266,8 +293,11 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
             for q in 0..config.sequences {
                 let seq = format!("subject{subject}/{scene}/{q}");
                 let class = (s as u8 + subject) % 8 + 1;
-                write_sequence(root, config, &seq, class, &rgb, n)?;
+                write_sequence(root, config, &seq, class, &images, n)?;
                 let part = part_of(subject, scene);
+                let last = config.frames.saturating_sub(1);
+                let id = actions[part as usize].lines().count();
+                actions[part as usize] += &format!("{id} {seq} {class} 0 {last} 0 {last}\n");
                 let first = u32::from(part == Part::Val);
                 for f in first..config.frames {
                     lists[part as usize] += &format!("{seq}/cam4/rgb/{f:06}.png\n");
@@ -283,6 +313,8 @@ pub fn write_tree(root: &Path, config: &SynthConfig) -> Result<SynthReport> {
     }
     for part in Part::ALL {
         write(&root.join(pose_list(part)), lists[part as usize].as_bytes())?;
+        let actions_file = Path::new("action_labels").join(format!("action_{}.txt", part.name()));
+        write(&root.join(actions_file), actions[part as usize].as_bytes())?;
     }
     Ok(report)
 }
