@@ -1,5 +1,6 @@
 //! H2O's one-line text files, with their exact counts: `hand_pose` (128 numbers: left flag +
-//! 21×3, right flag + 21×3; OpenPose joint order, which is HOPE's), `obj_pose` (64: the class,
+//! 21×3, right flag + 21×3, metres; OpenPose joint order, which is HOPE's — the authors in
+//! taeinkwon/h2odataset issues #13 and #22), `obj_pose` (64: the class,
 //! then 21 points: 0 the centre, 1–8 the corners, 9–20 the edge midpoints) and
 //! `cam_intrinsics.txt` (`fx fy cx cy width height`). A wrong count or a word that is no
 //! number is an error naming the file, the line and what was expected.
