@@ -170,6 +170,72 @@ fn depth_png() -> Result<Vec<u8>> {
     Ok(png)
 }
 
+/// One frame of the world: the object's box and class, both hands and their flags (world
+/// frame, m).
+struct WorldFrame {
+    obb: Obb,
+    class: u8,
+    hands: [[[f64; 3]; NUM_HAND_JOINTS]; 2],
+    flags: [f64; 2],
+}
+
+/// Writes camera `c`'s files of frame `name` into `dir`; `short_hand`: the `hand_pose` loses
+/// its last number (the malformed quirk).
+fn write_camera_frame(
+    dir: &Path,
+    name: &str,
+    w: &WorldFrame,
+    c: u8,
+    images: &[Vec<u8>; 2],
+    short_hand: bool,
+) -> Result<()> {
+    let (r, t) = camera_pose(c);
+    let to_cam = |p: [f64; 3]| {
+        let q = r * Vector3::from(p) + t;
+        [q.x, q.y, q.z]
+    };
+    let file = |folder: &str, ext: &str| dir.join(folder).join(format!("{name}.{ext}"));
+    let mut hp = Vec::new();
+    for (hand, flag) in w.hands.iter().zip(w.flags) {
+        hp.push(flag);
+        hp.extend(hand.iter().flat_map(|&p| to_cam(p)));
+    }
+    if short_hand {
+        hp.pop();
+    }
+    write(&file("hand_pose", "txt"), line(hp).as_bytes())?;
+    let mut op = vec![f64::from(w.class)];
+    op.extend(object_points(&w.obb).iter().flat_map(|&p| to_cam(p)));
+    write(&file("obj_pose", "txt"), line(op).as_bytes())?;
+    let cam_to_world = (r.inverse().to_homogeneous()
+        * hope_geom::nalgebra::Translation3::from(-t).to_homogeneous())
+    .transpose();
+    write(
+        &file("cam_pose", "txt"),
+        line(cam_to_world.iter().copied()).as_bytes(),
+    )?;
+    let mut mano = Vec::new();
+    for flag in w.flags {
+        mano.push(flag);
+        mano.extend(std::iter::repeat_n(0.0, 61));
+    }
+    write(&file("hand_pose_mano", "txt"), line(mano).as_bytes())?;
+    let mut rt = vec![f64::from(w.class)];
+    rt.extend(w.obb.rotation.to_homogeneous().transpose().iter().copied());
+    write(&file("obj_pose_rt", "txt"), line(rt).as_bytes())?;
+    write(&file("rgb", "png"), &images[0])?;
+    write(&file("depth", "png"), &images[1])?;
+    // Verb 1 (grab) throughout; the action is "grab <object>", its class.
+    write(&file("verb_label", "txt"), b"1\n")?;
+    if c == super::EGO_CAMERA {
+        write(
+            &file("action_label", "txt"),
+            format!("{}\n", w.class).as_bytes(),
+        )?;
+    }
+    Ok(())
+}
+
 /// Writes one sequence's five cameras (`images`: the colour and the depth PNG).
 fn write_sequence(
     root: &Path,
@@ -179,7 +245,6 @@ fn write_sequence(
     images: &[Vec<u8>; 2],
     n: u64,
 ) -> Result<()> {
-    let [rgb, depth] = images;
     for f in 0..config.frames {
         let mut rng = SynthRng::new(config.seed, &[n, u64::from(f)]);
         let centre = Vector3::new(
@@ -199,74 +264,17 @@ fn write_sequence(
         let left = hand(&mut rng, centre + Vector3::new(0.09, 0.0, 0.0), -1.0);
         let right = hand(&mut rng, centre - Vector3::new(0.09, 0.0, 0.0), 1.0);
         let quirk = |k: u32| config.quirks && n == 0 && f == k;
-        let (left_flag, right_flag, class) = (
-            if quirk(1) { 0.0 } else { 1.0 },
-            if quirk(2) { 0.0 } else { 1.0 },
-            if quirk(0) { 0 } else { class },
-        );
+        let flag = |k: u32| if quirk(k) { 0.0 } else { 1.0 };
+        let world = WorldFrame {
+            obb,
+            class: if quirk(0) { 0 } else { class },
+            hands: [left, right],
+            flags: [flag(1), flag(2)],
+        };
         for c in 0..CAMERAS {
-            let (r, t) = camera_pose(c);
-            let to_cam = |p: [f64; 3]| {
-                let q = r * Vector3::from(p) + t;
-                [q.x, q.y, q.z]
-            };
             let dir = root.join(seq).join(format!("cam{c}"));
-            let name = format!("{f:06}");
-            let mut hp = vec![left_flag];
-            hp.extend(left.iter().flat_map(|&p| to_cam(p)));
-            hp.push(right_flag);
-            hp.extend(right.iter().flat_map(|&p| to_cam(p)));
-            if config.quirks && n == 1 && f == 0 && c == super::EGO_CAMERA {
-                hp.pop();
-            }
-            write(
-                &dir.join("hand_pose").join(format!("{name}.txt")),
-                line(hp).as_bytes(),
-            )?;
-            let mut op = vec![f64::from(class)];
-            op.extend(object_points(&obb).iter().flat_map(|&p| to_cam(p)));
-            write(
-                &dir.join("obj_pose").join(format!("{name}.txt")),
-                line(op).as_bytes(),
-            )?;
-            let cam_to_world = (r.inverse().to_homogeneous()
-                * hope_geom::nalgebra::Translation3::from(-t).to_homogeneous())
-            .transpose();
-            write(
-                &dir.join("cam_pose").join(format!("{name}.txt")),
-                line(cam_to_world.iter().copied()).as_bytes(),
-            )?;
-            let mut mano = vec![left_flag];
-            mano.extend(std::iter::repeat_n(0.0, 61));
-            mano.push(right_flag);
-            mano.extend(std::iter::repeat_n(0.0, 61));
-            write(
-                &dir.join("hand_pose_mano").join(format!("{name}.txt")),
-                line(mano).as_bytes(),
-            )?;
-            let mut rt = vec![f64::from(class)];
-            rt.extend(
-                Matrix3::from(obb.rotation)
-                    .to_homogeneous()
-                    .transpose()
-                    .iter()
-                    .copied(),
-            );
-            write(
-                &dir.join("obj_pose_rt").join(format!("{name}.txt")),
-                line(rt).as_bytes(),
-            )?;
-            write(&dir.join("rgb").join(format!("{name}.png")), rgb)?;
-            write(&dir.join("depth").join(format!("{name}.png")), depth)?;
-            // Verb 1 (grab) throughout; the action is "grab <object>", its class.
-            write(&dir.join("verb_label").join(format!("{name}.txt")), b"1\n")?;
-            if c == super::EGO_CAMERA {
-                let action = format!("{class}\n");
-                write(
-                    &dir.join("action_label").join(format!("{name}.txt")),
-                    action.as_bytes(),
-                )?;
-            }
+            let short = config.quirks && n == 1 && f == 0 && c == super::EGO_CAMERA;
+            write_camera_frame(&dir, &format!("{f:06}"), &world, c, images, short)?;
         }
     }
     for c in 0..CAMERAS {
