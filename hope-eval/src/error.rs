@@ -22,6 +22,9 @@ pub enum EvalError {
     /// A parameter outside its domain (e.g. a threshold range with max ≤ min).
     #[error("invalid parameter: {0}")]
     Parameter(String),
+    /// A malformed input file (a results file line, quoted).
+    #[error("invalid input: {0}")]
+    Input(String),
     /// Writing a report or plot failed.
     #[error("{path}: {message}")]
     Output {

@@ -8,6 +8,7 @@
 //! - [`align`]: none, root-relative, Procrustes with scale, scale + translation.
 //! - [`fscore`]: F-score between point sets.
 //! - [`breakdown`]: per joint type, per finger, hand vs object.
+//! - [`protocol`]: the datasets' own evaluators (DexYCB's HPE protocol and its results file).
 //! - `report` (feature `report`, default): `metrics.json`, `per_joint.csv`, `curves.csv`,
 //!   `report.md`.
 //! - `plots` (feature `plots`, default): PCK/PCP curves, bar charts, adjacency heat maps, 2D
@@ -30,6 +31,7 @@ pub mod pck;
 pub mod pcp;
 #[cfg(feature = "plots")]
 pub mod plots;
+pub mod protocol;
 #[cfg(feature = "report")]
 pub mod report;
 pub mod stats;

@@ -4,7 +4,9 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
-use crate::{ablate, bench, dexycb, eval, fpha, fuzz, h2o, ho3d, obman, predict, score, train};
+use crate::{
+    ablate, bench, dexycb, eval, export, fpha, fuzz, h2o, ho3d, obman, predict, score, train,
+};
 use hope_geom::ObbMethod;
 
 #[derive(Parser)]
@@ -71,8 +73,12 @@ pub enum Task {
     /// Fuzzes a parser (needs cargo-fuzz).
     #[command(subcommand)]
     Fuzz(FuzzTarget),
-    /// Scores predicted 3D keypoints against ground truth (N×K×3 .npy, K = 21 or 29).
+    /// Scores predicted 3D keypoints against ground truth (N×K×3 .npy, K = 21 or 29), or a
+    /// dataset's own results file as its evaluator does (`--protocol dexycb`).
     Score(score::ScoreArgs),
+    /// Writes predictions as a dataset's submission file.
+    #[command(subcommand)]
+    Export(ExportTarget),
     /// Runs a HOPE-Net / Graph U-Net / GraphNet checkpoint over images or 2D keypoints.
     Predict(predict::PredictArgs),
     /// Runs a checkpoint over a HOPE `.npy` split and writes the report (optionally with the
@@ -110,6 +116,13 @@ pub enum BenchTarget {
     Pickle(bench::PickleBenchArgs),
     /// HOPE-Net's image path (forward, training step, input pipeline) against PyTorch eager.
     Model(bench::ModelBenchArgs),
+}
+
+/// Which submission file to write.
+#[derive(Subcommand)]
+pub enum ExportTarget {
+    /// DexYCB's HPE results file (`id,x1,y1,z1,…` in mm).
+    Dexycb(export::DexycbArgs),
 }
 
 /// What to fuzz.

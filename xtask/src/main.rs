@@ -9,6 +9,7 @@ mod corners;
 mod demo;
 mod dexycb;
 mod eval;
+mod export;
 mod fpha;
 mod fsutil;
 mod fuzz;
@@ -22,7 +23,7 @@ mod tidy;
 mod train;
 
 use clap::Parser;
-use cli::{BenchTarget, Cli, Dataset, FphaOnly, FuzzTarget, Task};
+use cli::{BenchTarget, Cli, Dataset, ExportTarget, FphaOnly, FuzzTarget, Task};
 
 fn main() -> anyhow::Result<()> {
     // Before any thread starts: freed training buffers stay in the heap for the next step.
@@ -49,6 +50,7 @@ fn main() -> anyhow::Result<()> {
         }
         Task::Corners { mesh, scale, obb } => corners::run(&mesh, scale, obb),
         Task::Score(a) => score::run(&a),
+        Task::Export(ExportTarget::Dexycb(a)) => export::run_dexycb(&a).map(|_| ()),
         Task::Predict(a) => predict::run(&a),
         Task::Eval(a) => eval::run(&a),
         Task::Train(a) => train::run(&a),

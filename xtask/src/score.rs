@@ -1,6 +1,7 @@
 //! `cargo xtask score --pred P.npy --gt G.npy …`: scores predictions against ground truth and
 //! prints a JSON object (`mpjpe_mm`, `auc`, `pck`, `per_joint_mm`, breakdowns, PCP), optionally
-//! writing a report folder with plots.
+//! writing a report folder with plots. `score --protocol dexycb --results FILE --root DIR
+//! --split s0_test`: DexYCB's HPE evaluator ([`hope_eval::protocol::dexycb`]).
 
 use std::path::PathBuf;
 
@@ -27,15 +28,34 @@ pub enum Order {
     Ho3dNative,
 }
 
+/// A dataset's own evaluation protocol.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Protocol {
+    /// DexYCB's HPE evaluator: `--results FILE --root DIR --split s0_test`.
+    Dexycb,
+}
+
 /// The flags of `score`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ScoreArgs {
     /// Predictions.
-    #[arg(long)]
-    pub pred: PathBuf,
+    #[arg(long, required_unless_present = "protocol")]
+    pub pred: Option<PathBuf>,
     /// Ground truth.
-    #[arg(long)]
-    pub gt: PathBuf,
+    #[arg(long, required_unless_present = "protocol")]
+    pub gt: Option<PathBuf>,
+    /// Score as a dataset's official evaluator does, on its own files (instead of --pred/--gt).
+    #[arg(long, value_enum)]
+    pub protocol: Option<Protocol>,
+    /// `--protocol dexycb`: the results file (`id,x1,y1,z1,…` per line, mm).
+    #[arg(long, required_if_eq("protocol", "dexycb"))]
+    pub results: Option<PathBuf>,
+    /// `--protocol dexycb`: the DexYCB root the ground truth is read from.
+    #[arg(long, required_if_eq("protocol", "dexycb"))]
+    pub root: Option<PathBuf>,
+    /// `--protocol dexycb`: the toolkit's dataset name, `<setup>_<part>` (s0_test …).
+    #[arg(long, default_value = "s0_test")]
+    pub split: String,
     /// none | root | procrustes | scale-trans.
     #[arg(long, default_value = "none")]
     pub align: Alignment,
@@ -59,9 +79,54 @@ pub fn run(args: &ScoreArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `--protocol dexycb`: the toolkit's split name, its ground truth through hope-data, the
+/// results file as `HPEEvaluator` reads it; the three rows it prints.
+fn score_dexycb(
+    args: &ScoreArgs,
+    results: &std::path::Path,
+    root: &std::path::Path,
+) -> anyhow::Result<serde_json::Value> {
+    use hope_data::dexycb::{hpe_ground_truth, Setup};
+    use hope_eval::protocol::dexycb::{parse_results, score, Score};
+    let (setup, part) = args
+        .split
+        .split_once('_')
+        .and_then(|(s, p)| Some((Setup::parse(s)?, hope_data::Part::parse(p)?)))
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "--split {}: expected <s0|s1|s2|s3>_<train|val|test>",
+                args.split
+            )
+        })?;
+    let text = std::fs::read_to_string(results)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", results.display()))?;
+    let parsed = parse_results(&text).map_err(|e| anyhow::anyhow!("{}: {e}", results.display()))?;
+    let gt = hpe_ground_truth(root, setup, part)?;
+    let s = score(&gt, &parsed)?;
+    let row = |r: Score| serde_json::json!({"mpjpe_mm": r.mpjpe_mm, "auc": r.auc});
+    Ok(serde_json::json!({
+        "protocol": "dexycb (the toolkit's hpe_eval.py)",
+        "split": args.split,
+        "frames": s.frames,
+        "units": "mm",
+        "absolute": row(s.absolute),
+        "root-relative": row(s.root_relative),
+        "procrustes": row(s.procrustes),
+    }))
+}
+
 /// Scores and, with `--report`, writes the report folder
 /// ([`hope_eval::report::score_arrays`]); returns the JSON summary.
 pub fn score(args: &ScoreArgs) -> anyhow::Result<serde_json::Value> {
+    if let Some(Protocol::Dexycb) = args.protocol {
+        let (Some(results), Some(root)) = (&args.results, &args.root) else {
+            anyhow::bail!("--protocol dexycb needs --results and --root");
+        };
+        return score_dexycb(args, results, root);
+    }
+    let (Some(pred), Some(gt)) = (&args.pred, &args.gt) else {
+        anyhow::bail!("score needs --pred and --gt (or --protocol)");
+    };
     let request = ScoreRequest {
         units: match args.units {
             Units::M => StoredUnits::M,
@@ -73,18 +138,13 @@ pub fn score(args: &ScoreArgs) -> anyhow::Result<serde_json::Value> {
         },
         alignment: args.align,
         wrist_only: args.wrist_only,
-        labels: [&args.pred, &args.gt].map(|p| p.display().to_string()),
-        name: args
-            .pred
+        labels: [pred, gt].map(|p| p.display().to_string()),
+        name: pred
             .file_stem()
             .map_or("prediction".into(), |s| s.to_string_lossy().into_owned()),
         report: args.report.clone(),
     };
-    let scored = score_arrays(
-        read_keypoints(&args.pred)?,
-        read_keypoints(&args.gt)?,
-        &request,
-    )?;
+    let scored = score_arrays(read_keypoints(pred)?, read_keypoints(gt)?, &request)?;
     if let Some(dir) = &args.report {
         eprintln!("report: {} files in {}", scored.files.len(), dir.display());
     }
@@ -116,8 +176,12 @@ mod tests {
         write_npy(&dir.join("gt.npy"), &[3, 29, 3], &gt);
         write_npy(&dir.join("pred.npy"), &[3, 29, 3], &pred);
         let args = ScoreArgs {
-            pred: dir.join("pred.npy"),
-            gt: dir.join("gt.npy"),
+            pred: Some(dir.join("pred.npy")),
+            gt: Some(dir.join("gt.npy")),
+            protocol: None,
+            results: None,
+            root: None,
+            split: "s0_test".into(),
             align: Alignment::None,
             units: Units::M,
             order: Order::Hope,
@@ -145,11 +209,64 @@ mod tests {
         // A 2D array is refused with its shape.
         write_npy(&dir.join("bad.npy"), &[3, 29, 2], &vec![0.0; 3 * 29 * 2]);
         let bad = ScoreArgs {
-            gt: dir.join("bad.npy"),
+            gt: Some(dir.join("bad.npy")),
             report: None,
             ..args
         };
         let err = run(&bad).unwrap_err().to_string();
         assert!(err.contains("N×K×3"), "{err}");
+    }
+
+    #[test]
+    fn the_dexycb_protocol_scores_a_results_file_against_a_tree() {
+        use hope_data::dexycb::{hpe_ground_truth, write_tree, Setup, SynthConfig};
+        use hope_eval::protocol::dexycb::results_text;
+        let tmp = tempfile::tempdir().unwrap();
+        let root = tmp.path().join("dexycb");
+        let config = SynthConfig {
+            subjects: vec![6],
+            ..SynthConfig::tiny()
+        };
+        write_tree(&root, &config).unwrap();
+        let gt = hpe_ground_truth(&root, Setup::S1, hope_data::Part::Val).unwrap();
+        // Every joint 3-4-0 mm off: 5 mm absolute, 0 root-relative.
+        let pred: Vec<_> = gt
+            .iter()
+            .map(|(i, j)| (*i, std::array::from_fn(|k| j[k] + [3.0, 4.0, 0.0][k % 3])))
+            .collect();
+        let results = tmp.path().join("results.txt");
+        std::fs::write(&results, results_text(&pred)).unwrap();
+        let args = ScoreArgs {
+            pred: None,
+            gt: None,
+            protocol: Some(Protocol::Dexycb),
+            results: Some(results.clone()),
+            root: Some(root),
+            split: "s1_val".into(),
+            align: Alignment::None,
+            units: Units::Mm,
+            order: Order::Hope,
+            wrist_only: false,
+            report: None,
+        };
+        let json = score(&args).unwrap();
+        assert_eq!(json["frames"], 800);
+        assert!((json["absolute"]["mpjpe_mm"].as_f64().unwrap() - 5.0).abs() < 1e-9);
+        assert!(json["root-relative"]["mpjpe_mm"].as_f64().unwrap() < 1e-9);
+        let text = results_text(&pred[1..]);
+        std::fs::write(&results, text).unwrap();
+        let e = score(&args).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("missing image id in result file: {}", gt[0].0)),
+            "{e}"
+        );
+        let bad = ScoreArgs {
+            split: "s1-val".into(),
+            ..args
+        };
+        assert!(score(&bad)
+            .unwrap_err()
+            .to_string()
+            .contains("--split s1-val"));
     }
 }

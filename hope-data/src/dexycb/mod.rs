@@ -9,6 +9,7 @@
 
 pub mod annotate;
 pub mod check;
+pub mod ground_truth;
 pub mod index;
 pub mod label;
 pub mod meta;
@@ -118,6 +119,7 @@ pub fn model_file(id: i64) -> Option<std::path::PathBuf> {
 }
 
 pub use self::check::{check, CheckReport};
+pub use self::ground_truth::hpe_ground_truth;
 pub use self::index::{FrameRef, Index, Sequence};
 pub use self::label::Label;
 pub use self::prepare::{prepare_tree, PrepareOptions, Prepared};
