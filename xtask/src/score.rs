@@ -68,7 +68,8 @@ pub struct ScoreArgs {
     /// Score the wrist only (HO-3D evaluation frames).
     #[arg(long)]
     pub wrist_only: bool,
-    /// Also write a report folder (metrics, CSVs, report.md, plots).
+    /// Also write a report folder (metrics, CSVs, report.md, plots; with `--protocol dexycb`:
+    /// metrics.json and the three PCK curves).
     #[arg(long)]
     pub report: Option<PathBuf>,
 }
@@ -103,16 +104,56 @@ fn score_dexycb(
     let parsed = parse_results(&text).map_err(|e| anyhow::anyhow!("{}: {e}", results.display()))?;
     let gt = hpe_ground_truth(root, setup, part)?;
     let s = score(&gt, &parsed)?;
-    let row = |r: Score| serde_json::json!({"mpjpe_mm": r.mpjpe_mm, "auc": r.auc});
-    Ok(serde_json::json!({
+    let row = |r: &Score| serde_json::json!({"mpjpe_mm": r.mpjpe_mm, "auc": r.auc});
+    let json = serde_json::json!({
         "protocol": "dexycb (the toolkit's hpe_eval.py)",
         "split": args.split,
         "frames": s.frames,
         "units": "mm",
-        "absolute": row(s.absolute),
-        "root-relative": row(s.root_relative),
-        "procrustes": row(s.procrustes),
-    }))
+        "absolute": row(&s.absolute),
+        "root-relative": row(&s.root_relative),
+        "procrustes": row(&s.procrustes),
+    });
+    if let Some(dir) = &args.report {
+        let files = dexycb_report(dir, &json, &s)?;
+        eprintln!("report: {} files in {}", files.len(), dir.display());
+    }
+    Ok(json)
+}
+
+/// `--report DIR` of `--protocol dexycb`: `metrics.json` (what is printed) and `pck.png` /
+/// `pck.svg`, the three PCK curves the toolkit's page draws, AUC in the legend.
+fn dexycb_report(
+    dir: &std::path::Path,
+    json: &serde_json::Value,
+    s: &hope_eval::protocol::dexycb::HpeScores,
+) -> anyhow::Result<Vec<PathBuf>> {
+    use hope_eval::plots::{render, Curve, CurvePlot};
+    let metrics = dir.join("metrics.json");
+    hope_data::npy::write_atomic(&metrics, serde_json::to_string_pretty(json)?.as_bytes())?;
+    let curve = |label: &str, r: &hope_eval::protocol::dexycb::Score| Curve {
+        label: label.into(),
+        x: s.thresholds.clone(),
+        y: r.pck_curve.clone(),
+        auc: Some(r.auc),
+    };
+    let plot = CurvePlot {
+        title: format!(
+            "DexYCB {} — {} frames (the toolkit's HPE protocol)",
+            json["split"].as_str().unwrap_or(""),
+            s.frames
+        ),
+        x_label: "error threshold (mm)".into(),
+        y_label: "3D PCK (%)".into(),
+        curves: vec![
+            curve("absolute", &s.absolute),
+            curve("root-relative", &s.root_relative),
+            curve("procrustes", &s.procrustes),
+        ],
+    };
+    let mut files = vec![metrics];
+    files.extend(render(&plot, &dir.join("pck"))?);
+    Ok(files)
 }
 
 /// Scores and, with `--report`, writes the report folder
@@ -247,10 +288,13 @@ mod tests {
             units: Units::Mm,
             order: Order::Hope,
             wrist_only: false,
-            report: None,
+            report: Some(tmp.path().join("report")),
         };
         let json = score(&args).unwrap();
         assert_eq!(json["frames"], 800);
+        for f in ["metrics.json", "pck.png", "pck.svg"] {
+            assert!(tmp.path().join("report").join(f).is_file(), "{f}");
+        }
         assert!((json["absolute"]["mpjpe_mm"].as_f64().unwrap() - 5.0).abs() < 1e-9);
         assert!(json["root-relative"]["mpjpe_mm"].as_f64().unwrap() < 1e-9);
         let text = results_text(&pred[1..]);

@@ -92,19 +92,23 @@ pub fn parse_results(text: &str) -> Result<BTreeMap<i64, Joints>> {
 }
 
 /// One alignment's numbers.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Score {
     /// Mean per-joint position error, mm.
     pub mpjpe_mm: f64,
     /// Area under the PCK curve over 0–50 mm, in [0, 1].
     pub auc: f64,
+    /// The PCK curve (mean over joints) at [`HpeScores::thresholds`], as the toolkit plots it.
+    pub pck_curve: Vec<f64>,
 }
 
 /// The three rows the toolkit prints.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct HpeScores {
     /// Labelled frames scored.
     pub frames: usize,
+    /// The PCK thresholds, mm (`linspace(0, 50, 100)`).
+    pub thresholds: Vec<f64>,
     /// No alignment.
     pub absolute: Score,
     /// Both poses relative to their root (the wrist).
@@ -134,10 +138,12 @@ pub fn score(gt: &[(usize, Joints)], results: &BTreeMap<i64, Joints>) -> Result<
         Ok(Score {
             mpjpe_mm: m.epe_mean,
             auc: m.auc,
+            pck_curve: m.pck_curve,
         })
     };
     Ok(HpeScores {
         frames: gt.len(),
+        thresholds: range.thresholds()?,
         absolute: measure(&p)?,
         root_relative: measure(&align(&p, &g, Alignment::Root, JointOrder::Hope)?)?,
         procrustes: measure(&align(&p, &g, Alignment::Procrustes, JointOrder::Hope)?)?,
