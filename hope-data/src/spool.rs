@@ -22,11 +22,34 @@ fn header(rows: usize, nodes: usize, dim: usize) -> Vec<u8> {
     }
 }
 
-/// An N×`nodes`×`dim` float64 `.npy` file being written.
+/// A temporary file removed when dropped unless kept: a run that fails half-way leaves no
+/// `.partial` file behind.
+#[derive(Debug)]
+struct PartialFile(Option<PathBuf>);
+
+impl PartialFile {
+    fn path(&self) -> &Path {
+        self.0.as_deref().expect("a partial file is kept only once")
+    }
+
+    fn keep(mut self) -> PathBuf {
+        self.0.take().expect("a partial file is kept only once")
+    }
+}
+
+impl Drop for PartialFile {
+    fn drop(&mut self) {
+        if let Some(p) = self.0.take() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
+/// An N×`nodes`×`dim` float64 `.npy` file being written (removed if dropped unfinished).
 #[derive(Debug)]
 pub struct PointsSpool {
     name: String,
-    tmp: PathBuf,
+    tmp: PartialFile,
     file: BufWriter<File>,
     nodes: usize,
     dim: usize,
@@ -50,11 +73,13 @@ impl PointsSpool {
         expected_rows: usize,
     ) -> Result<Self> {
         std::fs::create_dir_all(dir).map_err(DataError::io(dir))?;
-        let tmp = dir.join(format!(".{name}.partial"));
-        let file = File::create(&tmp).map_err(DataError::io(&tmp))?;
+        let path = dir.join(format!(".{name}.partial"));
+        let file = File::create(&path).map_err(DataError::io(&path))?;
+        let tmp = PartialFile(Some(path));
         let mut file = BufWriter::with_capacity(1 << 20, file);
         let reserved = header(expected_rows, nodes, dim);
-        file.write_all(&reserved).map_err(DataError::io(&tmp))?;
+        file.write_all(&reserved)
+            .map_err(DataError::io(tmp.path()))?;
         Ok(Self {
             name: name.to_string(),
             tmp,
@@ -72,7 +97,7 @@ impl PointsSpool {
         for v in nodes {
             self.file
                 .write_all(&v.to_le_bytes())
-                .map_err(DataError::io(&self.tmp))?;
+                .map_err(DataError::io(self.tmp.path()))?;
         }
         self.rows += 1;
         Ok(())
@@ -94,9 +119,9 @@ impl PointsSpool {
             rows,
             reserved,
         } = self;
-        let io = DataError::io(&tmp);
+        let io = DataError::io(tmp.path());
         let mut file = file.into_inner().map_err(|e| DataError::Io {
-            path: tmp.clone(),
+            path: tmp.path().to_path_buf(),
             source: e.into_error(),
         })?;
         let final_header = header(rows, nodes, dim);
@@ -104,7 +129,7 @@ impl PointsSpool {
         // bytes.
         if final_header.len() != reserved {
             return Err(DataError::invalid(
-                &tmp,
+                tmp.path(),
                 format!(
                     "header of {} bytes for {reserved} reserved",
                     final_header.len()
@@ -115,7 +140,11 @@ impl PointsSpool {
             .and_then(|_| file.write_all(&final_header))
             .and_then(|()| file.sync_data())
             .map_err(io)?;
-        Ok(Spooled { name, tmp, rows })
+        Ok(Spooled {
+            name,
+            tmp: tmp.keep(),
+            rows,
+        })
     }
 }
 
@@ -172,7 +201,9 @@ mod tests {
                 "{rows} rows"
             );
         }
-        // Nothing but the arrays is left behind.
+        // Nothing but the arrays is left behind; a spool dropped unfinished removes its file.
+        let spool = PointsSpool::create(tmp.path(), "points2d-x.npy", 2, 9).unwrap();
+        drop(spool);
         assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 4);
     }
 }
