@@ -42,6 +42,21 @@ pub struct Skipped {
     pub reason: String,
 }
 
+impl Skipped {
+    /// Records this frame in `skipped`; with `strict`, the error naming its image (`reason
+    /// (--strict)`) that stops the run instead.
+    pub(crate) fn record(self, skipped: &mut Vec<Skipped>, strict: bool) -> Result<()> {
+        if strict {
+            return Err(DataError::invalid(
+                &self.image,
+                format!("{} (--strict)", self.reason),
+            ));
+        }
+        skipped.push(self);
+        Ok(())
+    }
+}
+
 /// The outputs of a dataset's `prepare`.
 pub trait Export {
     /// Frames kept in `part`.

@@ -1,8 +1,9 @@
-//! A points array (N×nodes×dim float64; HOPE's nodes are 29) written as it is produced: `prepare` of a large tree (DexYCB's 580k frames)
-//! appends each frame's nodes to a temporary file beside the output and never holds the whole
-//! array. [`PointsSpool::finish`] writes the final `.npy` header (the bytes
-//! [`crate::npy::points_bytes`] would write); [`Spooled::persist`] renames the finished file
-//! into place.
+//! A points array (N×nodes×dim float64; HOPE's nodes are 29) written as it is produced:
+//! `prepare` of a large tree (DexYCB's 580k frames) appends each frame's nodes to a temporary
+//! file beside the output and never holds the whole array. [`PointsSpool::finish`] writes the
+//! final `.npy` header (the bytes [`crate::npy::points_bytes`] would write); [`Spooled::persist`]
+//! renames the finished file into place. [`SplitSpool`] is one split's set: the images (kept in
+//! memory) and their `points2d-` and `points3d-` arrays.
 
 use std::fs::File;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
@@ -12,6 +13,8 @@ use hope_geom::skeleton::NUM_NODES;
 use hope_pickle::npy::npy_header;
 
 use crate::error::{DataError, Result};
+use crate::npy::{strings_npy, write_atomic};
+use crate::part::Part;
 
 /// The header of an N×`nodes`×`dim` float64 array (`(0,)` when empty, as numpy saves
 /// `np.array([])`).
@@ -172,6 +175,85 @@ impl Spooled {
             std::fs::remove_file(&self.tmp).map_err(DataError::io(&self.tmp))?;
         }
         Ok(path)
+    }
+}
+
+/// One split's `images{infix}-`, `points2d{infix}-` and `points3d{infix}-{part}.npy` being
+/// written: the image paths in memory, the points spooled.
+#[derive(Debug)]
+pub struct SplitSpool {
+    infix: String,
+    part: Part,
+    images: Vec<String>,
+    points2d: PointsSpool,
+    points3d: PointsSpool,
+}
+
+impl SplitSpool {
+    /// Starts the split's files in `dir`, `nodes` per frame, `expected_rows` frames expected;
+    /// `infix` goes between the stem and the part (`""`, or H2O's `"-both"`).
+    pub fn create(
+        dir: &Path,
+        infix: &str,
+        part: Part,
+        nodes: usize,
+        expected_rows: usize,
+    ) -> Result<Self> {
+        let name = |stem: &str| format!("{stem}{infix}-{}.npy", part.name());
+        Ok(Self {
+            infix: infix.to_string(),
+            part,
+            images: Vec::new(),
+            points2d: PointsSpool::with_nodes(dir, &name("points2d"), nodes, 2, expected_rows)?,
+            points3d: PointsSpool::with_nodes(dir, &name("points3d"), nodes, 3, expected_rows)?,
+        })
+    }
+
+    /// Appends one frame: its image and its nodes (m or mm, and px).
+    pub fn push(
+        &mut self,
+        image: &Path,
+        points3d: &[[f64; 3]],
+        points2d: &[[f64; 2]],
+    ) -> Result<()> {
+        self.points3d.push(points3d.as_flattened())?;
+        self.points2d.push(points2d.as_flattened())?;
+        self.images.push(image.to_string_lossy().into_owned());
+        Ok(())
+    }
+
+    /// Writes the points' headers.
+    pub fn finish(self) -> Result<SpooledSplit> {
+        Ok(SpooledSplit {
+            infix: self.infix,
+            part: self.part,
+            images: self.images,
+            points: [self.points2d.finish()?, self.points3d.finish()?],
+        })
+    }
+}
+
+/// A finished [`SplitSpool`], not yet in place.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SpooledSplit {
+    infix: String,
+    part: Part,
+    /// The frames' images, in order.
+    pub images: Vec<String>,
+    points: [Spooled; 2],
+}
+
+impl SpooledSplit {
+    /// Writes `images{infix}-{part}.npy` into `dir` and moves the points beside it (once: the
+    /// spooled files move); returns the paths.
+    pub fn persist(&self, dir: &Path) -> Result<Vec<PathBuf>> {
+        let path = dir.join(format!("images{}-{}.npy", self.infix, self.part.name()));
+        write_atomic(&path, &strings_npy(&self.images))?;
+        let mut written = vec![path];
+        for s in &self.points {
+            written.push(s.persist(dir)?);
+        }
+        Ok(written)
     }
 }
 

@@ -30,7 +30,7 @@ use crate::error::{DataError, Result};
 use crate::npy::{i64_npy, strings_npy, write_atomic};
 use crate::part::Part;
 use crate::prepared::{object_fields, Export, Skipped};
-use crate::spool::{PointsSpool, Spooled};
+use crate::spool::{SplitSpool, SpooledSplit};
 
 /// Frames read in parallel between two merges.
 pub const FRAMES_PER_ROUND: usize = 1024;
@@ -65,10 +65,10 @@ impl Default for PrepareOptions {
 }
 
 /// What one part kept and left out.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PartData {
-    /// Colour frames of the kept frames.
-    pub images: Vec<String>,
+    /// The kept frames: their colour frames (`kept.images`) and spooled points.
+    pub kept: SpooledSplit,
     /// Their dataset indices.
     pub dataset_index: Vec<i64>,
     /// Whether each kept frame shows a left hand.
@@ -77,8 +77,6 @@ pub struct PartData {
     pub unlabelled: usize,
     /// Frames of the split.
     pub split_frames: usize,
-    /// The spooled `points2d-` and `points3d-{part}.npy`.
-    spooled: Vec<Spooled>,
 }
 
 /// What [`prepare`] computed.
@@ -220,15 +218,9 @@ fn prepare_part(
     progress: &mut impl FnMut(usize),
 ) -> Result<PartData> {
     let n = index.len(part);
-    let mut p2 = PointsSpool::create(out, &format!("points2d-{}.npy", part.name()), 2, n)?;
-    let mut p3 = PointsSpool::create(out, &format!("points3d-{}.npy", part.name()), 3, n)?;
-    let mut data = PartData {
-        split_frames: n,
-        ..PartData::default()
-    };
+    let mut spool = SplitSpool::create(out, "", part, NUM_NODES, n)?;
+    let (mut dataset_index, mut left, mut unlabelled) = (Vec::new(), Vec::new(), 0);
     let mut frames = index.frames(part).peekable();
-    let mut flat2 = Vec::with_capacity(NUM_NODES * 2);
-    let mut flat3 = Vec::with_capacity(NUM_NODES * 3);
     while frames.peek().is_some() {
         let round: Vec<FrameRef<'_>> = frames.by_ref().take(FRAMES_PER_ROUND).collect();
         let outcomes: Vec<Outcome> = round
@@ -237,43 +229,38 @@ fn prepare_part(
             .collect();
         for (f, outcome) in round.iter().zip(outcomes) {
             match outcome {
-                Outcome::Unlabelled => data.unlabelled += 1,
+                Outcome::Unlabelled => unlabelled += 1,
                 Outcome::Skip(reason) => {
-                    if options.strict {
-                        return Err(DataError::invalid(
-                            f.color(),
-                            format!("{reason} (--strict)"),
-                        ));
-                    }
-                    prepared.skipped.push(Skipped {
+                    let image = f.color();
+                    Skipped {
                         part,
-                        image: f.color(),
+                        image,
                         reason,
-                    });
+                    }
+                    .record(&mut prepared.skipped, options.strict)?;
                 }
                 Outcome::Kept(nodes) => {
-                    flat2.clear();
-                    flat2.extend(nodes.points2d.iter().flatten());
-                    flat3.clear();
-                    flat3.extend(nodes.points3d.iter().flatten());
-                    p2.push(&flat2)?;
-                    p3.push(&flat3)?;
+                    spool.push(&f.color(), &nodes.points3d, &nodes.points2d)?;
                     let check = nodes.joints_2d_check_px;
                     prepared.joints_2d_check_px = Some(
                         prepared
                             .joints_2d_check_px
                             .map_or(check, |m: f64| m.max(check)),
                     );
-                    data.images.push(f.color().to_string_lossy().into_owned());
-                    data.dataset_index.push(f.index as i64);
-                    data.left.push(f.sequence.meta.side == Side::Left);
+                    dataset_index.push(f.index as i64);
+                    left.push(f.sequence.meta.side == Side::Left);
                 }
             }
         }
         progress(round.len());
     }
-    data.spooled = vec![p2.finish()?, p3.finish()?];
-    Ok(data)
+    Ok(PartData {
+        kept: spool.finish()?,
+        dataset_index,
+        left,
+        unlabelled,
+        split_frames: n,
+    })
 }
 
 /// `cargo xtask prepare dexycb` as one call: indexes the setup's parts under `root`, prepares
@@ -294,7 +281,7 @@ pub fn prepare_tree(
 
 impl Export for Prepared {
     fn kept(&self, part: Part) -> usize {
-        self.parts.get(&part).map_or(0, |d| d.images.len())
+        self.parts.get(&part).map_or(0, |d| d.kept.images.len())
     }
 
     fn skipped(&self) -> &[Skipped] {
@@ -341,12 +328,7 @@ impl Export for Prepared {
         let mut written = Vec::new();
         for (part, d) in &self.parts {
             let name = part.name();
-            let path = dir.join(format!("images-{name}.npy"));
-            write_atomic(&path, &strings_npy(&d.images))?;
-            written.push(path);
-            for s in &d.spooled {
-                written.push(s.persist(dir)?);
-            }
+            written.extend(d.kept.persist(dir)?);
             let sides: Vec<String> = d
                 .left
                 .iter()
@@ -483,13 +465,13 @@ mod tests {
             "{:?}",
             p.skipped
         );
-        assert_eq!(d.images.len(), 1600 - 8 - 1);
+        assert_eq!(d.kept.images.len(), 1600 - 8 - 1);
         assert_eq!(d.left.iter().filter(|&&l| l).count(), 15 * 16);
         let hands = strings(&out.join("hands-val.npy"));
         assert_eq!(hands.iter().filter(|h| *h == "left").count(), 15 * 16);
         // A mirrored frame is the unmirrored one with x negated.
         let plain = prepare_tree(&root, &tmp.path().join("plain"), &s1_val(), |_, _| {}).unwrap();
-        assert_eq!(plain.parts[&Part::Val].images, d.images);
+        assert_eq!(plain.parts[&Part::Val].kept.images, d.kept.images);
         let (_, a) = array(&tmp.path().join("plain/points3d-val.npy"));
         let (_, m) = array(&out.join("points3d-val.npy"));
         let first_left = d.left.iter().position(|&l| l).unwrap();

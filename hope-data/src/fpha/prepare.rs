@@ -279,14 +279,13 @@ fn annotate_sequence(
                         pose_file.path.display()
                     )
                 };
-                if options.strict {
-                    return Err(DataError::invalid(&f.color, format!("{reason} (--strict)")));
-                }
-                out.skipped.push(Skipped {
+                let image = f.color.clone();
+                Skipped {
                     part,
-                    image: f.color.clone(),
+                    image,
                     reason,
-                });
+                }
+                .record(&mut out.skipped, options.strict)?;
                 continue;
             }
         };

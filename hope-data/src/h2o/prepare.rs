@@ -18,11 +18,10 @@ use super::parse::{
     read_hand_pose, read_intrinsics, read_obj_pose, HandPose, Intrinsics, ObjectPose,
 };
 use super::{EGO_CAMERA, OBJECT_CLASSES};
-use crate::error::{DataError, Result};
-use crate::npy::{strings_npy, write_atomic};
+use crate::error::Result;
 use crate::part::Part;
 use crate::prepared::{object_fields, Export, Skipped};
-use crate::spool::{PointsSpool, Spooled};
+use crate::spool::{SplitSpool, SpooledSplit};
 
 /// Frames read in parallel between two merges.
 const FRAMES_PER_ROUND: usize = 1024;
@@ -85,24 +84,15 @@ impl Default for PrepareOptions {
     }
 }
 
-/// The kept frames of one set of files.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Kept {
-    /// Colour frames.
-    pub images: Vec<String>,
-    /// The spooled `points2d` and `points3d`.
-    spooled: Vec<Spooled>,
-}
-
 /// What one part kept and met.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PartData {
     /// Frames the pose list names.
     pub listed: usize,
     /// The 29-node files' frames.
-    pub one_hand: Kept,
+    pub one_hand: SpooledSplit,
     /// The 50-node files' frames (with `Hands::Both`).
-    pub both: Option<Kept>,
+    pub both: Option<SpooledSplit>,
     /// Frames whose left hand is not annotated (flag 0).
     pub left_unannotated: usize,
     /// … right hand.
@@ -139,40 +129,6 @@ fn read_frame(f: &Frame) -> Read {
     Ok((hand, obj))
 }
 
-/// The spools of one set of files.
-struct Spools {
-    p2: PointsSpool,
-    p3: PointsSpool,
-    images: Vec<String>,
-}
-
-impl Spools {
-    fn new(out: &Path, infix: &str, part: Part, nodes: usize, n: usize) -> Result<Self> {
-        let name = |stem: &str| format!("{stem}{infix}-{}.npy", part.name());
-        Ok(Self {
-            p2: PointsSpool::with_nodes(out, &name("points2d"), nodes, 2, n)?,
-            p3: PointsSpool::with_nodes(out, &name("points3d"), nodes, 3, n)?,
-            images: Vec::new(),
-        })
-    }
-
-    fn push(&mut self, image: &Path, p3: &[[f64; 3]], p2: &[[f64; 2]]) -> Result<()> {
-        let flat3: Vec<f64> = p3.iter().flatten().copied().collect();
-        let flat2: Vec<f64> = p2.iter().flatten().copied().collect();
-        self.p3.push(&flat3)?;
-        self.p2.push(&flat2)?;
-        self.images.push(image.to_string_lossy().into_owned());
-        Ok(())
-    }
-
-    fn finish(self) -> Result<Kept> {
-        Ok(Kept {
-            images: self.images,
-            spooled: vec![self.p2.finish()?, self.p3.finish()?],
-        })
-    }
-}
-
 /// Annotates every listed frame of the index, spooling into `out`; `progress` gets the frames
 /// done. [`Export::write`] then moves the files into place.
 pub fn prepare(
@@ -190,15 +146,13 @@ pub fn prepare(
     let mut cameras: BTreeMap<PathBuf, std::result::Result<Intrinsics, String>> = BTreeMap::new();
     for (&part, frames) in &index.parts {
         let n = frames.len();
-        let mut one = Spools::new(out, "", part, ONE_HAND_NODES, n)?;
+        let mut one = SplitSpool::create(out, "", part, ONE_HAND_NODES, n)?;
         let mut both = match options.hands {
-            Hands::Both => Some(Spools::new(out, "-both", part, TWO_HAND_NODES, n)?),
+            Hands::Both => Some(SplitSpool::create(out, "-both", part, TWO_HAND_NODES, n)?),
             _ => None,
         };
-        let mut data = PartData {
-            listed: n,
-            ..PartData::default()
-        };
+        let (mut left_unannotated, mut right_unannotated, mut no_object) = (0, 0, 0);
+        let mut classes = BTreeMap::new();
         for round in frames.chunks(FRAMES_PER_ROUND) {
             let read: Vec<Read> = round.par_iter().map(read_frame).collect();
             for (f, r) in round.iter().zip(read) {
@@ -207,16 +161,14 @@ pub fn prepare(
                     .entry(camera.clone())
                     .or_insert_with(|| read_intrinsics(&camera).map_err(|e| e.to_string()))
                     .clone();
-                let mut skip = |reason: String| -> Result<()> {
-                    if options.strict {
-                        return Err(DataError::invalid(f.rgb(), format!("{reason} (--strict)")));
-                    }
-                    prepared.skipped.push(Skipped {
+                let mut skip = |reason: String| {
+                    let image = f.rgb();
+                    Skipped {
                         part,
-                        image: f.rgb(),
+                        image,
                         reason,
-                    });
-                    Ok(())
+                    }
+                    .record(&mut prepared.skipped, options.strict)
                 };
                 let ((hand, obj), k) = match (r, k) {
                     (Err(reason), _) | (_, Err(reason)) => {
@@ -225,11 +177,11 @@ pub fn prepare(
                     }
                     (Ok(r), Ok(k)) => (r, k),
                 };
-                *data.classes.entry(obj.class).or_default() += 1;
-                data.left_unannotated += usize::from(hand.left.is_none());
-                data.right_unannotated += usize::from(hand.right.is_none());
+                *classes.entry(obj.class).or_default() += 1;
+                left_unannotated += usize::from(hand.left.is_none());
+                right_unannotated += usize::from(hand.right.is_none());
                 if obj.class == 0 {
-                    data.no_object += 1;
+                    no_object += 1;
                     skip(format!(
                         "{}: no object (class 0, background)",
                         f.obj_pose().display()
@@ -257,8 +209,15 @@ pub fn prepare(
             }
             progress(round.len());
         }
-        data.one_hand = one.finish()?;
-        data.both = both.map(Spools::finish).transpose()?;
+        let data = PartData {
+            listed: n,
+            one_hand: one.finish()?,
+            both: both.map(SplitSpool::finish).transpose()?,
+            left_unannotated,
+            right_unannotated,
+            no_object,
+            classes,
+        };
         prepared.parts.insert(part, data);
     }
     Ok(prepared)
@@ -323,15 +282,9 @@ impl Export for Prepared {
     /// (once: the spooled files move).
     fn write_npy(&self, dir: &Path) -> Result<Vec<PathBuf>> {
         let mut written = Vec::new();
-        for (part, d) in &self.parts {
-            for (infix, kept) in [("", Some(&d.one_hand)), ("-both", d.both.as_ref())] {
-                let Some(kept) = kept else { continue };
-                let path = dir.join(format!("images{infix}-{}.npy", part.name()));
-                write_atomic(&path, &strings_npy(&kept.images))?;
-                written.push(path);
-                for s in &kept.spooled {
-                    written.push(s.persist(dir)?);
-                }
+        for d in self.parts.values() {
+            for kept in std::iter::once(&d.one_hand).chain(&d.both) {
+                written.extend(kept.persist(dir)?);
             }
         }
         Ok(written)

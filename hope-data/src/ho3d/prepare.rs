@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use super::annotate::{annotate, corner_consistency};
 use super::meta::Meta;
 use super::{Index, Subset, VAL_SEQUENCE};
-use crate::error::{DataError, Result};
+use crate::error::Result;
 use crate::npy::{bool_npy, write_atomic, write_split};
 use crate::part::Part;
 use crate::pickle;
@@ -92,16 +92,14 @@ pub fn prepare(
             Subset::Train if f.sequence == VAL_SEQUENCE => Part::Val,
             Subset::Train => Part::Train,
         };
-        let skip = |out: &mut Prepared, image: &Path, reason: String| -> Result<()> {
-            if strict {
-                return Err(DataError::invalid(image, format!("{reason} (--strict)")));
-            }
-            out.skipped.push(Skipped {
+        let skip = |out: &mut Prepared, image: &Path, reason: String| {
+            let image = image.to_path_buf();
+            Skipped {
                 part,
-                image: image.to_path_buf(),
+                image,
                 reason,
-            });
-            Ok(())
+            }
+            .record(&mut out.skipped, strict)
         };
         let value = match std::fs::read(&f.meta) {
             Err(e) => {

@@ -118,7 +118,7 @@ fn dexycb_steps(out: &Path) -> anyhow::Result<()> {
         println!(
             "{:<5} {:>7} frames ({} unlabelled left out, {} left hands mirrored)",
             part.name(),
-            d.images.len(),
+            d.kept.images.len(),
             d.unlabelled,
             d.left.iter().filter(|&&l| l).count()
         );
