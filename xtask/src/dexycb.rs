@@ -8,11 +8,6 @@ use hope_geom::ObbMethod;
 
 use crate::fsutil::{finish_check, finish_prepare, FramesBar};
 
-/// One of `--parts train,val,test`.
-fn parse_part(s: &str) -> Result<Part, String> {
-    Part::parse(s.trim()).ok_or_else(|| format!("expected train, val or test, got '{s}'"))
-}
-
 /// Flags of `prepare dexycb`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct PrepareArgs {
@@ -28,7 +23,7 @@ pub struct PrepareArgs {
     pub split: Setup,
     /// The parts to write, comma-separated (a tree with some subjects can write the parts they
     /// make up).
-    #[arg(long, default_value = "train,val,test", value_delimiter = ',', value_parser = parse_part)]
+    #[arg(long, default_value = "train,val,test", value_delimiter = ',', value_parser = crate::fsutil::parse_part)]
     pub parts: Vec<Part>,
     /// pca | min-volume (trimesh) | min-volume-exact | aabb: how the grasped models are boxed.
     #[arg(long, default_value = "pca")]

@@ -85,20 +85,9 @@ mod tests {
         let root = tmp.path().join("dexycb");
         let config = SynthConfig {
             subjects: vec![6],
-            quirks: true,
             ..SynthConfig::tiny()
         };
-        let synth = write_tree(&root, &config).unwrap();
-        // The evaluator stops on an unreadable label; a user would fix it first.
-        std::fs::remove_file(synth.truncated.unwrap()).unwrap();
-        write_tree(
-            &root,
-            &SynthConfig {
-                quirks: false,
-                ..config
-            },
-        )
-        .unwrap();
+        write_tree(&root, &config).unwrap();
         let out = tmp.path().join("prepared");
         let options = PrepareOptions {
             setup: Setup::S1,

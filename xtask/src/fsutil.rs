@@ -1,5 +1,5 @@
-//! Small pieces the commands share: progress bars and the end of every `prepare`. (Atomic
-//! writes are hope-data's `npy::write_atomic`, random numbers its `rng`.)
+//! Small pieces the commands share: progress bars, the end of every `prepare`, flag parsers.
+//! (Atomic writes are hope-data's `npy::write_atomic`, random numbers its `rng`.)
 
 use std::path::Path;
 
@@ -85,4 +85,10 @@ pub fn peak_memory_mb() -> Option<f64> {
         .parse()
         .ok()?;
     Some(kb / 1024.0)
+}
+
+/// One of `--parts train,val,test` (`prepare dexycb|h2o`).
+pub fn parse_part(s: &str) -> Result<hope_data::Part, String> {
+    hope_data::Part::parse(s.trim())
+        .ok_or_else(|| format!("expected train, val or test, got '{s}'"))
 }

@@ -7,11 +7,6 @@ use hope_data::{Export, Part};
 
 use crate::fsutil::{finish_check, finish_prepare, FramesBar};
 
-/// One of `--parts train,val,test`.
-fn parse_part(s: &str) -> Result<Part, String> {
-    Part::parse(s.trim()).ok_or_else(|| format!("expected train, val or test, got '{s}'"))
-}
-
 /// Flags of `prepare h2o`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct PrepareArgs {
@@ -28,7 +23,7 @@ pub struct PrepareArgs {
     #[arg(long, default_value = "right")]
     pub hand: Hands,
     /// The parts to write, comma-separated.
-    #[arg(long, default_value = "train,val,test", value_delimiter = ',', value_parser = parse_part)]
+    #[arg(long, default_value = "train,val,test", value_delimiter = ',', value_parser = crate::fsutil::parse_part)]
     pub parts: Vec<Part>,
     /// A skipped frame is an error instead.
     #[arg(long)]
