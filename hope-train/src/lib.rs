@@ -10,7 +10,8 @@
 //! - [`batcher`], [`pipeline`]: splits in memory; images decoded ahead and cached.
 //! - [`normalization`]: optional label normalisation (fitted on the training split).
 //! - [`train`](mod@train), [`state`], [`metrics`], [`validate`]: the loop, bit-exact
-//!   checkpoints and resume, `metrics.csv` and curves, validation in px and mm.
+//!   checkpoints and resume, `metrics.csv` and curves, validation in px and mm;
+//!   [`run_options`]: what a run is given beside its config, and its splits loaded.
 //! - [`ablate`]: the paper's Tables 1–3 on any `.npy` folder.
 //! - [`predict`], [`eval`]: running a checkpoint over images or keypoints, and reports with the
 //!   noise-robustness experiment.
@@ -40,6 +41,7 @@ pub mod predict;
 pub mod preset;
 pub mod resolve;
 pub mod rng;
+pub mod run_options;
 pub mod schedule;
 pub mod speed;
 pub mod stage;
